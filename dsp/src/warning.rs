@@ -1,0 +1,103 @@
+//! Quality warnings, returned as values.
+
+use std::fmt;
+
+/// A quality problem found during an estimate. The estimate is still returned; the warning says
+/// what is doubtful and (in its `Display`) how to fix it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[non_exhaustive]
+pub enum Warning {
+    /// The excitation period is not a whole number of samples, so period-locked (synchronous)
+    /// averaging would leak; a Welch estimate was computed instead.
+    NonIntegerPeriod {
+        /// The period, in samples.
+        period_samples: f64,
+    },
+    /// The record (after the skipped leading periods) is not a whole number of periods; the
+    /// trailing partial period was not used.
+    PartialPeriod {
+        /// Samples in the record.
+        record_samples: usize,
+        /// The period, in samples.
+        period_samples: usize,
+        /// Samples left over after the last whole period (dropped).
+        remainder_samples: usize,
+    },
+    /// Two bands disagree in their overlap by more than their error bars allow.
+    BandMismatch {
+        /// Name of the first band.
+        band_a: String,
+        /// Name of the second band.
+        band_b: String,
+        /// Lower edge of the overlap, Hz.
+        f_lo_hz: f64,
+        /// Upper edge of the overlap, Hz.
+        f_hi_hz: f64,
+        /// Median of |H_b| / |H_a| over the overlap.
+        median_gain_ratio: f64,
+        /// Fraction of overlap lines that disagree by more than 3 combined standard deviations.
+        fraction_outside_3sigma: f64,
+    },
+    /// There is a frequency gap between the excitation bands of consecutive runs.
+    BandGap {
+        /// Upper edge of the band below the gap, Hz.
+        f_lo_hz: f64,
+        /// Lower edge of the band above the gap, Hz.
+        f_hi_hz: f64,
+    },
+}
+
+impl Warning {
+    /// A short stable code, e.g. for `summary.json` (`"band-mismatch"`).
+    pub fn code(&self) -> &'static str {
+        match self {
+            Warning::NonIntegerPeriod { .. } => "non-integer-period",
+            Warning::PartialPeriod { .. } => "partial-period",
+            Warning::BandMismatch { .. } => "band-mismatch",
+            Warning::BandGap { .. } => "band-gap",
+        }
+    }
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Warning::NonIntegerPeriod { period_samples } => write!(
+                f,
+                "the excitation period is {period_samples:.4} samples, not a whole number, so a \
+                 windowed Welch estimate was used instead of synchronous averaging; choose the \
+                 sample rate or the period so that the period is a whole number of samples"
+            ),
+            Warning::PartialPeriod {
+                record_samples,
+                period_samples,
+                remainder_samples,
+            } => write!(
+                f,
+                "the record ({record_samples} samples) is not a whole number of periods of \
+                 {period_samples} samples: the last {remainder_samples} samples were dropped; \
+                 record a whole number of periods or check the period"
+            ),
+            Warning::BandMismatch {
+                band_a,
+                band_b,
+                f_lo_hz,
+                f_hi_hz,
+                median_gain_ratio,
+                fraction_outside_3sigma,
+            } => write!(
+                f,
+                "bands `{band_a}` and `{band_b}` disagree between {f_lo_hz:.3} and {f_hi_hz:.3} Hz \
+                 (median gain ratio {median_gain_ratio:.4}, {:.0} % of lines outside 3 sigma); \
+                 check the channel sensitivities of both runs, or lower the excitation level if \
+                 the system is nonlinear",
+                100.0 * fraction_outside_3sigma
+            ),
+            Warning::BandGap { f_lo_hz, f_hi_hz } => write!(
+                f,
+                "no run excites the range {f_lo_hz:.3}..{f_hi_hz:.3} Hz, so the stitched FRF has \
+                 a gap there; add a run covering it or widen the excitation bands"
+            ),
+        }
+    }
+}

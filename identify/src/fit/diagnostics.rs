@@ -1,0 +1,237 @@
+//! Covariance, correlation and warnings at the optimum.
+
+use super::lm::Outcome;
+use super::problem::Problem;
+use super::{
+    CORRELATION_LIMIT, FitResultOf, FitWarning, FittedParam, LARGE_REDUCED_CHI2, LOW_COHERENCE,
+    Weighting,
+};
+use crate::modes::Mode;
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+/// What [`assess`] finds.
+pub(crate) struct Report {
+    pub params: Vec<FittedParam>,
+    pub correlation: DMatrix<f64>,
+    pub rms_log_residual: f64,
+    pub reduced_chi2: f64,
+    pub warnings: Vec<FitWarning>,
+}
+
+/// Relative eigenvalue of the scaled JᵀJ below which a direction counts as undetermined.
+const RANK_TOLERANCE: f64 = 1e-12;
+
+/// s²(JᵀJ)⁻¹ through the eigen-decomposition of the Jacobi-scaled JᵀJ; parameters with a
+/// component in an undetermined direction get infinite variance.
+pub(crate) fn covariance(j: &DMatrix<f64>, s2: f64) -> DMatrix<f64> {
+    let n = j.ncols();
+    let a = j.transpose() * j;
+    let scale = DVector::from_iterator(
+        n,
+        (0..n).map(|i| {
+            let v = a[(i, i)];
+            if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 }
+        }),
+    );
+    let mut s = a.clone();
+    for r in 0..n {
+        for c in 0..n {
+            s[(r, c)] *= scale[r] * scale[c];
+        }
+    }
+    let eig = SymmetricEigen::new(s);
+    let top = eig.eigenvalues.amax();
+    let mut cov = DMatrix::zeros(n, n);
+    let mut undetermined = vec![false; n];
+    for i in 0..n {
+        if scale[i] == 0.0 {
+            undetermined[i] = true;
+        }
+    }
+    for (k, &lam) in eig.eigenvalues.iter().enumerate() {
+        let v = eig.eigenvectors.column(k);
+        if lam > RANK_TOLERANCE * top && top > 0.0 {
+            cov += (v * v.transpose()) / lam;
+        } else {
+            for i in 0..n {
+                if v[i].abs() > 1e-3 {
+                    undetermined[i] = true;
+                }
+            }
+        }
+    }
+    for r in 0..n {
+        for c in 0..n {
+            cov[(r, c)] *= scale[r] * scale[c] * s2;
+        }
+    }
+    for i in 0..n {
+        if undetermined[i] {
+            for k in 0..n {
+                cov[(i, k)] = f64::NAN;
+                cov[(k, i)] = f64::NAN;
+            }
+            cov[(i, i)] = f64::INFINITY;
+        }
+    }
+    cov
+}
+
+/// Builds the parameter table, correlation and warnings.
+pub(crate) fn assess(
+    problem: &Problem,
+    out: &Outcome,
+    x_start: &DVector<f64>,
+    modes: &[Mode],
+) -> FitResultOf<Report> {
+    let n = out.x.len();
+    let m = out.r.len();
+    let dof = m.saturating_sub(n).max(1);
+    let reduced_chi2 = out.r.norm_squared() / dof as f64;
+    // With random-error weights the a priori errors are a floor: a reduced χ² below 1 (lines
+    // whose log-error is less than ε, as for noise-floor lines) does not shrink them.
+    let s2 = match problem.weighting {
+        Weighting::RandomError => reduced_chi2.max(1.0),
+        Weighting::Uniform => reduced_chi2,
+    };
+    let cov = covariance(&out.jacobian, s2);
+    let mut correlation = DMatrix::from_element(n, n, f64::NAN);
+    for r in 0..n {
+        for c in 0..n {
+            let d = (cov[(r, r)] * cov[(c, c)]).sqrt();
+            if d.is_finite() && d > 0.0 {
+                correlation[(r, c)] = cov[(r, c)] / d;
+            }
+        }
+    }
+    let mut warnings = Vec::new();
+    let mut params = Vec::with_capacity(n);
+    for (i, p) in problem.free.iter().enumerate() {
+        let xi = out.x[i];
+        let sx = cov[(i, i)].sqrt();
+        let (value, factor, dv, df) = p.report(xi);
+        let (start, _, _, _) = p.report(x_start[i]);
+        let tol = 1e-9 * (1.0 + xi.abs());
+        let at_lower = p.lower.is_finite() && xi <= p.lower + tol;
+        let at_upper = p.upper.is_finite() && xi >= p.upper - tol;
+        if at_lower || at_upper {
+            let bx = if at_lower { p.lower } else { p.upper };
+            let (bound_value, bound_factor, _, _) = p.report(bx);
+            let (shown, bound) = if factor.is_finite() && !p.name.ends_with("damping_ratio") {
+                (factor, bound_factor)
+            } else {
+                (value, bound_value)
+            };
+            warnings.push(FitWarning::FitAtBound {
+                param: p.name.clone(),
+                value: shown,
+                bound,
+            });
+        }
+        params.push(FittedParam {
+            name: p.name.clone(),
+            targets: p.targets.clone(),
+            nominal: p.reported_nominal(),
+            value,
+            std: (dv * sx).abs(),
+            factor,
+            factor_std: (df * sx).abs(),
+            start,
+            at_bound: at_lower || at_upper,
+        });
+    }
+    if !out.converged {
+        warnings.push(FitWarning::NotConverged {
+            iterations: out.iterations,
+        });
+    }
+    for r in 0..n {
+        for c in r + 1..n {
+            let rho = correlation[(r, c)];
+            if rho.abs() > CORRELATION_LIMIT {
+                warnings.push(FitWarning::CorrelatedParameters {
+                    a: problem.free[r].name.clone(),
+                    b: problem.free[c].name.clone(),
+                    rho,
+                });
+            }
+        }
+    }
+    if reduced_chi2 > LARGE_REDUCED_CHI2 {
+        warnings.push(FitWarning::LargeResidual { reduced_chi2 });
+    }
+    warnings.extend(low_coherence(problem, modes));
+    Ok(Report {
+        params,
+        correlation,
+        rms_log_residual: problem.rms_log_residual(&out.x)?,
+        reduced_chi2,
+        warnings,
+    })
+}
+
+/// Median coherence over each fitted mode's half-power band f(1 ± ζ), all channels pooled.
+fn low_coherence(problem: &Problem, modes: &[Mode]) -> Vec<FitWarning> {
+    let data = &problem.data;
+    let mut out = Vec::new();
+    for mode in modes.iter().filter(|m| m.f_hz > 0.0) {
+        let half = mode.f_hz * mode.zeta.clamp(1e-4, 0.5);
+        let (lo, hi) = (mode.f_hz - half, mode.f_hz + half);
+        if problem
+            .band_hz
+            .is_some_and(|(a, b)| mode.f_hz < a || mode.f_hz > b)
+        {
+            continue;
+        }
+        let mut g: Vec<f64> = data
+            .outputs
+            .iter()
+            .flat_map(|ch| {
+                data.f_hz
+                    .iter()
+                    .zip(&ch.coherence)
+                    .filter(|(f, _)| **f >= lo && **f <= hi)
+                    .map(|(_, c)| *c)
+            })
+            .filter(|c| c.is_finite())
+            .collect();
+        if g.is_empty() {
+            continue;
+        }
+        g.sort_by(f64::total_cmp);
+        let k = g.len();
+        let median = if k % 2 == 1 {
+            g[k / 2]
+        } else {
+            0.5 * (g[k / 2 - 1] + g[k / 2])
+        };
+        if median < LOW_COHERENCE {
+            out.push(FitWarning::LowCoherence {
+                mode_hz: mode.f_hz,
+                median_coherence: median,
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testutil::assert_rel_close;
+
+    /// Linear regression y = a + b t with unit errors: the covariance is (XᵀX)⁻¹.
+    #[test]
+    fn covariance_of_a_straight_line() {
+        let t = [0.0, 1.0, 2.0, 3.0];
+        let j = DMatrix::from_fn(4, 2, |r, c| if c == 0 { 1.0 } else { t[r] });
+        let cov = covariance(&j, 1.0);
+        // XᵀX = [[4, 6], [6, 14]], inverse = [[14, −6], [−6, 4]]/20.
+        assert_rel_close(cov[(0, 0)], 0.7, 1e-12, "var a");
+        assert_rel_close(cov[(1, 1)], 0.2, 1e-12, "var b");
+        assert_rel_close(cov[(0, 1)], -0.3, 1e-12, "cov ab");
+        let dup = DMatrix::from_fn(4, 2, |_, _| 1.0);
+        let c2 = covariance(&dup, 1.0);
+        assert!(c2[(0, 0)].is_infinite() && c2[(1, 1)].is_infinite());
+    }
+}

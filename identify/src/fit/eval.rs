@@ -1,0 +1,438 @@
+//! FRFs and their parameter derivatives at the data lines.
+//!
+//! Fast path: when Z(ω) and r(ω) are quadratic polynomials in ω (checked at the band edges to a
+//! relative 1e-9), their coefficients come from three evaluations (Lagrange interpolation at ω =
+//! w, 2w, 3w), and so do those of dZ/dp and dr/dp. Each line then needs one small complex LU
+//! and one solve per free parameter, all in reused buffers. Otherwise the model's own
+//! `Model::frf` and `Model::frf_derivative` are used.
+
+use crate::error::{Error, Result};
+use crate::mck::DynamicSystem;
+use crate::model::Model;
+use num_complex::Complex64;
+use std::f64::consts::PI;
+
+/// How one free parameter moves the model: its targets and dvalue/dx of each.
+pub(crate) struct Direction<'a> {
+    /// Model parameter names.
+    pub targets: &'a [String],
+    /// dvalue/dx of each target.
+    pub slopes: Vec<f64>,
+}
+
+/// FRF `h[channel][line]` and derivatives `dh[param][channel][line]` (d/dx).
+pub(crate) type Evaluation = (Vec<Vec<Complex64>>, Vec<Vec<Vec<Complex64>>>);
+
+/// Evaluates FRFs of chosen output positions at fixed lines.
+#[derive(Debug, Clone)]
+pub(crate) struct Evaluator {
+    f_hz: Vec<f64>,
+    /// Output positions (into `Model::outputs`), one per channel.
+    positions: Vec<usize>,
+}
+
+/// Coefficients c0 + ω c1 + ω² c2 of an n×n matrix (row-major) and an n-vector.
+struct Quadratic {
+    z: [Vec<Complex64>; 3],
+    r: [Vec<Complex64>; 3],
+}
+
+fn flatten(sys: &DynamicSystem) -> (Vec<Complex64>, Vec<Complex64>) {
+    let n = sys.rhs.len();
+    let mut z = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            z.push(sys.z[(i, j)]);
+        }
+    }
+    (z, sys.rhs.iter().copied().collect())
+}
+
+/// Lagrange coefficients of the quadratic through values a, b, c at t = 1, 2, 3 (t = ω/w).
+fn lagrange(a: &[Complex64], b: &[Complex64], c: &[Complex64], w: f64) -> [Vec<Complex64>; 3] {
+    let mut out = [Vec::new(), Vec::new(), Vec::new()];
+    for i in 0..a.len() {
+        let c0 = 3.0 * a[i] - 3.0 * b[i] + c[i];
+        let c1 = -2.5 * a[i] + 4.0 * b[i] - 1.5 * c[i];
+        let c2 = 0.5 * a[i] - b[i] + 0.5 * c[i];
+        out[0].push(c0);
+        out[1].push(c1 / w);
+        out[2].push(c2 / (w * w));
+    }
+    out
+}
+
+fn poly(c: &[Vec<Complex64>; 3], omega: f64, out: &mut [Complex64]) {
+    let w2 = omega * omega;
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = c[0][i] + c[1][i] * omega + c[2][i] * w2;
+    }
+}
+
+fn close(a: &[Complex64], b: &[Complex64]) -> bool {
+    let scale = b.iter().fold(0.0f64, |m, v| m.max(v.norm()));
+    let err = a
+        .iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).norm()));
+    err.is_finite() && err <= 1e-9 * scale.max(f64::MIN_POSITIVE)
+}
+
+impl Quadratic {
+    /// Fits the quadratic through `sys(ω)` at w, 2w, 3w and checks it at each of `checks`.
+    fn fit(
+        sys: impl Fn(f64) -> Result<Option<DynamicSystem>>,
+        w: f64,
+        checks: &[f64],
+    ) -> Result<Option<Self>> {
+        let mut vals = Vec::with_capacity(3);
+        for t in [1.0, 2.0, 3.0] {
+            match sys(t * w)? {
+                Some(s) => vals.push(flatten(&s)),
+                None => return Ok(None),
+            }
+        }
+        let q = Quadratic {
+            z: lagrange(&vals[0].0, &vals[1].0, &vals[2].0, w),
+            r: lagrange(&vals[0].1, &vals[1].1, &vals[2].1, w),
+        };
+        for &omega in checks {
+            let Some(s) = sys(omega)? else {
+                return Ok(None);
+            };
+            let (z, r) = flatten(&s);
+            let mut zp = vec![Complex64::new(0.0, 0.0); z.len()];
+            let mut rp = vec![Complex64::new(0.0, 0.0); r.len()];
+            poly(&q.z, omega, &mut zp);
+            poly(&q.r, omega, &mut rp);
+            let (z_ok, r_ok) = (close(&zp, &z), close(&rp, &r));
+            if !(z_ok && r_ok) {
+                return Ok(None);
+            }
+        }
+        Ok(Some(q))
+    }
+}
+
+/// An in-place LU factorisation with partial pivoting of a small dense complex matrix.
+struct SmallLu {
+    n: usize,
+    a: Vec<Complex64>,
+    piv: Vec<usize>,
+    /// Reciprocals of U's diagonal.
+    inv: Vec<Complex64>,
+}
+
+impl SmallLu {
+    fn new(n: usize) -> Self {
+        Self {
+            n,
+            a: vec![Complex64::new(0.0, 0.0); n * n],
+            piv: vec![0; n],
+            inv: vec![Complex64::new(0.0, 0.0); n],
+        }
+    }
+
+    /// Factors `self.a` in place; false when singular.
+    fn factor(&mut self) -> bool {
+        let n = self.n;
+        let a = &mut self.a;
+        for k in 0..n {
+            let mut p = k;
+            let mut best = a[k * n + k].norm_sqr();
+            for i in k + 1..n {
+                let v = a[i * n + k].norm_sqr();
+                if v > best {
+                    best = v;
+                    p = i;
+                }
+            }
+            if best == 0.0 || !best.is_finite() {
+                return false;
+            }
+            self.piv[k] = p;
+            if p != k {
+                for j in 0..n {
+                    a.swap(k * n + j, p * n + j);
+                }
+            }
+            let inv = 1.0 / a[k * n + k];
+            self.inv[k] = inv;
+            for i in k + 1..n {
+                let l = a[i * n + k] * inv;
+                a[i * n + k] = l;
+                for j in k + 1..n {
+                    let u = a[k * n + j];
+                    a[i * n + j] -= l * u;
+                }
+            }
+        }
+        true
+    }
+
+    /// Solves A y = b in place.
+    fn solve(&self, b: &mut [Complex64]) {
+        let n = self.n;
+        let a = &self.a;
+        for k in 0..n {
+            let p = self.piv[k];
+            if p != k {
+                b.swap(k, p);
+            }
+        }
+        for i in 0..n {
+            let mut s = b[i];
+            for j in 0..i {
+                s -= a[i * n + j] * b[j];
+            }
+            b[i] = s;
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for j in i + 1..n {
+                s -= a[i * n + j] * b[j];
+            }
+            b[i] = s * self.inv[i];
+        }
+    }
+}
+
+/// Fewest lines per thread worth spawning for.
+const PARALLEL_MIN_LINES: usize = 2000;
+
+/// H and dH/dx at lines `f_hz` from the quadratic coefficients `q` and `dq` (one per direction).
+fn lines(q: &Quadratic, dq: &[Quadratic], dofs: &[usize], f_hz: &[f64]) -> Result<Evaluation> {
+    let n = q.r[0].len();
+    let nl = f_hz.len();
+    let mut h = vec![Vec::with_capacity(nl); dofs.len()];
+    let mut dh = vec![vec![Vec::with_capacity(nl); dofs.len()]; dq.len()];
+    let mut lu = SmallLu::new(n);
+    let mut x = vec![Complex64::new(0.0, 0.0); n];
+    let mut dz = vec![Complex64::new(0.0, 0.0); n * n];
+    let mut dr = vec![Complex64::new(0.0, 0.0); n];
+    for &f in f_hz {
+        let omega = 2.0 * PI * f;
+        poly(&q.z, omega, &mut lu.a);
+        poly(&q.r, omega, &mut x);
+        if !lu.factor() {
+            return Err(Error::Singular { f_hz: f });
+        }
+        lu.solve(&mut x);
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Singular { f_hz: f });
+        }
+        for (c, &dof) in dofs.iter().enumerate() {
+            h[c].push(x[dof]);
+        }
+        for (k, d) in dq.iter().enumerate() {
+            poly(&d.z, omega, &mut dz);
+            poly(&d.r, omega, &mut dr);
+            for i in 0..n {
+                let mut s = dr[i];
+                for j in 0..n {
+                    s -= dz[i * n + j] * x[j];
+                }
+                dr[i] = s;
+            }
+            lu.solve(&mut dr);
+            for (c, &dof) in dofs.iter().enumerate() {
+                dh[k][c].push(dr[dof]);
+            }
+        }
+    }
+    Ok((h, dh))
+}
+
+impl Evaluator {
+    /// An evaluator at lines `f_hz` of the model outputs at `positions`.
+    pub fn new(f_hz: Vec<f64>, positions: Vec<usize>) -> Self {
+        Self { f_hz, positions }
+    }
+
+    /// The lines.
+    pub fn f_hz(&self) -> &[f64] {
+        &self.f_hz
+    }
+
+    /// H of each channel, and dH/dx along each direction.
+    pub fn evaluate(&self, model: &dyn Model, dirs: &[Direction<'_>]) -> Result<Evaluation> {
+        if let Some(out) = self.fast(model, dirs)? {
+            return Ok(out);
+        }
+        self.generic(model, dirs)
+    }
+
+    fn band(&self) -> (f64, f64) {
+        let lo = self.f_hz.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = self.f_hz.iter().copied().fold(0.0, f64::max);
+        (lo.max(1e-3), hi.max(lo.max(1e-3)))
+    }
+
+    fn fast(&self, model: &dyn Model, dirs: &[Direction<'_>]) -> Result<Option<Evaluation>> {
+        if self.f_hz.is_empty() {
+            return Ok(None);
+        }
+        let (lo, hi) = self.band();
+        let w = 2.0 * PI * (lo * hi).sqrt() / 2.0;
+        let checks = [2.0 * PI * lo, 2.0 * PI * hi];
+        let Some(q) = Quadratic::fit(|om| model.dynamic_system(om).map(Some), w, &checks)? else {
+            return Ok(None);
+        };
+        let n = q.r[0].len();
+        // Per direction: Σ_t slope_t·(dZ_t, dr_t) as quadratics.
+        let mut dq: Vec<Quadratic> = Vec::with_capacity(dirs.len());
+        for d in dirs {
+            let mut acc = Quadratic {
+                z: std::array::from_fn(|_| vec![Complex64::new(0.0, 0.0); n * n]),
+                r: std::array::from_fn(|_| vec![Complex64::new(0.0, 0.0); n]),
+            };
+            for (t, &s) in d.targets.iter().zip(&d.slopes) {
+                let Some(qt) =
+                    Quadratic::fit(|om| model.dynamic_system_derivative(om, t), w, &checks[1..])?
+                else {
+                    return Ok(None);
+                };
+                for c in 0..3 {
+                    for (a, b) in acc.z[c].iter_mut().zip(&qt.z[c]) {
+                        *a += b * s;
+                    }
+                    for (a, b) in acc.r[c].iter_mut().zip(&qt.r[c]) {
+                        *a += b * s;
+                    }
+                }
+            }
+            dq.push(acc);
+        }
+        let outputs = model.outputs();
+        let dofs: Vec<usize> = self.positions.iter().map(|&p| outputs[p]).collect();
+        // Lines are independent: split them over the available cores for large problems.
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |t| t.get())
+            .min(self.f_hz.len() / PARALLEL_MIN_LINES)
+            .max(1);
+        let chunk = self.f_hz.len().div_ceil(threads);
+        let parts: Vec<Result<Evaluation>> = if threads == 1 {
+            vec![lines(&q, &dq, &dofs, &self.f_hz)]
+        } else {
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = self
+                    .f_hz
+                    .chunks(chunk)
+                    .map(|f| scope.spawn(|| lines(&q, &dq, &dofs, f)))
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().expect("evaluation thread panicked"))
+                    .collect()
+            })
+        };
+        let mut h = vec![Vec::with_capacity(self.f_hz.len()); dofs.len()];
+        let mut dh = vec![vec![Vec::with_capacity(self.f_hz.len()); dofs.len()]; dirs.len()];
+        for part in parts {
+            let (ph, pdh) = part?;
+            for (a, b) in h.iter_mut().zip(ph) {
+                a.extend(b);
+            }
+            for (a, b) in dh.iter_mut().zip(pdh) {
+                for (x, y) in a.iter_mut().zip(b) {
+                    x.extend(y);
+                }
+            }
+        }
+        Ok(Some((h, dh)))
+    }
+
+    fn generic(&self, model: &dyn Model, dirs: &[Direction<'_>]) -> Result<Evaluation> {
+        let all = model.frf(&self.f_hz)?;
+        let h: Vec<Vec<Complex64>> = self.positions.iter().map(|&p| all[p].clone()).collect();
+        let mut dh = Vec::with_capacity(dirs.len());
+        for d in dirs {
+            let mut acc = vec![vec![Complex64::new(0.0, 0.0); self.f_hz.len()]; h.len()];
+            for (t, &s) in d.targets.iter().zip(&d.slopes) {
+                let dt = model.frf_derivative(&self.f_hz, t)?;
+                for (c, &p) in self.positions.iter().enumerate() {
+                    for (a, b) in acc[c].iter_mut().zip(&dt[p]) {
+                        *a += b * s;
+                    }
+                }
+            }
+            dh.push(acc);
+        }
+        Ok((h, dh))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chain::{Body, ChainDef, ChainModel, Link};
+    use crate::material::Material;
+    use crate::violin::{ViolinCoupling, ViolinMode};
+
+    fn chain() -> ChainModel {
+        let steel = Material::steel();
+        ChainModel::new(ChainDef {
+            bodies: vec![Body::with_mass("a", 3.35), Body::with_mass("b", 15.88)],
+            links: vec![
+                Link::wire("w1", steel.clone(), 0.7e-3, 0.151, 1, 0.01),
+                Link::wire("w2", steel, 0.7e-3, 0.151, 3, 0.02),
+            ],
+            ..Default::default()
+        })
+        .unwrap()
+    }
+
+    fn max_rel(a: &[Vec<Complex64>], b: &[Vec<Complex64>]) -> f64 {
+        a.iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(x, y)| (x - y).norm() / y.norm().max(1e-300))
+            .fold(0.0, f64::max)
+    }
+
+    /// The fast path agrees with `Model::frf` and `Model::frf_derivative`, and a model with
+    /// violin coupling (not quadratic in ω) falls back to the generic path.
+    #[test]
+    fn fast_path_matches_model_frf_and_derivatives() {
+        let m = chain();
+        let f: Vec<f64> = (1..2000).map(|i| i as f64 * 0.7).collect();
+        let ev = Evaluator::new(f.clone(), vec![1, 0]);
+        let targets = ["w1.stiffness".to_string(), "w2.damping_ratio".to_string()];
+        let dirs = [
+            Direction {
+                targets: &targets[..1],
+                slopes: vec![2.0],
+            },
+            Direction {
+                targets: &targets[1..],
+                slopes: vec![0.5],
+            },
+        ];
+        let fast = ev.fast(&m, &dirs).unwrap().expect("a chain is quadratic");
+        let slow = ev.generic(&m, &dirs).unwrap();
+        assert!(max_rel(&fast.0, &slow.0) < 1e-9, "H");
+        for k in 0..2 {
+            let e = max_rel(&fast.1[k], &slow.1[k]);
+            assert!(e < 1e-7, "dH direction {k}: {e:e}");
+        }
+        let mut v = m.clone();
+        v.set_violin(
+            "w1",
+            ViolinCoupling {
+                coupling: 0.05,
+                modes: vec![ViolinMode {
+                    frequency_hz: 700.0,
+                    damping_ratio: 1e-3,
+                }],
+            },
+        )
+        .unwrap();
+        assert!(
+            ev.fast(&v, &dirs).unwrap().is_none(),
+            "violin is not quadratic"
+        );
+        let (h, _) = ev.evaluate(&v, &dirs).unwrap();
+        let direct = v.frf(&f).unwrap();
+        assert!(max_rel(&h, &[direct[1].clone(), direct[0].clone()]) < 1e-12);
+    }
+}

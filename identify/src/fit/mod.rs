@@ -1,0 +1,543 @@
+//! Fitting a physical model to measured FRFs (DESIGN.md §1, PHYSICS.md §3 "What the experiment
+//! found").
+//!
+//! [`fit_model`] frees a chosen set of named model parameters ([`FitParams`]) and fits **all
+//! output channels jointly** by weighted nonlinear least squares on the complex logarithm of the
+//! FRF. For channel c and line j the two residuals are
+//!
+//! ```text
+//! r_re = w_cj · (ln|H_model| − ln|H_meas|)
+//! r_im = w_cj · wrap(arg H_model − arg H_meas)          wrap to (−π, π]
+//! ```
+//!
+//! with w_cj = 1/ε_cj, ε the random error of H1 (PHYSICS.md §7: the relative error of |H| and,
+//! about equally, the standard deviation of the phase in radians), so that for a correct model
+//! each residual is about N(0, 1). The cost is ½Σr².
+//!
+//! # Parameters
+//! The optimiser works on x = ln(value / reference) for each free parameter (a stiffness
+//! correction factor c = k_fit/k_pred is e^x), which keeps values positive and makes factors of
+//! 0.5 and 2 equally far from 1. A *shared* parameter moves several model parameters by the same
+//! factor. The Jacobian is analytic: d ln H/dx = (dH/dp)/H · dp/dx, with dH/dp from the model's
+//! dZ/dp and dr/dp (`Model::dynamic_system_derivative`). When a model's Z(ω) and r(ω) are
+//! quadratic polynomials in ω (every lumped chain or M/B/K model), the FRF and its derivatives are
+//! evaluated from the polynomial coefficients with a small in-place complex LU per line, without
+//! allocation; other models go through `Model::frf` and `Model::frf_derivative`.
+//!
+//! # Start (frequency-based model updating)
+//! The nominal model can be 30–50 % off, enough for lightly damped peaks to pass each other, which
+//! traps an FRF fit in a local minimum. The fit therefore starts from the measured modes
+//! ([`MeasuredMode`]): they are matched to the model's undamped modes in frequency order, the
+//! stiffness-like parameters are solved by Gauss–Newton on the eigenvalue sensitivities
+//! dλ/dp = φᵀ(dK/dp − λ dM/dp)φ (φ mass-normalised) so that the model's natural frequencies fall
+//! on the measured ones, and the damping parameters are solved from the measured modal damping
+//! ratios with ζ_m ≈ φᵀBφ/(2ω_m) + φᵀK_lossφ/(2ω_m²). Only then is the full FRF fit run.
+//!
+//! # Uncertainties and diagnostics
+//! The covariance of x is s²(JᵀJ)⁻¹ with J the weighted Jacobian at the optimum and s² the
+//! reduced χ² = Σr²/(m − n) (m residuals, n parameters); standard deviations of values and
+//! factors follow by the delta method (σ_value = value·σ_x). Directions that the data do not
+//! determine (eigenvalues of the scaled JᵀJ below 1e-12 of the largest) give an infinite standard
+//! deviation. Problems are returned as [`FitWarning`] values.
+//!
+//! # Turning a result into nulls
+//! A caller reports a parameter as identified only when [`FitResult::is_usable`] and
+//! [`FittedParam::is_identified`] both hold; otherwise it writes `null` (DESIGN.md: a value that
+//! was not identified is never a made-up number). The warnings say why.
+
+mod diagnostics;
+mod eval;
+mod lm;
+mod params;
+mod problem;
+mod start;
+#[cfg(test)]
+#[allow(dead_code)]
+pub(crate) mod synth {
+    use super::{FitChannel, FitData};
+    use crate::chain::{Body, ChainDef, ChainModel, Link};
+    use crate::material::Material;
+    use crate::model::Model;
+    use crate::params::Parameterized;
+    use num_complex::Complex64;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, StandardNormal};
+    include!("synth.rs");
+}
+#[cfg(test)]
+mod tests;
+
+use crate::model::Model;
+use crate::modes::{Mode, damped_modes};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use serde::Serialize;
+use std::fmt;
+use thiserror::Error;
+
+/// Relative standard deviation above which [`FittedParam::is_identified`] is false.
+pub const IDENTIFIED_MAX_REL_STD: f64 = 0.2;
+
+/// Reduced χ² above which [`FitWarning::LargeResidual`] is raised. For a correct model and honest
+/// random errors the reduced χ² is 1 ± a few percent; 4 means the residuals are twice the noise.
+pub const LARGE_REDUCED_CHI2: f64 = 4.0;
+
+/// |ρ| above which two parameters are reported as [`FitWarning::CorrelatedParameters`].
+pub const CORRELATION_LIMIT: f64 = 0.95;
+
+/// Median coherence over a mode's half-power band below which [`FitWarning::LowCoherence`] is
+/// raised.
+pub const LOW_COHERENCE: f64 = 0.5;
+
+/// Errors of the fitter.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum FitError {
+    /// The model could not be built, evaluated or decomposed.
+    #[error(transparent)]
+    Model(#[from] crate::error::Error),
+    /// The parameter selection names nothing the model can free.
+    #[error("no parameters to fit: {reason}")]
+    NoParameters {
+        /// Why the selection is empty and what to use instead.
+        reason: String,
+    },
+    /// A data vector has the wrong length.
+    #[error(
+        "fit data, channel {channel}: {what} has {got} values, expected {expected} (one per line of f_hz)"
+    )]
+    Length {
+        /// Position of the channel in [`FitData::outputs`].
+        channel: usize,
+        /// Which vector: `h`, `rel_err` or `coherence`.
+        what: String,
+        /// The number of lines.
+        expected: usize,
+        /// The number of values given.
+        got: usize,
+    },
+    /// A channel names an output the model does not have.
+    #[error(
+        "fit data, channel {channel}: output_index {output_index} but the model has {outputs} outputs"
+    )]
+    OutputIndex {
+        /// Position of the channel in [`FitData::outputs`].
+        channel: usize,
+        /// The index given.
+        output_index: usize,
+        /// The number of model outputs.
+        outputs: usize,
+    },
+    /// No line passes the band, coherence and error filters.
+    #[error("no usable lines: {reason}")]
+    NoUsableLines {
+        /// Which filter removed them, and how to relax it.
+        reason: String,
+    },
+    /// A configuration value is out of range.
+    #[error("fit config: {what} must be {expected}, got {got}")]
+    InvalidConfig {
+        /// The key, e.g. `factor_bounds`.
+        what: String,
+        /// The requirement.
+        expected: String,
+        /// The offending value, printed.
+        got: String,
+    },
+}
+
+/// Result alias of the fitter.
+pub type FitResultOf<T> = std::result::Result<T, FitError>;
+
+/// Which model parameters the fit frees.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum FitParams {
+    /// One stiffness correction per link (every `LINK.stiffness`), plus each link's damping
+    /// parameter when [`FitConfig::free_damping`]. Models without links free `stiffness.scale`
+    /// (and `damping.scale`).
+    #[default]
+    PerLink,
+    /// One stiffness correction shared by all links, plus per-link damping when
+    /// [`FitConfig::free_damping`].
+    Shared,
+    /// Exactly these model parameters, each as a factor of its nominal value (an additive
+    /// offset when the nominal value is not positive). [`FitConfig::free_damping`] is ignored.
+    Named(Vec<String>),
+}
+
+/// How lines are weighted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Weighting {
+    /// w = 1/ε with ε the random error of H1 ([`FitChannel::rel_err`]).
+    #[default]
+    RandomError,
+    /// Every line weighs 1 (the reported standard deviations then rely on the reduced χ² alone).
+    Uniform,
+}
+
+/// Convergence tolerances of the Levenberg–Marquardt iteration; it stops at the first that holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    /// Relative decrease of the cost, both actual and predicted, below this.
+    pub cost_rel: f64,
+    /// Step in x (log-factor) below `step_abs·(‖x‖ + step_abs)`.
+    pub step_abs: f64,
+    /// Largest cosine between the residual vector and a Jacobian column below this (MINPACK's
+    /// gtol), with parameters at a bound left out when the gradient pushes them outward.
+    pub gradient: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self {
+            cost_rel: 1e-12,
+            step_abs: 1e-10,
+            gradient: 1e-10,
+        }
+    }
+}
+
+/// Settings of [`fit_model`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitConfig {
+    /// The parameters to free.
+    pub params: FitParams,
+    /// Free each link's damping parameter too (`PerLink` and `Shared`).
+    pub free_damping: bool,
+    /// Bounds on every factor (value / nominal) of a positive parameter other than damping.
+    pub factor_bounds: (f64, f64),
+    /// Bounds on damping ratios and loss factors (absolute).
+    pub damping_bounds: (f64, f64),
+    /// Largest number of Levenberg–Marquardt iterations.
+    pub max_iterations: usize,
+    /// Convergence tolerances.
+    pub tolerances: Tolerances,
+    /// Only lines inside [lo, hi] Hz are used; `None` uses all.
+    pub band_hz: Option<(f64, f64)>,
+    /// How lines are weighted.
+    pub weighting: Weighting,
+    /// Lines with coherence below this are left out (0 keeps all; the weights already
+    /// discount noisy lines).
+    pub coherence_min: f64,
+    /// Start from the measured modes (frequency-based model updating) before the FRF fit.
+    pub modal_start: bool,
+}
+
+impl Default for FitConfig {
+    fn default() -> Self {
+        Self {
+            params: FitParams::PerLink,
+            free_damping: true,
+            factor_bounds: (0.2, 5.0),
+            damping_bounds: (1e-5, 0.5),
+            max_iterations: 100,
+            tolerances: Tolerances::default(),
+            band_hz: None,
+            weighting: Weighting::RandomError,
+            coherence_min: 0.0,
+            modal_start: true,
+        }
+    }
+}
+
+/// One measured output channel: FRF, random error and coherence on the lines of [`FitData`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FitChannel {
+    /// Position of this output in the model's `Model::outputs` list.
+    pub output_index: usize,
+    /// The measured (stitched) FRF.
+    pub h: Vec<Complex64>,
+    /// Random error ε of H1 per line (relative error of |H|, ≈ phase σ in rad). Non-finite or
+    /// non-positive values drop the line.
+    pub rel_err: Vec<f64>,
+    /// Coherence γ² per line.
+    pub coherence: Vec<f64>,
+}
+
+/// Measured FRFs on a common set of lines (not necessarily sorted or evenly spaced).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FitData {
+    /// Frequency of every line, Hz.
+    pub f_hz: Vec<f64>,
+    /// The measured channels.
+    pub outputs: Vec<FitChannel>,
+}
+
+/// A measured mode (from the nonparametric pole estimate or a peak picker).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MeasuredMode {
+    /// Damped natural frequency, Hz.
+    pub f_hz: f64,
+    /// Modal damping ratio, when measured.
+    pub zeta: Option<f64>,
+}
+
+/// One fitted parameter.
+///
+/// For a per-link or named parameter `value` and `nominal` are in the model's units (N/m for a
+/// stiffness) and `factor = value/nominal`; for the shared stiffness correction
+/// (`name = "stiffness.shared"`) `nominal = 1` and `value = factor`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FittedParam {
+    /// The parameter name (a model parameter name, or `stiffness.shared`).
+    pub name: String,
+    /// The model parameters it moves (one, except for shared corrections).
+    pub targets: Vec<String>,
+    /// The nominal value.
+    pub nominal: f64,
+    /// The fitted value.
+    pub value: f64,
+    /// Standard deviation of `value` (infinite when the data do not determine it).
+    pub std: f64,
+    /// value / nominal (NaN when the nominal value is 0).
+    pub factor: f64,
+    /// Standard deviation of `factor`.
+    pub factor_std: f64,
+    /// The value at the start of the FRF fit (after the modal start).
+    pub start: f64,
+    /// The fitted value sits on a bound.
+    pub at_bound: bool,
+}
+
+impl FittedParam {
+    /// The value is determined by the data: finite, with a finite standard deviation below
+    /// [`IDENTIFIED_MAX_REL_STD`] of the value, and not on a bound.
+    pub fn is_identified(&self) -> bool {
+        self.value.is_finite()
+            && self.std.is_finite()
+            && self.std <= IDENTIFIED_MAX_REL_STD * self.value.abs()
+            && !self.at_bound
+    }
+}
+
+/// A measured mode paired with a model mode by the modal start.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ModeMatch {
+    /// Index of the model's mode (0 = lowest elastic mode).
+    pub model_index: usize,
+    /// The measured natural frequency, Hz.
+    pub measured_hz: f64,
+    /// The model's undamped natural frequency before updating, Hz.
+    pub nominal_hz: f64,
+    /// The model's undamped natural frequency after updating, Hz.
+    pub updated_hz: f64,
+}
+
+/// What the modal start did.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct FitStart {
+    /// The mode pairs used.
+    pub matches: Vec<ModeMatch>,
+    /// Gauss–Newton iterations of the frequency updating.
+    pub iterations: usize,
+    /// The largest remaining |ln(f_model/f_measured)| after updating.
+    pub max_log_mismatch: f64,
+}
+
+/// A quality problem of a fit, returned as a value.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "code", rename_all = "kebab-case")]
+pub enum FitWarning {
+    /// A parameter ended on a bound.
+    FitAtBound {
+        /// The parameter.
+        param: String,
+        /// The factor (or value, for damping) at the bound.
+        value: f64,
+        /// The bound.
+        bound: f64,
+    },
+    /// The iteration stopped before any tolerance was met.
+    NotConverged {
+        /// Iterations done.
+        iterations: usize,
+    },
+    /// Two parameters are strongly correlated.
+    CorrelatedParameters {
+        /// First parameter.
+        a: String,
+        /// Second parameter.
+        b: String,
+        /// Their correlation coefficient.
+        rho: f64,
+    },
+    /// The residuals are much larger than the random errors.
+    LargeResidual {
+        /// The reduced χ².
+        reduced_chi2: f64,
+    },
+    /// Low coherence over a fitted mode.
+    LowCoherence {
+        /// The fitted mode's frequency, Hz.
+        mode_hz: f64,
+        /// Median coherence over its half-power band.
+        median_coherence: f64,
+    },
+}
+
+impl FitWarning {
+    /// The kebab-case code used in `summary.json`.
+    pub fn code(&self) -> &'static str {
+        match self {
+            FitWarning::FitAtBound { .. } => "fit-at-bound",
+            FitWarning::NotConverged { .. } => "not-converged",
+            FitWarning::CorrelatedParameters { .. } => "correlated-parameters",
+            FitWarning::LargeResidual { .. } => "large-residual",
+            FitWarning::LowCoherence { .. } => "low-coherence",
+        }
+    }
+}
+
+impl fmt::Display for FitWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FitWarning::FitAtBound {
+                param,
+                value,
+                bound,
+            } => write!(
+                f,
+                "{param} ended on its bound {bound} ({value}); the data may not constrain it, or the \
+                 nominal model is far off: check the model, widen factor_bounds or fix the parameter"
+            ),
+            FitWarning::NotConverged { iterations } => write!(
+                f,
+                "the fit did not converge in {iterations} iterations; raise max_iterations, give \
+                 measured modes for the start, or free fewer parameters"
+            ),
+            FitWarning::CorrelatedParameters { a, b, rho } => write!(
+                f,
+                "{a} and {b} are strongly correlated (rho = {rho:.3}); the data cannot separate \
+                 them: use the shared fit, or measure over a wider band"
+            ),
+            FitWarning::LargeResidual { reduced_chi2 } => write!(
+                f,
+                "the residuals are {:.1} times the random error (reduced chi2 = {reduced_chi2:.1}); \
+                 the model misses something (violin or internal modes, a missing body, bad \
+                 channels) or the random error is underestimated; standard deviations are scaled \
+                 by it",
+                reduced_chi2.sqrt()
+            ),
+            FitWarning::LowCoherence {
+                mode_hz,
+                median_coherence,
+            } => write!(
+                f,
+                "median coherence {median_coherence:.2} over the half-power band of the mode at \
+                 {mode_hz:.2} Hz; the mode is poorly measured: average more, excite harder in \
+                 that band, or check the sensor"
+            ),
+        }
+    }
+}
+
+/// The outcome of [`fit_model`].
+pub struct FitResult {
+    /// The fitted model.
+    pub model: Box<dyn Model>,
+    /// The free parameters.
+    pub params: Vec<FittedParam>,
+    /// Correlation matrix of the parameters, in `params` order (NaN where undetermined).
+    pub correlation: DMatrix<f64>,
+    /// A tolerance was met.
+    pub converged: bool,
+    /// Levenberg–Marquardt iterations.
+    pub iterations: usize,
+    /// Final cost ½Σr².
+    pub cost: f64,
+    /// Root mean square of |ln H_model − ln H_meas| over the used lines (unweighted).
+    pub rms_log_residual: f64,
+    /// Σr²/(m − n).
+    pub reduced_chi2: f64,
+    /// Number of (channel, line) pairs used.
+    pub lines_used: usize,
+    /// Damped modes of the fitted model's lumped representation.
+    pub modes: Vec<Mode>,
+    /// What the modal start did.
+    pub start: FitStart,
+    /// Quality warnings.
+    pub warnings: Vec<FitWarning>,
+}
+
+impl fmt::Debug for FitResult {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("FitResult")
+            .field("params", &self.params)
+            .field("converged", &self.converged)
+            .field("iterations", &self.iterations)
+            .field("cost", &self.cost)
+            .field("rms_log_residual", &self.rms_log_residual)
+            .field("reduced_chi2", &self.reduced_chi2)
+            .field("start", &self.start)
+            .field("warnings", &self.warnings)
+            .finish_non_exhaustive()
+    }
+}
+
+impl FitResult {
+    /// The fit as a whole can be trusted: it converged and its residuals are consistent with
+    /// the random errors (no [`FitWarning::LargeResidual`]).
+    pub fn is_usable(&self) -> bool {
+        self.converged
+            && !self
+                .warnings
+                .iter()
+                .any(|w| matches!(w, FitWarning::LargeResidual { .. }))
+    }
+
+    /// The fitted parameter called `name`.
+    pub fn param(&self, name: &str) -> Option<&FittedParam> {
+        self.params.iter().find(|p| p.name == name)
+    }
+
+    /// The value of `name`, or `None` when it is not identified (the rule a caller uses to write
+    /// `null`): see the module documentation.
+    pub fn identified_value(&self, name: &str) -> Option<f64> {
+        self.param(name)
+            .filter(|p| self.is_usable() && p.is_identified())
+            .map(|p| p.value)
+    }
+}
+
+/// Fits `model` to `data` (see the module documentation), starting from `measured` modes when
+/// [`FitConfig::modal_start`] is set and any are given.
+pub fn fit_model(
+    model: &dyn Model,
+    data: &FitData,
+    measured: &[MeasuredMode],
+    cfg: &FitConfig,
+) -> FitResultOf<FitResult> {
+    let free = params::select(model, cfg)?;
+    let mut problem = problem::Problem::new(model, data, free, cfg)?;
+    let mut x = problem.initial_x();
+    let mut start_report = FitStart::default();
+    if cfg.modal_start && !measured.is_empty() {
+        start_report = start::modal_start(&mut problem, &mut x, measured)?;
+    }
+    let x_start = x.clone();
+    let settings = lm::Settings {
+        max_iterations: cfg.max_iterations,
+        tolerances: cfg.tolerances,
+        lower: problem.lower(),
+        upper: problem.upper(),
+    };
+    let outcome = lm::minimise(&mut problem, x, &settings)?;
+    let fitted = problem.model_at(&outcome.x)?;
+    let modes = damped_modes(&fitted.mck()?)?;
+    let report = diagnostics::assess(&problem, &outcome, &x_start, &modes)?;
+    Ok(FitResult {
+        model: fitted,
+        params: report.params,
+        correlation: report.correlation,
+        converged: outcome.converged,
+        iterations: outcome.iterations,
+        cost: outcome.cost,
+        rms_log_residual: report.rms_log_residual,
+        reduced_chi2: report.reduced_chi2,
+        lines_used: problem.lines_used(),
+        modes,
+        start: start_report,
+        warnings: report.warnings,
+    })
+}

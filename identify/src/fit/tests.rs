@@ -1,0 +1,392 @@
+//! Recovery tests: FRFs synthesised from a known three-mass truth are fitted back.
+
+use super::synth::{
+    Noise, TRUTH_FACTORS, TRUTH_ZETA, noise_only, stitched_lines, synthesize, three_mass,
+};
+use super::*;
+use crate::chain::ChainModel;
+use crate::modes::damped_modes;
+use crate::params::Parameterized;
+use crate::testutil::{assert_abs_close, assert_rel_close};
+
+const LINKS: [&str; 3] = ["wire1", "wires2", "wire3"];
+
+fn truth() -> ChainModel {
+    three_mass(TRUTH_FACTORS, TRUTH_ZETA)
+}
+
+/// The truth's damped modes as a peak picker would report them: frequency to 0.1 Hz, damping
+/// 10 % high.
+fn picked_modes(model: &dyn Model) -> Vec<MeasuredMode> {
+    damped_modes(&model.mck().unwrap())
+        .unwrap()
+        .iter()
+        .filter(|m| m.f_hz > 0.0)
+        .map(|m| MeasuredMode {
+            f_hz: (m.f_hz * 10.0).round() / 10.0,
+            zeta: Some(1.1 * m.zeta),
+        })
+        .collect()
+}
+
+fn fitted_stiffness(r: &FitResult, link: &str) -> f64 {
+    r.model.get(&format!("{link}.stiffness")).unwrap()
+}
+
+/// Checks every stiffness within ±1 % (as a factor of the truth), ζ within ±5 % relative and the
+/// natural frequencies within ±0.1 %.
+fn check_recovery(r: &FitResult, what: &str) {
+    let t = truth();
+    for (i, link) in LINKS.iter().enumerate() {
+        let k_true = t.get(&format!("{link}.stiffness")).unwrap();
+        assert_abs_close(
+            fitted_stiffness(r, link) / k_true,
+            1.0,
+            0.01,
+            &format!("{what}: {link} stiffness / truth"),
+        );
+        let z = r.model.get(&format!("{link}.damping_ratio")).unwrap();
+        assert_rel_close(z, TRUTH_ZETA[i], 0.05, &format!("{what}: {link} zeta"));
+    }
+    let true_modes = damped_modes(&t.mck().unwrap()).unwrap();
+    assert_eq!(r.modes.len(), true_modes.len());
+    for (a, b) in r.modes.iter().zip(&true_modes) {
+        assert_rel_close(a.f_hz, b.f_hz, 1e-3, &format!("{what}: mode frequency"));
+    }
+}
+
+#[test]
+fn recovers_the_three_mass_truth_from_the_physical_nominal() {
+    let t = truth();
+    let data = synthesize(&t, &stitched_lines(), Noise::snr40(), 1);
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let r = fit_model(&nominal, &data, &picked_modes(&t), &FitConfig::default()).unwrap();
+    assert!(r.converged, "{r:?}");
+    assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+    check_recovery(&r, "nominal");
+    for (i, link) in LINKS.iter().enumerate() {
+        let p = r.param(&format!("{link}.stiffness")).unwrap();
+        assert_abs_close(p.factor, TRUTH_FACTORS[i], 0.01, "correction factor");
+        assert!(p.is_identified(), "{p:?}");
+        // 1 % noise on ~6000 lines: the factor is known to better than 0.2 %.
+        assert!(p.factor_std > 0.0 && p.factor_std < 2e-3, "{p:?}");
+    }
+    // Noise-floor lines scatter less than ε in the log, so the reduced χ² is a little below 1.
+    assert!(
+        (0.6..1.1).contains(&r.reduced_chi2),
+        "reduced chi2 {}",
+        r.reduced_chi2
+    );
+    assert!(r.rms_log_residual > 0.0 && r.rms_log_residual.is_finite());
+    assert!(r.start.max_log_mismatch < 1e-6, "{:?}", r.start);
+    assert_eq!(r.start.matches.len(), 3);
+    assert!(r.is_usable());
+    assert!(r.identified_value("wire1.stiffness").is_some());
+}
+
+/// The nominal model 50 % too soft, 50 % too stiff, and mixed: the same answer.
+#[test]
+fn same_answer_from_every_start_between_half_and_one_and_a_half() {
+    let t = truth();
+    let data = synthesize(&t, &stitched_lines(), Noise::snr40(), 2);
+    let measured = picked_modes(&t);
+    let mut answers = Vec::new();
+    for start in [
+        [0.5, 0.5, 0.5],
+        [1.5, 1.5, 1.5],
+        [0.5, 1.5, 0.5],
+        [1.5, 0.5, 1.5],
+        [1.5, 1.5, 0.5],
+        [0.5, 0.5, 1.5],
+    ] {
+        // Start factors relative to the truth: nominal k = truth k · start.
+        let f: Vec<f64> = (0..3).map(|i| TRUTH_FACTORS[i] * start[i]).collect();
+        let nominal = three_mass([f[0], f[1], f[2]], [0.02; 3]);
+        let r = fit_model(&nominal, &data, &measured, &FitConfig::default()).unwrap();
+        assert!(r.converged, "start {start:?}: {r:?}");
+        check_recovery(&r, &format!("start {start:?}"));
+        answers.push(LINKS.map(|l| fitted_stiffness(&r, l)));
+    }
+    for a in &answers[1..] {
+        for i in 0..3 {
+            assert_rel_close(a[i], answers[0][i], 1e-6, "same optimum");
+        }
+    }
+}
+
+/// Without measured modes the modal start is skipped; from a mild start the FRF fit alone
+/// still converges.
+#[test]
+fn fit_without_measured_modes_from_a_mild_start() {
+    let t = truth();
+    let data = synthesize(&t, &stitched_lines(), Noise::snr40(), 3);
+    let nominal = three_mass([0.75, 0.7, 0.72], [0.01; 3]);
+    let r = fit_model(&nominal, &data, &[], &FitConfig::default()).unwrap();
+    assert!(r.start.matches.is_empty());
+    check_recovery(&r, "no modes");
+}
+
+#[test]
+fn shared_correction_recovers_a_common_factor() {
+    let t = three_mass([0.7; 3], TRUTH_ZETA);
+    let data = synthesize(&t, &stitched_lines(), Noise::snr40(), 4);
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let cfg = FitConfig {
+        params: FitParams::Shared,
+        ..Default::default()
+    };
+    let r = fit_model(&nominal, &data, &picked_modes(&t), &cfg).unwrap();
+    let p = r.param("stiffness.shared").unwrap();
+    assert_eq!(p.targets.len(), 3);
+    assert_abs_close(p.value, 0.7, 0.01, "shared factor");
+    assert_eq!(r.params.len(), 4, "shared stiffness + 3 damping ratios");
+    assert!(r.converged && r.warnings.is_empty(), "{r:?}");
+}
+
+#[test]
+fn named_parameters_and_band_limit() {
+    let t = truth();
+    let data = synthesize(&t, &stitched_lines(), Noise::snr40(), 5);
+    let nominal = three_mass([0.7, 1.0, 0.69], TRUTH_ZETA);
+    let cfg = FitConfig {
+        params: FitParams::Named(vec!["wires2.stiffness".into()]),
+        band_hz: Some((5.0, 300.0)),
+        ..Default::default()
+    };
+    let r = fit_model(&nominal, &data, &picked_modes(&t), &cfg).unwrap();
+    assert_eq!(r.params.len(), 1);
+    assert_abs_close(r.params[0].factor, 0.72, 0.005, "wires2 factor");
+    assert!(
+        r.lines_used < 3 * 2400,
+        "band limit applied: {}",
+        r.lines_used
+    );
+}
+
+/// Calibration of the reported 1σ over 60 seeds: the truth lies within 1σ in 60–80 % of
+/// cases (68 % expected). `cargo test -p identify --release calibration -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn one_sigma_calibration_over_seeds() {
+    let t = truth();
+    let f = stitched_lines();
+    let measured = picked_modes(&t);
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let (mut inside, mut total) = (0usize, 0usize);
+    for seed in 0..60 {
+        let data = synthesize(&t, &f, Noise::snr40(), 1000 + seed);
+        let r = fit_model(&nominal, &data, &measured, &FitConfig::default()).unwrap();
+        for (i, link) in LINKS.iter().enumerate() {
+            let pk = r.param(&format!("{link}.stiffness")).unwrap();
+            let pz = r.param(&format!("{link}.damping_ratio")).unwrap();
+            let k_true = t.get(&format!("{link}.stiffness")).unwrap();
+            inside += usize::from((pk.value - k_true).abs() <= pk.std);
+            inside += usize::from((pz.value - TRUTH_ZETA[i]).abs() <= pz.std);
+            total += 2;
+        }
+    }
+    let frac = inside as f64 / total as f64;
+    println!("1-sigma coverage: {inside}/{total} = {frac:.3}");
+    assert!((0.6..=0.8).contains(&frac), "coverage {frac}");
+}
+
+/// 20 dB SNR: still a sensible answer, with honest (larger) uncertainties.
+#[test]
+fn twenty_db_snr_gives_honest_uncertainties() {
+    let t = truth();
+    let noise = Noise {
+        rel: 0.1,
+        floor: 1e-4,
+        averages: 50.0,
+    };
+    let data = synthesize(&t, &stitched_lines(), noise, 6);
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let r = fit_model(&nominal, &data, &picked_modes(&t), &FitConfig::default()).unwrap();
+    for (i, link) in LINKS.iter().enumerate() {
+        let p = r.param(&format!("{link}.stiffness")).unwrap();
+        let k_true = t.get(&format!("{link}.stiffness")).unwrap();
+        assert!(
+            (p.value - k_true).abs() <= 4.0 * p.std || !p.is_identified(),
+            "{link}: {p:?} vs truth {k_true}"
+        );
+        let z = r.param(&format!("{link}.damping_ratio")).unwrap();
+        assert!(
+            (z.value - TRUTH_ZETA[i]).abs() <= 4.0 * z.std || !z.is_identified(),
+            "{link}: {z:?}"
+        );
+    }
+    assert!(r.reduced_chi2 < LARGE_REDUCED_CHI2, "{r:?}");
+}
+
+/// Pure noise with coherence ~0: no panic, and nothing reported as identified.
+#[test]
+fn noise_only_data_identifies_nothing() {
+    let f = stitched_lines();
+    let data = noise_only(&f, 3, 1e-4, 50.0, 7);
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let measured = [
+        MeasuredMode {
+            f_hz: 40.0,
+            zeta: None,
+        },
+        MeasuredMode {
+            f_hz: 250.0,
+            zeta: Some(0.2),
+        },
+    ];
+    let r = fit_model(&nominal, &data, &measured, &FitConfig::default()).unwrap();
+    assert!(!r.warnings.is_empty());
+    assert!(
+        r.warnings.iter().any(|w| w.code() == "low-coherence"),
+        "{:?}",
+        r.warnings
+    );
+    for p in &r.params {
+        assert!(r.identified_value(&p.name).is_none(), "{p:?} / {r:?}");
+    }
+}
+
+#[test]
+fn bound_and_coherence_warnings() {
+    let t = truth();
+    let mut data = synthesize(&t, &stitched_lines(), Noise::snr40(), 8);
+    // Wreck the coherence around the lowest mode.
+    let f0 = damped_modes(&t.mck().unwrap()).unwrap()[0].f_hz;
+    for ch in &mut data.outputs {
+        for (j, &f) in data.f_hz.iter().enumerate() {
+            if (f - f0).abs() < 0.2 * f0 {
+                ch.coherence[j] = 0.2;
+            }
+        }
+    }
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let cfg = FitConfig {
+        factor_bounds: (0.8, 1.25),
+        ..Default::default()
+    };
+    let r = fit_model(&nominal, &data, &picked_modes(&t), &cfg).unwrap();
+    let codes: Vec<&str> = r.warnings.iter().map(FitWarning::code).collect();
+    assert!(codes.contains(&"fit-at-bound"), "{codes:?}");
+    assert!(codes.contains(&"low-coherence"), "{codes:?}");
+    assert!(codes.contains(&"large-residual"), "{codes:?}");
+    let p = r.param("wire1.stiffness").unwrap();
+    assert!(p.at_bound && !p.is_identified());
+    assert_abs_close(p.factor, 0.8, 1e-9, "clamped at the lower bound");
+    for w in &r.warnings {
+        assert!(w.to_string().len() > 40, "{w}");
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let mut data = synthesize(&nominal, &[10.0, 20.0], Noise::snr40(), 9);
+    data.outputs[1].rel_err.pop();
+    let e = fit_model(&nominal, &data, &[], &FitConfig::default()).unwrap_err();
+    assert!(matches!(e, FitError::Length { channel: 1, .. }), "{e}");
+    data.outputs[1].rel_err.push(0.01);
+    data.outputs[2].output_index = 7;
+    let e = fit_model(&nominal, &data, &[], &FitConfig::default()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            FitError::OutputIndex {
+                output_index: 7,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    data.outputs[2].output_index = 2;
+    let cfg = FitConfig {
+        band_hz: Some((100.0, 200.0)),
+        ..Default::default()
+    };
+    let e = fit_model(&nominal, &data, &[], &cfg).unwrap_err();
+    assert!(matches!(e, FitError::NoUsableLines { .. }), "{e}");
+    let cfg = FitConfig {
+        params: FitParams::Named(vec!["nope".into()]),
+        ..Default::default()
+    };
+    assert!(fit_model(&nominal, &data, &[], &cfg).is_err());
+}
+
+#[test]
+fn zz_numbers() {
+    let t = truth();
+    let data = synthesize(&t, &stitched_lines(), Noise::snr40(), 1);
+    let measured = picked_modes(&t);
+    for start in [
+        [1.0 / 0.7, 1.0 / 0.72, 1.0 / 0.69],
+        [0.5; 3],
+        [1.5; 3],
+        [0.5, 1.5, 0.5],
+    ] {
+        let f: Vec<f64> = (0..3).map(|i| TRUTH_FACTORS[i] * start[i]).collect();
+        let nominal = three_mass([f[0], f[1], f[2]], [0.02; 3]);
+        let r = fit_model(&nominal, &data, &measured, &FitConfig::default()).unwrap();
+        let tm = damped_modes(&t.mck().unwrap()).unwrap();
+        let kerr: Vec<f64> = LINKS
+            .iter()
+            .map(|l| fitted_stiffness(&r, l) / t.get(&format!("{l}.stiffness")).unwrap() - 1.0)
+            .collect();
+        let zerr: Vec<f64> = LINKS
+            .iter()
+            .enumerate()
+            .map(|(i, l)| r.model.get(&format!("{l}.damping_ratio")).unwrap() / TRUTH_ZETA[i] - 1.0)
+            .collect();
+        let ferr: Vec<f64> = r
+            .modes
+            .iter()
+            .zip(&tm)
+            .map(|(a, b)| a.f_hz / b.f_hz - 1.0)
+            .collect();
+        let nofit = fit_model(&nominal, &data, &[], &FitConfig::default()).unwrap();
+        let nk: Vec<f64> = LINKS
+            .iter()
+            .map(|l| fitted_stiffness(&nofit, l) / t.get(&format!("{l}.stiffness")).unwrap())
+            .collect();
+        println!(
+            "start {start:?}: it {} kerr {kerr:?} zerr {zerr:?} ferr {ferr:?} std {:?} | without modal start: k/k_true {nk:.3?} conv {}",
+            r.iterations,
+            r.params.iter().map(|p| p.factor_std).collect::<Vec<_>>(),
+            nofit.converged
+        );
+    }
+    let noise = fit_model(
+        &three_mass([1.0; 3], [0.01; 3]),
+        &noise_only(&stitched_lines(), 3, 1e-4, 50.0, 7),
+        &[],
+        &FitConfig::default(),
+    )
+    .unwrap();
+    println!("noise-only: {:?}", noise);
+    let d20 = synthesize(
+        &t,
+        &stitched_lines(),
+        Noise {
+            rel: 0.1,
+            floor: 1e-4,
+            averages: 50.0,
+        },
+        6,
+    );
+    let r20 = fit_model(
+        &three_mass([1.0; 3], [0.01; 3]),
+        &d20,
+        &measured,
+        &FitConfig::default(),
+    )
+    .unwrap();
+    println!(
+        "20 dB: {:?}",
+        r20.params
+            .iter()
+            .map(|p| (p.name.clone(), p.factor, p.factor_std))
+            .collect::<Vec<_>>()
+    );
+    println!(
+        "20 dB warnings: {:?} chi2 {}",
+        r20.warnings, r20.reduced_chi2
+    );
+}

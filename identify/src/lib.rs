@@ -1,0 +1,113 @@
+//! Physical models and modal analysis for `ident`: elements and materials, chains of masses,
+//! explicit M/B/K models, the \[NASA\] and \[EIB\] seed models, continuous rods and strings, violin
+//! coupling, damping devices, FRFs with parameter derivatives, and modes.
+//!
+//! # Conventions
+//! - **Units.** SI inside chains and continuous models (kg, m, N/m, N·s/m; kg·m² and N·m/rad for
+//!   the rotational directions). The \[NASA\] seed models keep the source's inch-pound-second units
+//!   (masses W/g in lb·s²/in, g = 386.4 in/s²); every frequency is in Hz, every ω in rad/s.
+//! - **Time dependence** e^{iωt}, s = iω. The dynamic stiffness is Z(ω) = −ω²M + iωB + K
+//!   (+ iK_loss and frequency-dependent terms) and the response per unit input is X = Z⁻¹ r.
+//! - **FRF layout.** `frf[output][frequency]` ([`Frf`]); for base input it is the
+//!   transmissibility X/X_g (equal to the acceleration ratio), for force input the receptance.
+//!   Attenuation is 20·log₁₀|H| dB. Phase is in radians.
+//! - **Damping.** Viscous links use bᵢ = 2ζᵢ√(kᵢmᵢ) with mᵢ the body below link i; hysteretic
+//!   links kᵢ(1 + iηᵢ). Modes report f = |ω_d|/2π and ζ = −σ/|s| for s = σ + iω_d.
+//! - **Parameters** are addressed by name through [`Parameterized`] (`wire1.stiffness`,
+//!   `wire1.damping_ratio`, `disk1.mass`, `violin.wire1.1.frequency`, `stiffness.scale`,
+//!   `h_in`, …), so a fitter needs nothing specific to a model kind.
+//!
+//! # References
+//! The formulas follow PHYSICS.md: §1 chains, elements and materials (\[GRAIL\] ch. 2, App. A–E),
+//! §2 continuous rods, strings and violin modes (\[GRAIL\] ch. 3, App. G), §4–§5 the \[NASA\]
+//! suspension models, §6 the \[EIB\] inverted pendulum, sky-hook and shunt damping. Each item's
+//! documentation names its section.
+//!
+//! # Example
+//! One 3.35 kg disk on a 0.7 mm, 0.151 m steel wire (\[GRAIL\] ch. 4):
+//! ```
+//! use identify::{Body, ChainDef, ChainModel, Link, Material, Model, undamped_modes};
+//!
+//! let def = ChainDef {
+//!     bodies: vec![Body::with_mass("disk1", 3.35)],
+//!     links: vec![Link::wire("wire1", Material::steel(), 0.7e-3, 0.151, 1, 0.01)],
+//!     ..Default::default()
+//! };
+//! let chain = ChainModel::new(def)?;
+//! let modes = undamped_modes(&chain.mck()?)?;
+//! assert!((modes[0].f_hz - 63.6).abs() < 0.2);
+//! let h = chain.frf(&[10.0, 63.6, 500.0])?;
+//! assert!(h[0][1].norm() > 10.0 && h[0][2].norm() < 0.05);
+//! let links = chain.link_predictions(1)?;
+//! assert!((links[0].violin_hz[0] - 346.5).abs() < 1.0);
+//! # Ok::<(), identify::Error>(())
+//! ```
+#![deny(missing_docs)]
+
+mod chain;
+mod continuous;
+mod decay;
+mod devices;
+mod element;
+mod error;
+mod fit;
+mod material;
+mod mck;
+mod model;
+mod modes;
+mod params;
+mod poles;
+mod roots;
+mod seeds;
+mod simulate;
+#[cfg(test)]
+mod testutil;
+mod violin;
+mod violin_match;
+
+pub use chain::{
+    Body, BodyShape, ChainDef, ChainModel, DampingKind, Link, LinkPrediction, PdControl,
+};
+pub use continuous::{
+    LongitudinalRod, OptimumLength, OptimumLengthConfig, StringModel, alpha_tan_alpha_roots,
+    lumped_rod, optimum_length,
+};
+pub use decay::{
+    Damping, DecayAnalysis, DecayAnalysisConfig, DecayError, DecayEstimate, DecayWarning,
+    analyse_decay, analytic_signal, dominant_modes, half_amplitude_zeta, hilbert_envelope,
+    nasa_viscous_constant,
+};
+pub use devices::{ShuntDamper, Skyhook, optimum_resistance, optimum_shunt_damping_ratio};
+pub use element::{
+    Boundary, Direction, Element, area_moment, axial_stiffness, bending_stiffness, circle_area,
+    load_sized_area, pendulum_stiffness, polar_moment, rubber_axial_stiffness,
+    rubber_shear_stiffness, torsion_stiffness,
+};
+pub use error::{Error, Result};
+pub use fit::{
+    CORRELATION_LIMIT, FitChannel, FitConfig, FitData, FitError, FitParams, FitResult, FitResultOf,
+    FitStart, FitWarning, FittedParam, IDENTIFIED_MAX_REL_STD, LARGE_REDUCED_CHI2, LOW_COHERENCE,
+    MeasuredMode, ModeMatch, Tolerances, Weighting, fit_model,
+};
+pub use material::Material;
+pub use mck::{DynamicSystem, Input, Mck, MckModel};
+pub use model::{Frf, Model};
+pub use modes::{LocusPoint, Mode, damped_modes, root_locus, undamped_modes};
+/// The matrix and vector types of [`Mck`] (nalgebra), so that users need not depend on it.
+pub use nalgebra::{DMatrix, DVector};
+pub use params::Parameterized;
+pub use poles::{
+    ModalEstimate, Peak, PhysicalPole, PolesConfig, PolesError, PolesWarning, ResidueFit,
+    StabilisationOrder, StabilisationPole, estimate_poles, fit_residues, peak_pick,
+};
+pub use roots::{brent_root, golden_section_min};
+pub use seeds::{
+    CartPendulum, InvertedPendulum, NasaLateral2Dof, NasaLateral3Dof, NasaZeroG2Dof,
+    ZeroSpringRate, ZeroSpringTuning,
+};
+pub use simulate::{
+    Decay, DecayConfig, Measured, Release, Sensor, SteadyState, decay_time_s, free_decay, measure,
+    steady_state,
+};
+pub use violin::{ViolinCoupling, ViolinMode};
+pub use violin_match::{UnexplainedPeak, ViolinConfig, ViolinMatch, ViolinReport, match_violin};

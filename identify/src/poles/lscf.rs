@@ -1,0 +1,133 @@
+//! LSCF common-denominator fit with the reduced normal equations (see the module docs).
+
+use super::{BandData, PolesConfig, PolesError};
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+/// Poles of one model order.
+pub(crate) struct OrderPoles {
+    /// Model order.
+    pub order: usize,
+    /// Continuous poles with `Im λ > 0`.
+    pub lambdas: Vec<Complex64>,
+}
+
+/// Toeplitz sequences of one output, for lags `−n..=n` (index `m + n`).
+struct Sequences {
+    r: Vec<f64>,
+    s: Vec<f64>,
+    t: Vec<f64>,
+}
+
+fn sequences(z: &[Complex64], h: &[Complex64], w: &[f64], n: usize) -> Sequences {
+    let len = 2 * n + 1;
+    let mut r = vec![Complex64::new(0.0, 0.0); len];
+    let mut s = vec![Complex64::new(0.0, 0.0); len];
+    let mut t = vec![Complex64::new(0.0, 0.0); len];
+    for k in 0..z.len() {
+        let w2 = w[k] * w[k];
+        if w2 == 0.0 {
+            continue;
+        }
+        let a = Complex64::new(w2, 0.0);
+        let b = -h[k] * w2;
+        let c = Complex64::new(w2 * h[k].norm_sqr(), 0.0);
+        // z^m for m = 0..=n; negative lags are the conjugates.
+        let mut zm = Complex64::new(1.0, 0.0);
+        let zc = z[k].conj();
+        let mut zmc = Complex64::new(1.0, 0.0);
+        for m in 0..=n {
+            r[n + m] += a * zm;
+            s[n + m] += b * zm;
+            t[n + m] += c * zm;
+            if m > 0 {
+                r[n - m] += a * zmc;
+                s[n - m] += b * zmc;
+                t[n - m] += c * zmc;
+            }
+            zm *= z[k];
+            zmc *= zc;
+        }
+    }
+    Sequences {
+        r: r.iter().map(|v| v.re).collect(),
+        s: s.iter().map(|v| v.re).collect(),
+        t: t.iter().map(|v| v.re).collect(),
+    }
+}
+
+fn toeplitz(seq: &[f64], nmax: usize, n: usize) -> DMatrix<f64> {
+    DMatrix::from_fn(n + 1, n + 1, |i, j| {
+        seq[(nmax as isize + j as isize - i as isize) as usize]
+    })
+}
+
+/// Roots of the real polynomial `Σ_j a_j x^j` with `a_n = 1` (companion matrix eigenvalues).
+fn poly_roots(a: &[f64]) -> Vec<Complex64> {
+    let n = a.len() - 1;
+    if n == 0 {
+        return Vec::new();
+    }
+    let mut c = DMatrix::<f64>::zeros(n, n);
+    for i in 1..n {
+        c[(i, i - 1)] = 1.0;
+    }
+    for i in 0..n {
+        c[(i, n - 1)] = -a[i];
+    }
+    c.complex_eigenvalues().iter().copied().collect()
+}
+
+/// Runs LSCF for every order and returns the poles with `Im λ > 0`.
+pub(crate) fn lscf_orders(
+    data: &BandData,
+    cfg: &PolesConfig,
+) -> Result<Vec<OrderPoles>, PolesError> {
+    let f_max = *data.f_hz.last().unwrap_or(&1.0);
+    let dt = 1.0 / (2.0 * f_max);
+    let z: Vec<Complex64> = data
+        .f_hz
+        .iter()
+        .map(|&f| Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * f * dt))
+        .collect();
+    let nmax = cfg.max_order;
+    let seqs: Vec<Sequences> = data
+        .h
+        .iter()
+        .zip(&data.w_lscf)
+        .map(|(h, w)| sequences(&z, h, w, nmax))
+        .collect();
+    let mut out = Vec::new();
+    let mut n = cfg.min_order;
+    while n <= nmax {
+        let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+        for sq in &seqs {
+            let r = toeplitz(&sq.r, nmax, n);
+            let s = toeplitz(&sq.s, nmax, n);
+            let t = toeplitz(&sq.t, nmax, n);
+            let chol = r.cholesky().ok_or(PolesError::Singular { order: n })?;
+            let x = chol.solve(&s);
+            m += t - s.transpose() * x;
+        }
+        // Constraint α_n = 1: M[0..n, 0..n] α = −M[0..n, n].
+        let maa = m.view((0, 0), (n, n)).into_owned();
+        let rhs: DVector<f64> = -m.view((0, n), (n, 1)).column(0).into_owned();
+        let alpha = match maa.clone().cholesky() {
+            Some(c) => c.solve(&rhs),
+            None => maa
+                .lu()
+                .solve(&rhs)
+                .ok_or(PolesError::Singular { order: n })?,
+        };
+        let mut a: Vec<f64> = alpha.iter().copied().collect();
+        a.push(1.0);
+        let lambdas = poly_roots(&a)
+            .into_iter()
+            .filter(|zr| zr.im > 0.0 && zr.norm() > 0.0)
+            .map(|zr| zr.ln() / dt)
+            .collect();
+        out.push(OrderPoles { order: n, lambdas });
+        n += cfg.order_step;
+    }
+    Ok(out)
+}

@@ -1,0 +1,550 @@
+//! Nonparametric modal estimation from measured FRFs.
+//!
+//! The frequencies and damping ratios of the measured peaks are estimated independently of any
+//! physical model, by a least-squares complex-frequency (LSCF, "poly-reference LSCF" / PolyMAX
+//! family) common-denominator fit with automatic pole selection by stabilisation across model
+//! orders. These give `f_meas_hz` / `zeta_meas`.
+//!
+//! # Model and basis
+//!
+//! Every output `o` shares one denominator:
+//!
+//! ```text
+//! H_o(ω) ≈ N_o(z) / A(z),   N_o(z) = Σ_j β_oj z^j,   A(z) = Σ_j α_j z^j,   z = exp(iωΔt)
+//! ```
+//!
+//! with real coefficients (Guillaume et al., "A poly-reference implementation of the
+//! least-squares complex frequency-domain estimator", IMAC 2003; Peeters et al., "The PolyMAX
+//! frequency-domain method: a new standard for modal parameter estimation?", Shock and
+//! Vibration 11, 2004). The basis is normalised to the analysed band: `Δt = 1 / (2 f_max)` where
+//! `f_max` is the top of the band, never a sampling rate, so the band always covers the upper half
+//! of the unit circle and a 0.27 Hz mode on a 0.05–5 Hz band is as well conditioned as a 141 Hz
+//! mode on a 5–400 Hz band. A root `z_r` of `A` gives the continuous pole `λ_r = ln(z_r) / Δt`,
+//! and, with the convention of the rest of the crate, `f = Im λ / 2π` (damped frequency) and
+//! `ζ = −Re λ / |λ|`.
+//!
+//! # Normal equations
+//!
+//! The equation error `ε_o(ω_k) = w_o(ω_k) (N_o(z_k) − H_o(ω_k) A(z_k))` is minimised in least
+//! squares. With `R_o = Re(Γ_oᴴ Γ_o)`, `S_o = Re(Γ_oᴴ Υ_o)`, `T_o = Re(Υ_oᴴ Υ_o)`
+//! (`Γ_o[k, j] = w z_k^j`, `Υ_o[k, j] = −w H_o z_k^j`), the numerator coefficients are eliminated
+//! and the reduced normal equations
+//!
+//! ```text
+//! M α = 0,   M = Σ_o (T_o − S_oᵀ R_o⁻¹ S_o)
+//! ```
+//!
+//! are solved with the constraint `α_n = 1`. All three blocks are Toeplitz (their entries depend on
+//! `j − i` only), so the sums over the frequency lines are computed once for the highest order and
+//! every lower order uses leading sub-blocks.
+//!
+//! The equation error weights a line by `w |A(z)|` in terms of the output error `Ĥ − H`, and
+//! `|A| ≈ |N|/|H|` is small at the resonances. To weight the output error by `1/σ`, LSCF therefore
+//! uses `w = |H|/σ` (the per-line signal-to-noise ratio) when weights `1/σ` are given (normally
+//! from the random error of H1); weighting the equation error by `1/σ` itself would push the fit
+//! toward the antiresonances and the roll-off, and lose sharp peaks. Without weights each output
+//! is scaled to unit RMS magnitude so that every output counts equally. The residue fit and the
+//! nonlinear refinement are output-error fits and use `1/σ` directly.
+//!
+//! # Automatic pole selection
+//!
+//! For every model order `n` (from [`PolesConfig::min_order`] to [`PolesConfig::max_order`] in
+//! steps of [`PolesConfig::order_step`]) the poles with `0 < ζ < ζ_max` (default 0.5) inside the
+//! band are compared with the nearest pole of the previous order:
+//! - *stable in f* when `|Δf| / f < 0.5 %` ([`PolesConfig::stable_df_rel`]),
+//! - *stable in ζ* when `|Δζ| / ζ < 5 %` ([`PolesConfig::stable_dzeta_rel`]).
+//!
+//! Poles stable in both are clustered across orders (a cluster takes at most one pole per order,
+//! the nearest within [`PolesConfig::cluster_df_rel`] of the cluster's median frequency). A
+//! cluster that holds poles in fewer than [`PolesConfig::min_stable_fraction`] (default 40 %) of
+//! the evaluated orders is rejected; every other cluster becomes one physical pole with the
+//! median frequency and damping of its members.
+//!
+//! # Residues and refinement
+//!
+//! The selected poles are then used in the pole-residue model
+//!
+//! ```text
+//! H_o(ω) = Σ_r [ R_or / (iω − λ_r) + R_or* / (iω − λ_r*) ] + U_o − L_o / ω²
+//! ```
+//!
+//! (upper residual `U_o`, lower residual `L_o`, both complex and optional), fitted in weighted
+//! linear least squares for the residues `R_or` (the mode shapes). The poles are then refined by a
+//! weighted nonlinear least-squares fit of the same model (variable projection: the residues are
+//! re-solved at every step, the poles follow Gauss–Newton/Levenberg–Marquardt steps with analytic
+//! derivatives). The covariance of the refined poles, `s² (JᵀJ)⁻¹` with `s²` the residual variance
+//! per degree of freedom, gives `f_std` and `ζ_std`. The relative RMS misfit of the final model on
+//! each output is reported as the reconstruction error. A refinement that does not lower the cost
+//! or moves a pole out of its cluster is discarded (a warning says so) and the LSCF poles are kept,
+//! with the scatter across orders as their spread.
+//!
+//! [`peak_pick`] finds local maxima of the summed `|H|` for seeding and for finding peaks that a
+//! model does not explain.
+
+mod lscf;
+mod peaks;
+mod refine;
+mod residues;
+mod stabilise;
+#[cfg(test)]
+mod tests;
+
+use num_complex::Complex64;
+use serde::{Deserialize, Serialize};
+
+pub use peaks::{Peak, peak_pick};
+pub use residues::{ResidueFit, fit_residues};
+
+/// Errors of the nonparametric modal estimation.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum PolesError {
+    /// No FRF was given.
+    #[error("no FRF given")]
+    NoFrf,
+    /// An FRF (or its weights) does not have one value per frequency line.
+    #[error("output {output}: {what} has {got} values, the frequency grid has {expected}")]
+    LengthMismatch {
+        /// Output index.
+        output: usize,
+        /// `"frf"` or `"weights"`.
+        what: &'static str,
+        /// Number of values found.
+        got: usize,
+        /// Number of frequency lines.
+        expected: usize,
+    },
+    /// A frequency, FRF value or weight is not finite, or a weight is negative.
+    #[error("output {output}, line {line}: invalid {what} value {value}")]
+    InvalidValue {
+        /// Output index (0 for the frequency grid).
+        output: usize,
+        /// Line index.
+        line: usize,
+        /// `"frequency"`, `"frf"` or `"weight"`.
+        what: &'static str,
+        /// The offending value (modulus for complex values).
+        value: f64,
+    },
+    /// The frequency grid is not strictly increasing or not positive.
+    #[error("frequency grid not strictly increasing and positive at line {line} ({f_hz} Hz)")]
+    BadGrid {
+        /// Line index.
+        line: usize,
+        /// The frequency found there.
+        f_hz: f64,
+    },
+    /// The band is empty, inverted or holds too few lines.
+    #[error("band [{lo_hz}, {hi_hz}] Hz holds {lines} lines, at least {needed} are needed")]
+    BandTooSmall {
+        /// Lower band edge.
+        lo_hz: f64,
+        /// Upper band edge.
+        hi_hz: f64,
+        /// Lines inside the band.
+        lines: usize,
+        /// Lines needed for the highest model order.
+        needed: usize,
+    },
+    /// The order range is invalid.
+    #[error("invalid order range: min {min}, max {max}, step {step}")]
+    BadOrders {
+        /// Minimum order.
+        min: usize,
+        /// Maximum order.
+        max: usize,
+        /// Order step.
+        step: usize,
+    },
+    /// A linear solve failed (singular normal equations).
+    #[error("singular normal equations at model order {order}")]
+    Singular {
+        /// The model order.
+        order: usize,
+    },
+}
+
+/// Settings of [`estimate_poles`]. `Default` gives the documented values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolesConfig {
+    /// Analysed band in Hz; `None` uses the whole grid.
+    pub band_hz: Option<(f64, f64)>,
+    /// Lowest model order (denominator degree, i.e. number of poles counting conjugates).
+    pub min_order: usize,
+    /// Highest model order.
+    pub max_order: usize,
+    /// Order step between consecutive evaluated orders.
+    pub order_step: usize,
+    /// Stability tolerance in frequency, relative (default 0.005).
+    pub stable_df_rel: f64,
+    /// Stability tolerance in damping ratio, relative (default 0.05).
+    pub stable_dzeta_rel: f64,
+    /// Largest accepted damping ratio (default 0.5); poles with ζ ≤ 0 are always rejected.
+    pub zeta_max: f64,
+    /// Clustering tolerance in frequency, relative to the cluster median (default 0.005).
+    pub cluster_df_rel: f64,
+    /// Minimum fraction of evaluated orders in which a cluster must hold a stable pole
+    /// (default 0.4).
+    pub min_stable_fraction: f64,
+    /// Include the upper residual `U_o` in the pole-residue model (default true).
+    pub upper_residual: bool,
+    /// Include the lower residual `−L_o/ω²` in the pole-residue model (default true).
+    pub lower_residual: bool,
+    /// Refine the selected poles by nonlinear least squares (default true).
+    pub refine: bool,
+}
+
+impl Default for PolesConfig {
+    fn default() -> Self {
+        Self {
+            band_hz: None,
+            min_order: 2,
+            max_order: 40,
+            order_step: 2,
+            stable_df_rel: 0.005,
+            stable_dzeta_rel: 0.05,
+            zeta_max: 0.5,
+            cluster_df_rel: 0.005,
+            min_stable_fraction: 0.4,
+            upper_residual: true,
+            lower_residual: true,
+            refine: true,
+        }
+    }
+}
+
+/// One physical pole selected from the stabilisation diagram.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhysicalPole {
+    /// Damped natural frequency `Im λ / 2π` in Hz.
+    pub f_hz: f64,
+    /// Damping ratio `−Re λ / |λ|`.
+    pub zeta: f64,
+    /// Standard deviation of `f_hz` (from the refinement covariance, else the scatter across
+    /// orders); `None` when not available.
+    pub f_std: Option<f64>,
+    /// Standard deviation of `zeta`, same origin as `f_std`.
+    pub zeta_std: Option<f64>,
+    /// The continuous-time pole `λ` (rad/s, `Im λ > 0`).
+    pub lambda: Complex64,
+    /// Number of model orders in which the pole was stable.
+    pub stable_orders: usize,
+    /// `stable_orders` over the number of evaluated orders.
+    pub stable_fraction: f64,
+    /// Residue `R_or` of this pole for every output (the complex mode shape).
+    pub residues: Vec<Complex64>,
+}
+
+/// One pole of one model order in the stabilisation diagram.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StabilisationPole {
+    /// Damped frequency in Hz.
+    pub f_hz: f64,
+    /// Damping ratio.
+    pub zeta: f64,
+    /// Frequency within `stable_df_rel` of the nearest pole of the previous order.
+    pub stable_f: bool,
+    /// Damping within `stable_dzeta_rel` of that same pole.
+    pub stable_zeta: bool,
+}
+
+/// All accepted poles (inside the band, `0 < ζ < ζ_max`) of one model order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StabilisationOrder {
+    /// Model order (denominator degree).
+    pub order: usize,
+    /// Its poles, sorted by frequency.
+    pub poles: Vec<StabilisationPole>,
+}
+
+/// A quality problem found during the estimation, returned as a value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolesWarning {
+    /// Short machine-readable code, e.g. `"no-stable-pole"`.
+    pub code: String,
+    /// Human-readable explanation with the facts.
+    pub message: String,
+}
+
+/// Result of [`estimate_poles`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModalEstimate {
+    /// Physical poles, sorted by frequency.
+    pub poles: Vec<PhysicalPole>,
+    /// The stabilisation diagram, one entry per evaluated order.
+    pub stabilisation: Vec<StabilisationOrder>,
+    /// Relative RMS misfit `‖w (H − Ĥ)‖ / ‖w H‖` of the pole-residue model, per output.
+    pub reconstruction_error: Vec<f64>,
+    /// The analysed band in Hz.
+    pub band_hz: (f64, f64),
+    /// Warnings.
+    pub warnings: Vec<PolesWarning>,
+}
+
+/// Validated data restricted to the analysed band.
+pub(crate) struct BandData {
+    /// Frequencies in Hz.
+    pub f_hz: Vec<f64>,
+    /// FRFs, one vector per output.
+    pub h: Vec<Vec<Complex64>>,
+    /// Output-error weights, one vector per output (`1/σ` as given, else `1/RMS|H_o|`).
+    pub w: Vec<Vec<f64>>,
+    /// Weights of the LSCF equation error (`|H|/σ` when weights were given, else `w`).
+    pub w_lscf: Vec<Vec<f64>>,
+}
+
+/// Checks the inputs and restricts them to the band.
+pub(crate) fn band_data(
+    f_hz: &[f64],
+    frfs: &[&[Complex64]],
+    weights: Option<&[&[f64]]>,
+    band_hz: Option<(f64, f64)>,
+) -> Result<BandData, PolesError> {
+    if frfs.is_empty() {
+        return Err(PolesError::NoFrf);
+    }
+    for (line, &f) in f_hz.iter().enumerate() {
+        if !f.is_finite() {
+            return Err(PolesError::InvalidValue {
+                output: 0,
+                line,
+                what: "frequency",
+                value: f,
+            });
+        }
+        if f <= 0.0 || (line > 0 && f <= f_hz[line - 1]) {
+            return Err(PolesError::BadGrid { line, f_hz: f });
+        }
+    }
+    for (o, h) in frfs.iter().enumerate() {
+        if h.len() != f_hz.len() {
+            return Err(PolesError::LengthMismatch {
+                output: o,
+                what: "frf",
+                got: h.len(),
+                expected: f_hz.len(),
+            });
+        }
+        if let Some((line, v)) = h.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(PolesError::InvalidValue {
+                output: o,
+                line,
+                what: "frf",
+                value: v.norm(),
+            });
+        }
+    }
+    if let Some(ws) = weights {
+        if ws.len() != frfs.len() {
+            return Err(PolesError::LengthMismatch {
+                output: ws.len().min(frfs.len()),
+                what: "weights",
+                got: ws.len(),
+                expected: frfs.len(),
+            });
+        }
+        for (o, w) in ws.iter().enumerate() {
+            if w.len() != f_hz.len() {
+                return Err(PolesError::LengthMismatch {
+                    output: o,
+                    what: "weights",
+                    got: w.len(),
+                    expected: f_hz.len(),
+                });
+            }
+            if let Some((line, &v)) = w
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !v.is_finite() || **v < 0.0)
+            {
+                return Err(PolesError::InvalidValue {
+                    output: o,
+                    line,
+                    what: "weight",
+                    value: v,
+                });
+            }
+        }
+    }
+    let (lo, hi) = band_hz.unwrap_or((
+        f_hz.first().copied().unwrap_or(0.0),
+        f_hz.last().copied().unwrap_or(0.0),
+    ));
+    let idx: Vec<usize> = (0..f_hz.len())
+        .filter(|&k| f_hz[k] >= lo && f_hz[k] <= hi)
+        .collect();
+    let h: Vec<Vec<Complex64>> = frfs
+        .iter()
+        .map(|h| idx.iter().map(|&k| h[k]).collect())
+        .collect();
+    let w: Vec<Vec<f64>> = match weights {
+        Some(ws) => ws
+            .iter()
+            .map(|w| idx.iter().map(|&k| w[k]).collect())
+            .collect(),
+        None => h
+            .iter()
+            .map(|h| {
+                let rms =
+                    (h.iter().map(|v| v.norm_sqr()).sum::<f64>() / h.len().max(1) as f64).sqrt();
+                let s = if rms > 0.0 { 1.0 / rms } else { 1.0 };
+                vec![s; h.len()]
+            })
+            .collect(),
+    };
+    let w_lscf = match weights {
+        Some(_) => h
+            .iter()
+            .zip(&w)
+            .map(|(h, w)| h.iter().zip(w).map(|(h, w)| h.norm() * w).collect())
+            .collect(),
+        None => w.clone(),
+    };
+    Ok(BandData {
+        f_hz: idx.iter().map(|&k| f_hz[k]).collect(),
+        h,
+        w,
+        w_lscf,
+    })
+}
+
+/// Converts a continuous pole to `(f_hz, zeta)` with `f = Im λ / 2π`, `ζ = −Re λ / |λ|`.
+pub(crate) fn pole_f_zeta(lambda: Complex64) -> (f64, f64) {
+    (
+        lambda.im / (2.0 * std::f64::consts::PI),
+        -lambda.re / lambda.norm(),
+    )
+}
+
+/// Converts `(f_hz, zeta)` back to the continuous pole with `Im λ > 0`.
+pub(crate) fn pole_from_f_zeta(f_hz: f64, zeta: f64) -> Complex64 {
+    let wd = 2.0 * std::f64::consts::PI * f_hz;
+    let wn = wd / (1.0 - zeta * zeta).sqrt();
+    Complex64::new(-zeta * wn, wd)
+}
+
+/// Estimates the physical poles of one or several FRFs (several outputs, one input) on a common
+/// frequency grid.
+///
+/// `f_hz` must be positive and strictly increasing (it may be non-uniform); `frfs[o][k]` is output
+/// `o` at line `k`; `weights[o][k]`, when given, weights that line (normally `1/σ` from the random
+/// error). See the module documentation for the method and the selection rules.
+pub fn estimate_poles(
+    f_hz: &[f64],
+    frfs: &[&[Complex64]],
+    weights: Option<&[&[f64]]>,
+    cfg: &PolesConfig,
+) -> Result<ModalEstimate, PolesError> {
+    if cfg.order_step == 0 || cfg.min_order == 0 || cfg.max_order < cfg.min_order {
+        return Err(PolesError::BadOrders {
+            min: cfg.min_order,
+            max: cfg.max_order,
+            step: cfg.order_step,
+        });
+    }
+    let data = band_data(f_hz, frfs, weights, cfg.band_hz)?;
+    let n_out = data.h.len();
+    let lines = data.f_hz.len();
+    let (lo, hi) = cfg.band_hz.unwrap_or((
+        data.f_hz.first().copied().unwrap_or(0.0),
+        data.f_hz.last().copied().unwrap_or(0.0),
+    ));
+    let needed = cfg.max_order + 2;
+    if lines < needed || hi <= lo {
+        return Err(PolesError::BandTooSmall {
+            lo_hz: lo,
+            hi_hz: hi,
+            lines,
+            needed,
+        });
+    }
+    let band = (data.f_hz[0], data.f_hz[lines - 1]);
+    let orders = lscf::lscf_orders(&data, cfg)?;
+    let (stabilisation, clusters) = stabilise::stabilise(&orders, band, cfg);
+    let n_orders = orders.len();
+    let mut warnings = Vec::new();
+
+    let mut selected: Vec<stabilise::Cluster> = clusters
+        .into_iter()
+        .filter(|c| c.members.len() as f64 >= cfg.min_stable_fraction * n_orders as f64)
+        .collect();
+    selected.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+    if selected.is_empty() {
+        warnings.push(PolesWarning {
+            code: "no-stable-pole".into(),
+            message: format!(
+                "no pole was stable in at least {:.0} % of the {} orders {}..={} in [{:.4}, {:.4}] Hz",
+                100.0 * cfg.min_stable_fraction,
+                n_orders,
+                cfg.min_order,
+                cfg.max_order,
+                band.0,
+                band.1
+            ),
+        });
+    }
+    let lambdas: Vec<Complex64> = selected
+        .iter()
+        .map(|c| pole_from_f_zeta(c.f_hz, c.zeta))
+        .collect();
+    let mut fit = residues::fit_band(&data, &lambdas, cfg.upper_residual, cfg.lower_residual);
+    let mut final_lambdas = lambdas.clone();
+    let mut stds: Vec<Option<(f64, f64)>> = selected
+        .iter()
+        .map(|c| Some((c.f_std, c.zeta_std)))
+        .collect();
+    if cfg.refine && !lambdas.is_empty() {
+        match refine::refine(&data, &lambdas, cfg.upper_residual, cfg.lower_residual) {
+            Some(r) => {
+                let moved = r.lambdas.iter().zip(&selected).any(|(l, c)| {
+                    let (f, z) = pole_f_zeta(*l);
+                    !(f.is_finite() && z > 0.0 && z < cfg.zeta_max)
+                        || (f - c.f_hz).abs() > 4.0 * cfg.cluster_df_rel * c.f_hz
+                });
+                if moved {
+                    warnings.push(PolesWarning {
+                        code: "refinement-rejected".into(),
+                        message: "the nonlinear refinement moved a pole out of its cluster; the LSCF poles are kept".into(),
+                    });
+                } else {
+                    final_lambdas = r.lambdas;
+                    stds = r.std_f_zeta.into_iter().map(Some).collect();
+                    fit = residues::fit_band(
+                        &data,
+                        &final_lambdas,
+                        cfg.upper_residual,
+                        cfg.lower_residual,
+                    );
+                }
+            }
+            None => warnings.push(PolesWarning {
+                code: "refinement-failed".into(),
+                message: "the nonlinear refinement did not lower the cost; the LSCF poles are kept"
+                    .into(),
+            }),
+        }
+    }
+    let poles = selected
+        .iter()
+        .enumerate()
+        .map(|(r, c)| {
+            let (f, z) = pole_f_zeta(final_lambdas[r]);
+            PhysicalPole {
+                f_hz: f,
+                zeta: z,
+                f_std: stds[r].map(|s| s.0),
+                zeta_std: stds[r].map(|s| s.1),
+                lambda: final_lambdas[r],
+                stable_orders: c.members.len(),
+                stable_fraction: c.members.len() as f64 / n_orders.max(1) as f64,
+                residues: (0..n_out).map(|o| fit.residues[o][r]).collect(),
+            }
+        })
+        .collect();
+    Ok(ModalEstimate {
+        poles,
+        stabilisation,
+        reconstruction_error: fit.rel_error,
+        band_hz: band,
+        warnings,
+    })
+}

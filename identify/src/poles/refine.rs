@@ -1,0 +1,192 @@
+//! Nonlinear weighted least-squares refinement of the poles of the pole-residue model.
+//!
+//! Parameters are the real and imaginary parts of every pole and, per output, the linear
+//! coefficients (residues, residuals). Each Levenberg–Marquardt step is computed on the full
+//! Jacobian; after a step only the poles are kept and the linear coefficients are re-solved
+//! (variable projection). The covariance `s² (JᵀJ)⁻¹` of the full problem gives the pole
+//! uncertainties, marginalised over the linear coefficients.
+
+use super::BandData;
+use super::residues::{design, lstsq};
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+/// Refined poles with their standard deviations `(f_std, zeta_std)`.
+pub(crate) struct Refined {
+    pub lambdas: Vec<Complex64>,
+    pub std_f_zeta: Vec<(f64, f64)>,
+}
+
+struct State {
+    cost: f64,
+    coefs: Vec<DVector<f64>>,
+}
+
+fn solve_linear(data: &BandData, l: &[Complex64], upper: bool, lower: bool) -> State {
+    let mut cost = 0.0;
+    let mut coefs = Vec::new();
+    for (h, w) in data.h.iter().zip(&data.w) {
+        let (a, b) = design(&data.f_hz, h, w, l, upper, lower);
+        let x = lstsq(&a, &b);
+        cost += (&b - &a * &x).norm_squared();
+        coefs.push(x);
+    }
+    State { cost, coefs }
+}
+
+/// Full real Jacobian of the weighted residual `w (H − Ĥ)` and the residual vector.
+fn jacobian(
+    data: &BandData,
+    l: &[Complex64],
+    st: &State,
+    upper: bool,
+    lower: bool,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let np = l.len();
+    let nlin = 2 * np + 2 * (upper as usize) + 2 * (lower as usize);
+    let nf = data.f_hz.len();
+    let no = data.h.len();
+    let ncol = 2 * np + no * nlin;
+    let mut j = DMatrix::<f64>::zeros(2 * nf * no, ncol);
+    let mut e = DVector::<f64>::zeros(2 * nf * no);
+    let i = Complex64::new(0.0, 1.0);
+    for o in 0..no {
+        let (a, b) = design(&data.f_hz, &data.h[o], &data.w[o], l, upper, lower);
+        let x = &st.coefs[o];
+        let res = &b - &a * x;
+        let row0 = 2 * nf * o;
+        for rr in 0..2 * nf {
+            e[row0 + rr] = res[rr];
+            for c in 0..nlin {
+                j[(row0 + rr, 2 * np + o * nlin + c)] = -a[(rr, c)];
+            }
+        }
+        for k in 0..nf {
+            let w = data.w[o][k];
+            let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * data.f_hz[k]);
+            for r in 0..np {
+                let rc = Complex64::new(x[2 * r], x[2 * r + 1]);
+                let a1 = 1.0 / (s - l[r]);
+                let b1 = 1.0 / (s - l[r].conj());
+                let d_sigma = rc * a1 * a1 + rc.conj() * b1 * b1;
+                let d_omega = i * rc * a1 * a1 - i * rc.conj() * b1 * b1;
+                j[(row0 + 2 * k, 2 * r)] = -w * d_sigma.re;
+                j[(row0 + 2 * k + 1, 2 * r)] = -w * d_sigma.im;
+                j[(row0 + 2 * k, 2 * r + 1)] = -w * d_omega.re;
+                j[(row0 + 2 * k + 1, 2 * r + 1)] = -w * d_omega.im;
+            }
+        }
+    }
+    (j, e)
+}
+
+/// Column-scaled normal matrix `Sᵀ JᵀJ S` and gradient `Sᵀ Jᵀ e`, with the scales `S`.
+fn normal(j: &DMatrix<f64>, e: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>, Vec<f64>) {
+    let n = j.ncols();
+    let scale: Vec<f64> = (0..n)
+        .map(|c| {
+            let v = j.column(c).norm();
+            if v > 0.0 { 1.0 / v } else { 1.0 }
+        })
+        .collect();
+    let mut js = j.clone();
+    for (c, &sc) in scale.iter().enumerate() {
+        js.column_mut(c).scale_mut(sc);
+    }
+    let jtj = js.transpose() * &js;
+    let g = js.transpose() * e;
+    (jtj, g, scale)
+}
+
+/// Refines the poles; `None` when no step lowered the cost or the covariance is singular.
+pub(crate) fn refine(
+    data: &BandData,
+    lambdas: &[Complex64],
+    upper: bool,
+    lower: bool,
+) -> Option<Refined> {
+    let np = lambdas.len();
+    let mut l = lambdas.to_vec();
+    let mut st = solve_linear(data, &l, upper, lower);
+    let cost0 = st.cost;
+    let mut mu = 1e-3;
+    for _ in 0..60 {
+        let (j, e) = jacobian(data, &l, &st, upper, lower);
+        let (jtj, g, scale) = normal(&j, &e);
+        let mut improved = false;
+        for _ in 0..12 {
+            let mut a = jtj.clone();
+            for d in 0..a.nrows() {
+                a[(d, d)] += mu * jtj[(d, d)].max(1e-30);
+            }
+            // J δ ≈ −e  ⇒ (JᵀJ + μD) δ = −Jᵀe.
+            let Some(ch) = a.cholesky() else {
+                mu *= 10.0;
+                continue;
+            };
+            let d = ch.solve(&(-&g));
+            let mut lt = l.clone();
+            for r in 0..np {
+                lt[r] += Complex64::new(d[2 * r] * scale[2 * r], d[2 * r + 1] * scale[2 * r + 1]);
+            }
+            if lt.iter().any(|v| !(v.re < 0.0 && v.im > 0.0)) {
+                mu *= 4.0;
+                continue;
+            }
+            let sn = solve_linear(data, &lt, upper, lower);
+            if sn.cost.is_finite() && sn.cost < st.cost {
+                let rel = (st.cost - sn.cost) / st.cost.max(1e-300);
+                l = lt;
+                st = sn;
+                mu = (mu / 3.0).max(1e-12);
+                improved = true;
+                if rel < 1e-12 {
+                    return finish(data, &l, &st, cost0, upper, lower);
+                }
+                break;
+            }
+            mu *= 4.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    finish(data, &l, &st, cost0, upper, lower)
+}
+
+fn finish(
+    data: &BandData,
+    l: &[Complex64],
+    st: &State,
+    cost0: f64,
+    upper: bool,
+    lower: bool,
+) -> Option<Refined> {
+    if st.cost > cost0 {
+        return None;
+    }
+    let np = l.len();
+    let (j, e) = jacobian(data, l, st, upper, lower);
+    let (jtj, _, scale) = normal(&j, &e);
+    let dof = (j.nrows() as f64 - j.ncols() as f64).max(1.0);
+    let s2 = st.cost / dof;
+    let inv = jtj.try_inverse()?;
+    let mut out = Vec::with_capacity(np);
+    for (r, lr) in l.iter().enumerate() {
+        let (a, b) = (2 * r, 2 * r + 1);
+        let var_s = inv[(a, a)] * scale[a] * scale[a] * s2;
+        let var_w = inv[(b, b)] * scale[b] * scale[b] * s2;
+        let cov_sw = inv[(a, b)] * scale[a] * scale[b] * s2;
+        let (sigma, omega) = (lr.re, lr.im);
+        let m3 = lr.norm().powi(3);
+        let dz_ds = -omega * omega / m3;
+        let dz_dw = sigma * omega / m3;
+        let var_z = dz_ds * dz_ds * var_s + dz_dw * dz_dw * var_w + 2.0 * dz_ds * dz_dw * cov_sw;
+        let f_std = var_w.max(0.0).sqrt() / (2.0 * std::f64::consts::PI);
+        out.push((f_std, var_z.max(0.0).sqrt()));
+    }
+    Some(Refined {
+        lambdas: l.to_vec(),
+        std_f_zeta: out,
+    })
+}

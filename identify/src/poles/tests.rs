@@ -1,0 +1,452 @@
+use super::*;
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+/// Relative frequency tolerance of the recovered modes.
+const F_REL_TOL: f64 = 1e-3;
+/// Relative damping tolerance of the recovered modes.
+const ZETA_REL_TOL: f64 = 0.05;
+
+fn assert_f_close(got: f64, truth: f64, what: &str) {
+    let rel = (got - truth).abs() / truth;
+    assert!(
+        rel <= F_REL_TOL,
+        "{what}: f = {got} Hz, truth {truth} Hz, relative error {rel:.2e} > {F_REL_TOL:.0e}"
+    );
+}
+
+fn assert_zeta_close(got: f64, truth: f64, what: &str) {
+    let rel = (got - truth).abs() / truth;
+    assert!(
+        rel <= ZETA_REL_TOL,
+        "{what}: zeta = {got}, truth {truth}, relative error {rel:.3} > {ZETA_REL_TOL}"
+    );
+}
+
+/// A linear system `M ẍ + C ẋ + K x = C_g ẋ_g + K_g x_g` with modal damping.
+struct System {
+    m: DMatrix<f64>,
+    k: DMatrix<f64>,
+    c: DMatrix<f64>,
+    kg: DVector<f64>,
+    cg: DVector<f64>,
+    /// True damped frequencies (Hz) and damping ratios, ascending.
+    modes: Vec<(f64, f64)>,
+    /// Mass-normalised mode shapes (columns), same order.
+    phi: DMatrix<f64>,
+}
+
+/// Builds `C = M Φ diag(2 ζ_r ω_r) Φᵀ M` so that mode `r` has exactly the damping ratio `zeta[r]`.
+fn modal_system(
+    m: DMatrix<f64>,
+    k: DMatrix<f64>,
+    zeta: &[f64],
+) -> (DMatrix<f64>, DMatrix<f64>, Vec<(f64, f64)>) {
+    let l = m.clone().cholesky().expect("M positive definite").l();
+    let li = l.clone().try_inverse().unwrap();
+    let a = &li * &k * li.transpose();
+    let eig = a.symmetric_eigen();
+    let mut idx: Vec<usize> = (0..eig.eigenvalues.len()).collect();
+    idx.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let n = idx.len();
+    let mut phi = DMatrix::<f64>::zeros(n, n);
+    let mut modes = Vec::new();
+    let mut d = DMatrix::<f64>::zeros(n, n);
+    for (r, &i) in idx.iter().enumerate() {
+        let q = eig.eigenvectors.column(i);
+        let p = li.transpose() * q;
+        phi.set_column(r, &p);
+        let wn = eig.eigenvalues[i].sqrt();
+        d[(r, r)] = 2.0 * zeta[r] * wn;
+        let wd = wn * (1.0 - zeta[r] * zeta[r]).sqrt();
+        modes.push((wd / (2.0 * std::f64::consts::PI), zeta[r]));
+    }
+    let c = &m * &phi * d * phi.transpose() * &m;
+    (c, phi, modes)
+}
+
+fn three_dof_chain() -> System {
+    three_dof_chain_with(&[0.01, 0.005, 0.003])
+}
+
+fn three_dof_chain_with(zeta: &[f64]) -> System {
+    let (m1, m2, m3) = (3.35, 3.35, 15.88);
+    let (k1, k2, k3) = (5.68e5, 1.104e6, 2.452e5);
+    let m = DMatrix::from_diagonal(&DVector::from_vec(vec![m1, m2, m3]));
+    let k = DMatrix::from_row_slice(3, 3, &[k1 + k2, -k2, 0.0, -k2, k2 + k3, -k3, 0.0, -k3, k3]);
+    let (c, phi, modes) = modal_system(m.clone(), k.clone(), zeta);
+    // Base excitation: K_g = K·1, C_g = C·1 (relative motion in every link).
+    let ones = DVector::from_element(3, 1.0);
+    let kg = &k * &ones;
+    let cg = &c * &ones;
+    System {
+        m,
+        k,
+        c,
+        kg,
+        cg,
+        modes,
+        phi,
+    }
+}
+
+fn zero_g_two_dof() -> System {
+    // [NASA] 2-DOF zero-g model (PHYSICS.md §5), force on the first dof.
+    let g = 386.4;
+    let mm = 99.48 / g;
+    let it = (1777.0 + 338.0) / g;
+    let (b, kx, kt) = (3.0, 0.756, 194.5);
+    let m = DMatrix::from_row_slice(
+        2,
+        2,
+        &[
+            mm + it / (b * b),
+            -it / (b * b),
+            -it / (b * b),
+            it / (b * b),
+        ],
+    );
+    let k = DMatrix::from_row_slice(
+        2,
+        2,
+        &[
+            kt / (b * b),
+            -kt / (b * b),
+            -kt / (b * b),
+            kx + kt / (b * b),
+        ],
+    );
+    let (c, phi, modes) = modal_system(m.clone(), k.clone(), &[0.02, 0.01]);
+    let kg = DVector::from_vec(vec![1.0, 0.0]);
+    let cg = DVector::zeros(2);
+    System {
+        m,
+        k,
+        c,
+        kg,
+        cg,
+        modes,
+        phi,
+    }
+}
+
+/// `H(ω) = (K − ω²M + iωC)⁻¹ (K_g + iωC_g)`, one vector per output dof.
+fn frf(sys: &System, f_hz: &[f64], outputs: &[usize]) -> Vec<Vec<Complex64>> {
+    let n = sys.m.nrows();
+    let mut out = vec![Vec::with_capacity(f_hz.len()); outputs.len()];
+    for &f in f_hz {
+        let w = 2.0 * std::f64::consts::PI * f;
+        let z = DMatrix::from_fn(n, n, |i, j| {
+            Complex64::new(sys.k[(i, j)] - w * w * sys.m[(i, j)], w * sys.c[(i, j)])
+        });
+        let rhs = DVector::from_fn(n, |i, _| Complex64::new(sys.kg[i], w * sys.cg[i]));
+        let x = z.lu().solve(&rhs).expect("regular");
+        for (o, &d) in outputs.iter().enumerate() {
+            out[o].push(x[d]);
+        }
+    }
+    out
+}
+
+/// Adds complex Gaussian noise of RMS `rel · |H|` to every line (40 dB SNR for `rel = 0.01`) and
+/// returns the noisy FRFs with the weights `1/σ`.
+fn add_noise(h: &[Vec<Complex64>], rel: f64, seed: u64) -> (Vec<Vec<Complex64>>, Vec<Vec<f64>>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut noisy = Vec::new();
+    let mut weights = Vec::new();
+    for ho in h {
+        let mut n = Vec::new();
+        let mut w = Vec::new();
+        for v in ho {
+            let a: f64 = StandardNormal.sample(&mut rng);
+            let b: f64 = StandardNormal.sample(&mut rng);
+            let s = rel * v.norm();
+            n.push(v + Complex64::new(a, b) * (s / 2f64.sqrt()));
+            w.push(1.0 / s);
+        }
+        noisy.push(n);
+        weights.push(w);
+    }
+    (noisy, weights)
+}
+
+fn grid(lo: f64, hi: f64, df: f64) -> Vec<f64> {
+    let n = ((hi - lo) / df).round() as usize;
+    (0..=n).map(|i| lo + i as f64 * df).collect()
+}
+
+fn refs<T>(v: &[Vec<T>]) -> Vec<&[T]> {
+    v.iter().map(|x| x.as_slice()).collect()
+}
+
+/// Every true mode in the band is matched by exactly one estimated pole, and no other pole is
+/// reported.
+fn check_modes(est: &ModalEstimate, truth: &[(f64, f64)], label: &str) {
+    assert_eq!(
+        est.poles.len(),
+        truth.len(),
+        "{label}: expected {} poles, got {:?}",
+        truth.len(),
+        est.poles
+            .iter()
+            .map(|p| (p.f_hz, p.zeta))
+            .collect::<Vec<_>>()
+    );
+    for (p, &(f, z)) in est.poles.iter().zip(truth) {
+        assert_f_close(p.f_hz, f, label);
+        assert_zeta_close(p.zeta, z, label);
+    }
+}
+
+#[test]
+fn noise_free_three_dof_is_exact() {
+    let sys = three_dof_chain();
+    let f = grid(5.0, 400.0, 0.125);
+    let h = frf(&sys, &f, &[0, 1, 2]);
+    let est = estimate_poles(&f, &refs(&h), None, &PolesConfig::default()).unwrap();
+    assert_eq!(est.poles.len(), 3, "{:?}", est.poles);
+    for (p, &(ft, zt)) in est.poles.iter().zip(&sys.modes) {
+        assert!((p.f_hz - ft).abs() / ft < 1e-7, "{} vs {}", p.f_hz, ft);
+        assert!((p.zeta - zt).abs() / zt < 1e-5, "{} vs {}", p.zeta, zt);
+    }
+    assert!(
+        est.reconstruction_error.iter().all(|&e| e < 1e-6),
+        "{:?}",
+        est.reconstruction_error
+    );
+}
+
+#[test]
+fn three_dof_chain_with_noise() {
+    let sys = three_dof_chain();
+    let f = grid(5.0, 400.0, 0.125);
+    let h = frf(&sys, &f, &[0, 1, 2]);
+    let (noisy, w) = add_noise(&h, 0.01, 11);
+    let cfg = PolesConfig {
+        band_hz: Some((5.0, 400.0)),
+        ..PolesConfig::default()
+    };
+    let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &cfg).unwrap();
+    check_modes(&est, &sys.modes, "3-dof, 40 dB");
+    for p in &est.poles {
+        assert!(p.f_std.is_some() && p.zeta_std.is_some());
+    }
+    assert!(
+        est.reconstruction_error.iter().all(|&e| e < 0.05),
+        "{:?}",
+        est.reconstruction_error
+    );
+}
+
+#[test]
+fn three_dof_chain_unweighted() {
+    let sys = three_dof_chain();
+    let f = grid(5.0, 400.0, 0.125);
+    let h = frf(&sys, &f, &[0, 1, 2]);
+    let (noisy, _) = add_noise(&h, 0.01, 12);
+    let est = estimate_poles(&f, &refs(&noisy), None, &PolesConfig::default()).unwrap();
+    check_modes(&est, &sys.modes, "3-dof, 40 dB, unweighted");
+}
+
+#[test]
+fn two_outputs_share_poles_and_give_mode_shapes() {
+    let sys = three_dof_chain();
+    let f = grid(5.0, 400.0, 0.125);
+    let h = frf(&sys, &f, &[0, 2]);
+    let (noisy, w) = add_noise(&h, 0.01, 13);
+    let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &PolesConfig::default()).unwrap();
+    check_modes(&est, &sys.modes, "3-dof, outputs 1 and 3");
+    // The residue ratio between two outputs is the ratio of the mode-shape entries.
+    for (r, p) in est.poles.iter().enumerate() {
+        let ratio = p.residues[0] / p.residues[1];
+        let truth = sys.phi[(0, r)] / sys.phi[(2, r)];
+        assert!(
+            (ratio.re - truth).abs() < 0.02 * truth.abs() && ratio.im.abs() < 0.02 * truth.abs(),
+            "mode {r}: residue ratio {ratio}, mode-shape ratio {truth}"
+        );
+    }
+}
+
+#[test]
+fn low_frequency_modes_on_a_low_band() {
+    let sys = zero_g_two_dof();
+    assert!((sys.modes[0].0 - 0.2677).abs() < 2e-3 && (sys.modes[1].0 - 0.9666).abs() < 2e-3);
+    let f = grid(0.05, 5.0, 0.005);
+    let h = frf(&sys, &f, &[0, 1]);
+    let (noisy, w) = add_noise(&h, 0.01, 21);
+    let cfg = PolesConfig {
+        band_hz: Some((0.05, 5.0)),
+        ..PolesConfig::default()
+    };
+    let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &cfg).unwrap();
+    check_modes(&est, &sys.modes, "2-dof, 0.05-5 Hz");
+}
+
+#[test]
+fn noise_only_gives_no_pole() {
+    let f = grid(5.0, 400.0, 0.125);
+    for seed in 0..6 {
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+        let h: Vec<Vec<Complex64>> = (0..2)
+            .map(|_| {
+                f.iter()
+                    .map(|_| {
+                        let a: f64 = StandardNormal.sample(&mut rng);
+                        let b: f64 = StandardNormal.sample(&mut rng);
+                        Complex64::new(a, b)
+                    })
+                    .collect()
+            })
+            .collect();
+        let est = estimate_poles(&f, &refs(&h), None, &PolesConfig::default()).unwrap();
+        assert!(
+            est.poles.is_empty(),
+            "seed {seed}: poles from noise {:?}",
+            est.poles
+                .iter()
+                .map(|p| (p.f_hz, p.zeta, p.stable_fraction))
+                .collect::<Vec<_>>()
+        );
+        assert!(est.warnings.iter().any(|w| w.code == "no-stable-pole"));
+    }
+}
+
+#[test]
+fn stabilisation_diagram_has_every_order() {
+    let sys = three_dof_chain();
+    let f = grid(5.0, 400.0, 0.125);
+    let h = frf(&sys, &f, &[2]);
+    let cfg = PolesConfig {
+        min_order: 4,
+        max_order: 20,
+        order_step: 2,
+        ..PolesConfig::default()
+    };
+    let est = estimate_poles(&f, &refs(&h), None, &cfg).unwrap();
+    let orders: Vec<usize> = est.stabilisation.iter().map(|o| o.order).collect();
+    assert_eq!(orders, (4..=20).step_by(2).collect::<Vec<_>>());
+    // From order 10 on every true mode appears stable in f and zeta.
+    for o in est.stabilisation.iter().filter(|o| o.order >= 10) {
+        for &(ft, _) in &sys.modes {
+            assert!(
+                o.poles
+                    .iter()
+                    .any(|p| (p.f_hz - ft).abs() < 1e-3 * ft && p.stable_f && p.stable_zeta),
+                "order {}: mode {ft} Hz not stable",
+                o.order
+            );
+        }
+    }
+}
+
+#[test]
+fn peak_pick_finds_the_resonances() {
+    let sys = three_dof_chain();
+    let f = grid(5.0, 400.0, 0.125);
+    let h = frf(&sys, &f, &[0, 1, 2]);
+    let peaks = peak_pick(&f, &refs(&h), 6.0);
+    assert_eq!(peaks.len(), 3, "{peaks:?}");
+    for (p, &(ft, _)) in peaks.iter().zip(&sys.modes) {
+        // Parabolic interpolation: within a small fraction of the 0.125 Hz line spacing.
+        assert!(
+            (p.f_hz - ft).abs() < 0.05,
+            "peak {} Hz vs mode {ft} Hz",
+            p.f_hz
+        );
+    }
+}
+
+#[test]
+fn invalid_inputs_are_errors() {
+    let f = vec![1.0, 2.0, 2.0];
+    let h = vec![Complex64::new(1.0, 0.0); 3];
+    assert!(matches!(
+        estimate_poles(&f, &[&h], None, &PolesConfig::default()),
+        Err(PolesError::BadGrid { line: 2, .. })
+    ));
+    let f = grid(1.0, 10.0, 1.0);
+    assert!(matches!(
+        estimate_poles(&f, &[&h], None, &PolesConfig::default()),
+        Err(PolesError::LengthMismatch { output: 0, .. })
+    ));
+    let h = vec![Complex64::new(1.0, 0.0); f.len()];
+    assert!(matches!(
+        estimate_poles(&f, &[&h], None, &PolesConfig::default()),
+        Err(PolesError::BandTooSmall { .. })
+    ));
+}
+
+/// Over many noise seeds: worst errors and the fraction of truths within one reported σ.
+/// Slow in debug builds; run with `cargo test --release -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn accuracy_and_sigma_calibration_over_seeds() {
+    type Case = (&'static str, System, Vec<f64>, (f64, f64), Vec<usize>);
+    let cases: Vec<Case> = vec![
+        (
+            "3-dof",
+            three_dof_chain(),
+            grid(5.0, 400.0, 0.125),
+            (5.0, 400.0),
+            vec![0, 1, 2],
+        ),
+        (
+            "3-dof-sharp",
+            three_dof_chain_with(&[0.003, 0.003, 0.003]),
+            grid(5.0, 400.0, 0.125),
+            (5.0, 400.0),
+            vec![0, 1, 2],
+        ),
+        (
+            "2-dof-low",
+            zero_g_two_dof(),
+            grid(0.05, 5.0, 0.005),
+            (0.05, 5.0),
+            vec![0, 1],
+        ),
+    ];
+    for (label, sys, f, band, outs) in cases {
+        let h = frf(&sys, &f, &outs);
+        let (mut worst_f, mut worst_z) = (0.0f64, 0.0f64);
+        let (mut in_f, mut in_z, mut total) = (0usize, 0usize, 0usize);
+        let seeds = 40;
+        for seed in 0..seeds {
+            let (noisy, w) = add_noise(&h, 0.01, 1000 + seed);
+            let cfg = PolesConfig {
+                band_hz: Some(band),
+                ..PolesConfig::default()
+            };
+            let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &cfg).unwrap();
+            check_modes(&est, &sys.modes, label);
+            for (p, &(ft, zt)) in est.poles.iter().zip(&sys.modes) {
+                worst_f = worst_f.max((p.f_hz - ft).abs() / ft);
+                worst_z = worst_z.max((p.zeta - zt).abs() / zt);
+                total += 1;
+                if (p.f_hz - ft).abs() <= p.f_std.unwrap() {
+                    in_f += 1;
+                }
+                if (p.zeta - zt).abs() <= p.zeta_std.unwrap() {
+                    in_z += 1;
+                }
+            }
+        }
+        let (cf, cz) = (in_f as f64 / total as f64, in_z as f64 / total as f64);
+        println!(
+            "{label}: worst |df|/f = {worst_f:.2e}, worst |dzeta|/zeta = {worst_z:.3}, within 1 sigma: f {cf:.2}, zeta {cz:.2} ({total} poles)"
+        );
+        assert!((0.55..=0.85).contains(&cf) && (0.55..=0.85).contains(&cz));
+    }
+}
+
+#[test]
+fn sharp_peaks_with_few_lines_in_the_half_power_band() {
+    // ζ = 0.003 at 15 Hz: half-power bandwidth 2ζf = 0.09 Hz, less than one 0.125 Hz line.
+    let sys = three_dof_chain_with(&[0.003, 0.003, 0.003]);
+    let f = grid(5.0, 400.0, 0.125);
+    let h = frf(&sys, &f, &[0, 1, 2]);
+    let (noisy, w) = add_noise(&h, 0.01, 31);
+    let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &PolesConfig::default()).unwrap();
+    check_modes(&est, &sys.modes, "3-dof, zeta 0.003");
+}

@@ -1,0 +1,451 @@
+//! `report.html`: one self-contained page (inline CSS and SVG, no scripts, no external resources).
+//!
+//! The page is a minijinja template (`templates/report.html`, extending `templates/base.html`)
+//! filled with a view of [`ReportData`] in which every number is already formatted text; the
+//! template only lays it out. Missing values are "—".
+use minijinja::Environment;
+use serde::Serialize;
+
+use crate::format::{MISSING, opt, pm, rel_diff_percent, sig};
+use crate::plots::{self, PlotError};
+use crate::report_data::{ChannelPlot, DecayPlot, ReportData};
+use crate::verdict::{MODEL_TOLERANCE, Verdict};
+use crate::{Error, Exporter, LinkResult};
+
+const FILE: &str = "report.html";
+
+/// The templates, compiled into the binary.
+pub(crate) fn environment() -> Environment<'static> {
+    let mut env = Environment::new();
+    env.set_undefined_behavior(minijinja::UndefinedBehavior::Strict);
+    for (name, source) in [
+        ("base.html", include_str!("../templates/base.html")),
+        ("report.html", include_str!("../templates/report.html")),
+        ("compare.html", include_str!("../templates/compare.html")),
+    ] {
+        env.add_template(name, source)
+            .expect("the bundled templates parse");
+    }
+    env
+}
+
+/// Renders `template` with `context`, naming `file` in errors.
+pub(crate) fn render(
+    file: &str,
+    template: &str,
+    context: &impl Serialize,
+) -> Result<Vec<u8>, Error> {
+    let env = environment();
+    let tmpl = env
+        .get_template(template)
+        .map_err(|e| template_error(file, &e))?;
+    let html = tmpl.render(context).map_err(|e| template_error(file, &e))?;
+    Ok(html.into_bytes())
+}
+
+fn template_error(file: &str, e: &minijinja::Error) -> Error {
+    Error::Serialize {
+        file: file.into(),
+        message: format!("template: {e:#}"),
+    }
+}
+
+pub(crate) fn plot_error(file: &str, what: &str, e: PlotError) -> Error {
+    Error::Serialize {
+        file: file.into(),
+        message: format!("{what}: {}", e.0),
+    }
+}
+
+/// The CSS class of a verdict.
+pub(crate) fn verdict_class(v: &Verdict) -> &'static str {
+    match v.holds {
+        Some(true) => "holds",
+        Some(false) => "fails",
+        None => "untested",
+    }
+}
+
+/// The stiffness tolerance as text ("5 %").
+pub(crate) fn tolerance_text() -> String {
+    format!("{:.0} %", MODEL_TOLERANCE * 100.0)
+}
+
+/// The CSS class of a link correction: `bad` outside the tolerance, `ok` inside, empty when missing.
+pub(crate) fn correction_class(l: &LinkResult) -> &'static str {
+    match l.correction {
+        Some(c) if c.is_finite() && (c - 1.0).abs() > MODEL_TOLERANCE => "bad",
+        Some(c) if c.is_finite() => "ok",
+        _ => "",
+    }
+}
+
+/// `report.html` of one experiment.
+pub struct HtmlReport<'a> {
+    data: &'a ReportData,
+}
+
+impl<'a> HtmlReport<'a> {
+    /// The exporter of `data`.
+    pub fn new(data: &'a ReportData) -> Self {
+        HtmlReport { data }
+    }
+}
+
+impl Exporter for HtmlReport<'_> {
+    fn file_name(&self) -> &str {
+        FILE
+    }
+
+    fn serialize(&self) -> Result<Vec<u8>, Error> {
+        render(FILE, "report.html", &View::new(self.data)?)
+    }
+}
+
+#[derive(Serialize)]
+struct View {
+    version: String,
+    experiment: String,
+    description: String,
+    input_channel: String,
+    verdict: String,
+    verdict_class: &'static str,
+    tolerance: String,
+    warnings: Vec<crate::WarningEntry>,
+    runs: Vec<RunView>,
+    links: Vec<LinkView>,
+    modes: Vec<ModeView>,
+    channels: Vec<ChannelView>,
+    decays: Vec<DecayRowView>,
+    decay_plots: Vec<DecayPlotView>,
+    violin: Vec<ViolinView>,
+    fit: Option<FitView>,
+    predicted_colour: String,
+    fitted_colour: String,
+    violin_colour: String,
+    measured_colour: String,
+}
+
+#[derive(Serialize)]
+struct RunView {
+    name: String,
+    kind: String,
+    band: String,
+    duration: String,
+    rate: String,
+    channels: String,
+}
+
+#[derive(Serialize)]
+struct LinkView {
+    name: String,
+    k_pred: String,
+    k_fit: String,
+    correction: String,
+    class: &'static str,
+    k_attach: String,
+    zeta_pred: String,
+    zeta_fit: String,
+}
+
+#[derive(Serialize)]
+struct ModeView {
+    index: usize,
+    f_pred: String,
+    f_fit: String,
+    f_meas: String,
+    fit_vs_pred: String,
+    meas_vs_fit: String,
+    zeta_pred: String,
+    zeta_fit: String,
+    zeta_meas: String,
+}
+
+#[derive(Serialize)]
+struct BandView {
+    name: String,
+    colour: String,
+}
+
+#[derive(Serialize)]
+struct ChannelView {
+    channel: String,
+    info: String,
+    bands: Vec<BandView>,
+    has_predicted: bool,
+    has_fitted: bool,
+    has_modes_pred: bool,
+    has_modes_fit: bool,
+    has_violin: bool,
+    svg: String,
+}
+
+#[derive(Serialize)]
+struct DecayRowView {
+    run: String,
+    channel: String,
+    f: String,
+    zeta: String,
+    method: String,
+}
+
+#[derive(Serialize)]
+struct EstimateView {
+    method: String,
+    zeta: String,
+    passed: &'static str,
+    class: &'static str,
+}
+
+#[derive(Serialize)]
+struct DecayPlotView {
+    run: String,
+    channel: String,
+    svg_time: String,
+    svg_zeta: String,
+    estimates: Vec<EstimateView>,
+}
+
+#[derive(Serialize)]
+struct ViolinView {
+    link: String,
+    order: String,
+    f_pred: String,
+    f_meas: String,
+    meas_vs_pred: String,
+    zeta: String,
+}
+
+#[derive(Serialize)]
+struct FitView {
+    converged: &'static str,
+    class: &'static str,
+    iterations: u32,
+    cost: String,
+    rms: String,
+}
+
+/// Significant digits: frequencies 4, damping ratios 3, stiffnesses 4, corrections 3.
+const F_DIGITS: usize = 4;
+const ZETA_DIGITS: usize = 3;
+const K_DIGITS: usize = 4;
+const C_DIGITS: usize = 3;
+
+pub(crate) fn link_row_cells(l: &LinkResult) -> (String, String) {
+    (
+        pm(l.correction, l.correction_std, C_DIGITS),
+        pm(l.zeta_fit, l.zeta_fit_std, ZETA_DIGITS),
+    )
+}
+
+impl View {
+    fn new(d: &ReportData) -> Result<Self, Error> {
+        let s = &d.summary;
+        let verdict = Verdict::from_links(&s.links);
+        let runs = d
+            .header
+            .runs
+            .iter()
+            .map(|r| RunView {
+                name: r.name.clone(),
+                kind: r.kind.clone(),
+                band: r.band_hz.map_or(MISSING.to_string(), |[a, b]| {
+                    format!("{} – {}", sig(a, 3), sig(b, 3))
+                }),
+                duration: sig(r.duration_s, 3),
+                rate: sig(r.sample_rate_hz, 4),
+                channels: r.channels.join(", "),
+            })
+            .collect();
+        let links = s
+            .links
+            .iter()
+            .map(|l| {
+                let (correction, zeta_fit) = link_row_cells(l);
+                LinkView {
+                    name: l.name.clone(),
+                    k_pred: opt(l.k_pred_n_per_m, K_DIGITS),
+                    k_fit: opt(l.k_fit_n_per_m, K_DIGITS),
+                    correction,
+                    class: correction_class(l),
+                    k_attach: opt(l.k_attach_n_per_m, 3),
+                    zeta_pred: opt(l.zeta_pred, ZETA_DIGITS),
+                    zeta_fit,
+                }
+            })
+            .collect();
+        let modes = s
+            .modes
+            .iter()
+            .map(|m| ModeView {
+                index: m.index,
+                f_pred: opt(m.f_pred_hz, F_DIGITS),
+                f_fit: opt(m.f_fit_hz, F_DIGITS),
+                f_meas: opt(m.f_meas_hz, F_DIGITS),
+                fit_vs_pred: rel_diff_percent(m.f_fit_hz, m.f_pred_hz),
+                meas_vs_fit: rel_diff_percent(m.f_meas_hz, m.f_fit_hz),
+                zeta_pred: opt(m.zeta_pred, ZETA_DIGITS),
+                zeta_fit: opt(m.zeta_fit, ZETA_DIGITS),
+                zeta_meas: opt(m.zeta_meas, ZETA_DIGITS),
+            })
+            .collect();
+        let channels = d
+            .channels
+            .iter()
+            .map(|ch| channel_view(d, ch))
+            .collect::<Result<Vec<_>, Error>>()?;
+        let decays = s
+            .decays
+            .iter()
+            .map(|x| DecayRowView {
+                run: x.run.clone(),
+                channel: x.channel.clone(),
+                f: opt(x.f_hz, F_DIGITS),
+                zeta: pm(x.zeta, x.zeta_std, ZETA_DIGITS),
+                method: x.method.clone().unwrap_or_else(|| MISSING.into()),
+            })
+            .collect();
+        let decay_plots = d
+            .decays
+            .iter()
+            .map(decay_view)
+            .collect::<Result<Vec<_>, Error>>()?;
+        let violin = s
+            .violin
+            .iter()
+            .map(|v| ViolinView {
+                link: v.link.clone().unwrap_or_else(|| "unexplained".into()),
+                order: v.order.map_or(MISSING.to_string(), |o| o.to_string()),
+                f_pred: opt(v.f_pred_hz, F_DIGITS),
+                f_meas: opt(v.f_meas_hz, F_DIGITS),
+                meas_vs_pred: rel_diff_percent(v.f_meas_hz, v.f_pred_hz),
+                zeta: opt(v.zeta_meas, ZETA_DIGITS),
+            })
+            .collect();
+        let fit = s.fit.as_ref().map(|f| FitView {
+            converged: if f.converged { "yes" } else { "no" },
+            class: if f.converged { "ok" } else { "bad" },
+            iterations: f.iterations,
+            cost: sig(f.cost, 4),
+            rms: sig(f.rms_log_residual, 3),
+        });
+        Ok(View {
+            version: d.version.clone(),
+            experiment: s.experiment.clone(),
+            description: d.header.description.clone(),
+            input_channel: d.header.input_channel.clone(),
+            verdict_class: verdict_class(&verdict),
+            verdict: verdict.text,
+            tolerance: tolerance_text(),
+            warnings: s.warnings.clone(),
+            runs,
+            links,
+            modes,
+            channels,
+            decays,
+            decay_plots,
+            violin,
+            fit,
+            predicted_colour: plots::css(plots::PREDICTED),
+            fitted_colour: plots::css(plots::FITTED),
+            violin_colour: plots::css(plots::VIOLIN),
+            measured_colour: plots::band_css(0),
+        })
+    }
+}
+
+fn channel_view(d: &ReportData, ch: &ChannelPlot) -> Result<ChannelView, Error> {
+    let m = &ch.measured;
+    let n = m.f_hz.len();
+    for (column, len) in [
+        ("re", m.re.len()),
+        ("im", m.im.len()),
+        ("rel_err", m.rel_err.len()),
+        ("coherence", m.coherence.len()),
+        ("band_of_line", m.band_of_line.len()),
+    ] {
+        if len != n {
+            return Err(Error::ColumnLength {
+                file: FILE.into(),
+                channel: ch.channel.clone(),
+                band: "measured".into(),
+                column,
+                expected: n,
+                got: len,
+            });
+        }
+    }
+    for (band, c) in [("predicted", &ch.predicted), ("fitted", &ch.fitted)] {
+        if let Some(c) = c {
+            for (column, len) in [("re", c.re.len()), ("im", c.im.len())] {
+                if len != c.f_hz.len() {
+                    return Err(Error::ColumnLength {
+                        file: FILE.into(),
+                        channel: ch.channel.clone(),
+                        band: band.into(),
+                        column,
+                        expected: c.f_hz.len(),
+                        got: len,
+                    });
+                }
+            }
+        }
+    }
+    let svg = plots::bode_svg(ch)
+        .map_err(|e| plot_error(FILE, &format!("Bode plot of {}", ch.channel), e))?;
+    let summary = d.summary.frf.iter().find(|f| f.channel == ch.channel);
+    let info = match summary {
+        Some(f) => format!(
+            "{} lines from {} to {} Hz, stitched from {}; median coherence {}.",
+            f.n_lines,
+            sig(f.f_min_hz, F_DIGITS),
+            sig(f.f_max_hz, F_DIGITS),
+            if f.bands.is_empty() {
+                MISSING.to_string()
+            } else {
+                f.bands.join(", ")
+            },
+            opt(f.median_coherence, 3)
+        ),
+        None => format!("{n} lines."),
+    };
+    Ok(ChannelView {
+        channel: ch.channel.clone(),
+        info,
+        bands: m
+            .bands
+            .iter()
+            .enumerate()
+            .map(|(i, name)| BandView {
+                name: name.clone(),
+                colour: plots::band_css(i),
+            })
+            .collect(),
+        has_predicted: ch.predicted.is_some(),
+        has_fitted: ch.fitted.is_some(),
+        has_modes_pred: !ch.modes_pred_hz.is_empty(),
+        has_modes_fit: !ch.modes_fit_hz.is_empty(),
+        has_violin: !ch.violin_hz.is_empty(),
+        svg,
+    })
+}
+
+fn decay_view(d: &DecayPlot) -> Result<DecayPlotView, Error> {
+    let what = format!("decay plot of {}/{}", d.run, d.channel);
+    Ok(DecayPlotView {
+        run: d.run.clone(),
+        channel: d.channel.clone(),
+        svg_time: plots::decay_svg(d).map_err(|e| plot_error(FILE, &what, e))?,
+        svg_zeta: plots::zeta_amplitude_svg(d).map_err(|e| plot_error(FILE, &what, e))?,
+        estimates: d
+            .estimates
+            .iter()
+            .map(|e| EstimateView {
+                method: e.method.clone(),
+                zeta: pm(e.zeta, e.zeta_std, ZETA_DIGITS),
+                passed: if e.passed { "yes" } else { "no" },
+                class: if e.passed { "ok" } else { "bad" },
+            })
+            .collect(),
+    })
+}

@@ -1,0 +1,89 @@
+//! Renderers for `ident` results.
+//!
+//! `reports` turns the plain result structs of an analysis into the files of an output directory
+//! (DESIGN.md §4): `summary.json` (the `ident.summary/1` contract), `frf.parquet` (one row per
+//! frequency line: `channel, band, f_hz, re, im, coherence, rel_err`), `frf-summary.json`,
+//! `report.html` ([`HtmlReport`] of a [`ReportData`]), `frf.uff` ([`UffFrf`], universal file
+//! dataset 58) and, for `ident compare`, `compare.html` / `compare.json` ([`CompareHtml`],
+//! [`CompareJson`] of a [`CompareData`]). The crate depends on no other workspace crate: the caller
+//! fills plain structs.
+//!
+//! Nothing is computed here: every number is taken from the result structs as given. The only
+//! arithmetic is presentation: |H| in dB and phase in degrees for the plots, the ±1σ band
+//! |H|·(1 ± ε), relative differences in percent in the mode and violin tables, and the
+//! [`Verdict`] sentence built from the link corrections with the documented
+//! [`MODEL_TOLERANCE`] of 5 %.
+//!
+//! # HTML
+//! The pages are minijinja templates (`templates/`) compiled into the crate, filled with already
+//! formatted text; they are self-contained (inline CSS and SVG, no scripts, no external
+//! resources) and open from disk. Plots are drawn with plotters' SVG backend without font files:
+//! text is written as SVG `<text>` elements and laid out by the browser. A value that was not
+//! identified is shown as "—", never as 0 or NaN.
+//!
+//! # Conventions
+//! - Values that were not identified are `None` and serialise as JSON `null`, never a made-up number.
+//! - Frequencies are in Hz, stiffnesses in N/m, damping as a ratio of critical; phases do not appear
+//!   in the files (FRFs are stored as real and imaginary parts).
+//! - Each output format is one [`Exporter`]; [`OutputDir`] writes a set of exporters atomically:
+//!   the files are built in a staging directory beside the destination and renamed into place, so a
+//!   failure never leaves a half-written report.
+//!
+//! # Example
+//! ```
+//! use reports::{Exporter, FrfCurve, FrfTable, OutputDir, ParquetFrf};
+//! let table = FrfTable {
+//!     curves: vec![FrfCurve {
+//!         channel: "disk1".into(),
+//!         band: "stitched".into(),
+//!         f_hz: vec![1.0, 2.0],
+//!         re: vec![1.0, 0.9],
+//!         im: vec![0.0, -0.1],
+//!         coherence: vec![0.99, 0.98],
+//!         rel_err: vec![0.01, 0.02],
+//!     }],
+//! };
+//! let dir = tempfile::tempdir().unwrap();
+//! let out = dir.path().join("report");
+//! OutputDir::new(&out).write(&[&ParquetFrf::new(&table)]).unwrap();
+//! assert!(out.join("frf.parquet").is_file());
+//! ```
+#![deny(missing_docs)]
+
+mod compare;
+mod error;
+mod exporter;
+mod format;
+mod html;
+mod json;
+mod output;
+mod parquet;
+mod plots;
+mod report_data;
+mod summary;
+mod uff;
+mod verdict;
+
+pub use compare::{
+    COMPARE_SCHEMA, CompareData, CompareHtml, CompareJson, ComparedExperiment, Comparison,
+    DecayComparison, LinkComparison, LinkValues, ModeComparison, ModeValues, NamedSummary,
+    UnsharedLink,
+};
+pub use format::MISSING;
+pub use html::HtmlReport;
+pub use report_data::{
+    ChannelPlot, DecayEstimateRow, DecayPlot, ExperimentHeader, MeasuredCurve, ModelCurve,
+    ReportData, RunHeader,
+};
+pub use uff::{UffFrf, UffMeta, UffQuantity};
+pub use verdict::{MODEL_TOLERANCE, Verdict};
+
+pub use error::Error;
+pub use exporter::Exporter;
+pub use json::JsonFile;
+pub use output::OutputDir;
+pub use parquet::{FrfCurve, FrfTable, ParquetFrf, read_frf_parquet};
+pub use summary::{
+    ChannelFrfSummary, DecayResult, FitSummary, FrfSummary, LinkResult, ModeResult, RunSummary,
+    SCHEMA, Summary, ViolinResult, WarningEntry,
+};

@@ -1,0 +1,750 @@
+//! SVG figures drawn with plotters (SVG backend, no font files: text is written as `<text>`
+//! elements and laid out by the browser).
+//!
+//! The only arithmetic here is the plotting transform: |H| in dB (20·log₁₀|H|), phase in degrees
+//! (wrapped to (−180°, 180°]), the ±1σ band |H|·(1 ± ε), and min/max decimation of long time
+//! histories to the pixel width.
+use plotters::prelude::*;
+
+use crate::report_data::{ChannelPlot, DecayPlot, ModelCurve};
+
+/// A plotting failure, with the backend's message.
+#[derive(Debug)]
+pub(crate) struct PlotError(pub(crate) String);
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotError {
+    fn from(e: DrawingAreaErrorKind<E>) -> Self {
+        PlotError(e.to_string())
+    }
+}
+
+type Plot<T> = Result<T, PlotError>;
+
+/// Colours of the stitched bands, in legend order (colour-blind-safe Okabe–Ito hues).
+const BAND_COLOURS: [RGBColor; 6] = [
+    RGBColor(0, 114, 178),
+    RGBColor(0, 158, 115),
+    RGBColor(230, 159, 0),
+    RGBColor(204, 121, 167),
+    RGBColor(86, 180, 233),
+    RGBColor(120, 94, 240),
+];
+/// The predicted (design) model: dashed, dark grey.
+pub(crate) const PREDICTED: RGBColor = RGBColor(60, 60, 60);
+/// The fitted model: solid vermilion.
+pub(crate) const FITTED: RGBColor = RGBColor(213, 94, 0);
+/// Violin-mode markers.
+pub(crate) const VIOLIN: RGBColor = RGBColor(150, 40, 150);
+const GRID_BOLD: RGBColor = RGBColor(215, 215, 215);
+const GRID_LIGHT: RGBColor = RGBColor(240, 240, 240);
+const FONT: &str = "sans-serif";
+
+/// The colour of band `i` as CSS `#rrggbb`.
+pub(crate) fn band_css(i: usize) -> String {
+    css(band_colour(i))
+}
+
+/// A colour as CSS `#rrggbb`.
+pub(crate) fn css(c: RGBColor) -> String {
+    format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
+}
+
+fn band_colour(i: usize) -> RGBColor {
+    BAND_COLOURS[i % BAND_COLOURS.len()]
+}
+
+/// Makes the figure scale with the page: plotters writes fixed `width`/`height` attributes beside
+/// its `viewBox`; the page's CSS sets the displayed width.
+fn finish(buf: String) -> String {
+    buf.replacen(
+        "<svg ",
+        "<svg class=\"figure\" preserveAspectRatio=\"xMinYMin meet\" ",
+        1,
+    )
+}
+
+/// Log-axis tick labels: only 1, 2 and 5 × 10ⁿ are labelled, so labels never crowd.
+fn log_tick(v: &f64) -> String {
+    if *v <= 0.0 {
+        return String::new();
+    }
+    let exp = v.log10().floor();
+    let lead = v / 10f64.powf(exp);
+    let is = |d: f64| (lead - d).abs() < 1e-6 * d;
+    if !(is(1.0) || is(2.0) || is(5.0)) {
+        return String::new();
+    }
+    if *v >= 1.0 {
+        format!("{}", v.round())
+    } else {
+        let s = format!("{v:.6}");
+        s.trim_end_matches('0').to_string()
+    }
+}
+
+fn lin_tick(v: &f64) -> String {
+    let s = format!("{v:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.replace('-', "−")
+    }
+}
+
+fn magnitude_db(re: f64, im: f64) -> f64 {
+    20.0 * re.hypot(im).log10()
+}
+
+fn phase_deg(re: f64, im: f64) -> f64 {
+    im.atan2(re).to_degrees()
+}
+
+/// Unwraps a phase curve (degrees): each step is taken modulo 360° into (−180°, 180°].
+fn unwrap_deg(points: &mut [(f64, f64)]) {
+    let mut offset = 0.0;
+    for i in 1..points.len() {
+        let raw = points[i].1 + offset;
+        let step = raw - points[i - 1].1;
+        let k = ((step + 180.0) / 360.0).floor();
+        offset -= 360.0 * k;
+        points[i].1 = raw - 360.0 * k;
+    }
+}
+
+/// Splits a curve into runs of consecutive finite points inside `lo..=hi`, so nothing is drawn
+/// along the plot edge.
+fn inside_segments(points: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut segments: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut current = Vec::new();
+    for p in points {
+        if p.1.is_finite() && p.1 >= lo && p.1 <= hi {
+            current.push(*p);
+        } else if !current.is_empty() {
+            segments.push(std::mem::take(&mut current));
+        }
+    }
+    if !current.is_empty() {
+        segments.push(current);
+    }
+    segments
+}
+
+/// Runs of consecutive lines that share a band: `(band, first, end)` with `end` exclusive.
+fn band_runs(band_of_line: &[usize], n: usize) -> Vec<(usize, usize, usize)> {
+    let band = |i: usize| band_of_line.get(i).copied().unwrap_or(0);
+    let mut runs = Vec::new();
+    let mut start = 0;
+    for i in 1..=n {
+        if i == n || band(i) != band(start) {
+            runs.push((band(start), start, i));
+            start = i;
+        }
+    }
+    runs
+}
+
+/// The positive frequency range spanned by every curve of the channel.
+fn frequency_range(ch: &ChannelPlot) -> (f64, f64) {
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    let curves = [
+        Some(&ch.measured.f_hz),
+        ch.predicted.as_ref().map(|c| &c.f_hz),
+        ch.fitted.as_ref().map(|c| &c.f_hz),
+    ];
+    for f in curves.into_iter().flatten().flatten() {
+        if *f > 0.0 && f.is_finite() {
+            lo = lo.min(*f);
+            hi = hi.max(*f);
+        }
+    }
+    if !lo.is_finite() || hi <= lo {
+        (1.0, 1000.0)
+    } else {
+        (lo, hi)
+    }
+}
+
+fn model_points(c: &ModelCurve, f: impl Fn(f64, f64) -> f64) -> Vec<(f64, f64)> {
+    c.f_hz
+        .iter()
+        .zip(c.re.iter().zip(&c.im))
+        .filter(|(x, _)| **x > 0.0)
+        .map(|(x, (r, i))| (*x, f(*r, *i)))
+        .filter(|p| p.1.is_finite())
+        .collect()
+}
+
+/// The Bode magnitude, phase and coherence of one channel, stacked on a shared log-frequency axis.
+pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
+    const W: u32 = 1100;
+    const H_MAG: u32 = 400;
+    const H_PHASE: u32 = 230;
+    const H_COH: u32 = 210;
+    let mut buf = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut buf, (W, H_MAG + H_PHASE + H_COH)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let panels = root.split_by_breakpoints([] as [u32; 0], [H_MAG, H_MAG + H_PHASE]);
+        let (f_lo, f_hi) = frequency_range(ch);
+        let m = &ch.measured;
+        let n = m.f_hz.len();
+        let runs = band_runs(&m.band_of_line, n);
+
+        // Magnitude.
+        let mag: Vec<f64> = (0..n).map(|i| magnitude_db(m.re[i], m.im[i])).collect();
+        let upper: Vec<f64> = (0..n)
+            .map(|i| mag[i] + 20.0 * (1.0 + m.rel_err[i].max(0.0)).log10())
+            .collect();
+        let pred_mag = ch
+            .predicted
+            .as_ref()
+            .map(|c| model_points(c, magnitude_db))
+            .unwrap_or_default();
+        let fit_mag = ch
+            .fitted
+            .as_ref()
+            .map(|c| model_points(c, magnitude_db))
+            .unwrap_or_default();
+        // Every measured line is shown; the models may reach 20 dB below the lowest measured line
+        // (deep anti-resonances would otherwise squash the data), or 200 dB below the peak when
+        // nothing was measured.
+        let meas_range = finite_range(mag.iter().copied());
+        let model_range = finite_range(pred_mag.iter().chain(&fit_mag).map(|p| p.1));
+        let (y_lo, y_hi) = match (meas_range, model_range) {
+            (Some((ml, mh)), Some((pl, ph))) => (ml.min(pl.max(ml - 20.0)), mh.max(ph)),
+            (Some(r), None) => r,
+            (None, Some((pl, ph))) => (pl.max(ph - 200.0), ph),
+            (None, None) => (-60.0, 20.0),
+        };
+        let (y_lo, y_hi) = (
+            10.0 * ((y_lo - 5.0) / 10.0).floor(),
+            10.0 * ((y_hi + 5.0) / 10.0).ceil(),
+        );
+        let lower: Vec<f64> = (0..n)
+            .map(|i| {
+                let factor = 1.0 - m.rel_err[i].max(0.0);
+                if factor > 0.0 {
+                    (mag[i] + 20.0 * factor.log10()).max(y_lo)
+                } else {
+                    y_lo
+                }
+            })
+            .collect();
+        let mut chart = ChartBuilder::on(&panels[0])
+            .margin_top(12)
+            .margin_right(24)
+            .x_label_area_size(0)
+            .y_label_area_size(72)
+            .build_cartesian_2d((f_lo..f_hi).log_scale(), y_lo..y_hi)?;
+        chart
+            .configure_mesh()
+            .bold_line_style(GRID_BOLD)
+            .light_line_style(GRID_LIGHT)
+            .x_label_formatter(&log_tick)
+            .y_label_formatter(&lin_tick)
+            .y_desc("|H| (dB)")
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 16))
+            .draw()?;
+        draw_mode_markers(&mut chart, ch, y_lo, y_hi)?;
+        for &(b, s, e) in &runs {
+            let colour = band_colour(b);
+            let mut poly: Vec<(f64, f64)> = (s..e)
+                .map(|i| (m.f_hz[i], upper[i].clamp(y_lo, y_hi)))
+                .collect();
+            poly.extend((s..e).rev().map(|i| (m.f_hz[i], lower[i])));
+            chart.draw_series(std::iter::once(Polygon::new(
+                poly,
+                colour.mix(0.22).filled(),
+            )))?;
+        }
+        for seg in inside_segments(&pred_mag, y_lo, y_hi) {
+            chart.draw_series(DashedLineSeries::new(seg, 9, 5, PREDICTED.stroke_width(2)))?;
+        }
+        for seg in inside_segments(&fit_mag, y_lo, y_hi) {
+            chart.draw_series(LineSeries::new(seg, FITTED.stroke_width(2)))?;
+        }
+        for &(b, s, e) in &runs {
+            let colour = band_colour(b);
+            let pts: Vec<(f64, f64)> = (s..e).map(|i| (m.f_hz[i], mag[i])).collect();
+            for seg in inside_segments(&pts, y_lo, y_hi) {
+                chart.draw_series(LineSeries::new(seg, colour.mix(0.35).stroke_width(1)))?;
+            }
+            chart.draw_series(
+                pts.iter()
+                    .step_by(marker_step(n))
+                    .filter(|p| p.1 >= y_lo && p.1 <= y_hi)
+                    .map(|p| Circle::new(*p, 2, colour.filled())),
+            )?;
+        }
+        let violin_y = y_hi - (y_hi - y_lo) * 0.03;
+        chart.draw_series(
+            ch.violin_hz
+                .iter()
+                .filter(|f| **f >= f_lo && **f <= f_hi)
+                .map(|f| TriangleMarker::new((*f, violin_y), 6, VIOLIN.filled())),
+        )?;
+
+        // Phase, unwrapped. The range covers the models and the coherent measured lines (γ² ≥ 0.5);
+        // noise-dominated lines outside it are not drawn.
+        let mut meas_phase: Vec<(f64, f64)> = (0..n)
+            .map(|i| (m.f_hz[i], phase_deg(m.re[i], m.im[i])))
+            .collect();
+        unwrap_deg(&mut meas_phase);
+        let model_phase = |c: &Option<ModelCurve>| {
+            let mut p = c
+                .as_ref()
+                .map(|c| model_points(c, phase_deg))
+                .unwrap_or_default();
+            unwrap_deg(&mut p);
+            p
+        };
+        let (pred_phase, fit_phase) = (model_phase(&ch.predicted), model_phase(&ch.fitted));
+        // Start the measured curve on the same branch as a model at its first line.
+        if let (Some(first), Some(reference)) = (
+            meas_phase.first().copied(),
+            fit_phase.first().or(pred_phase.first()),
+        ) {
+            let shift = 360.0 * ((reference.1 - first.1) / 360.0).round();
+            meas_phase.iter_mut().for_each(|p| p.1 += shift);
+        }
+        let coherent = (0..n)
+            .filter(|&i| m.coherence[i] >= 0.5)
+            .map(|i| meas_phase[i].1);
+        let (p_lo, p_hi) = finite_range(
+            pred_phase
+                .iter()
+                .chain(&fit_phase)
+                .map(|p| p.1)
+                .chain(coherent),
+        )
+        .unwrap_or((-180.0, 180.0));
+        let (p_lo, p_hi) = (
+            90.0 * ((p_lo - 20.0) / 90.0).floor(),
+            90.0 * ((p_hi + 20.0) / 90.0).ceil(),
+        );
+        let mut chart = ChartBuilder::on(&panels[1])
+            .margin_top(6)
+            .margin_right(24)
+            .x_label_area_size(0)
+            .y_label_area_size(72)
+            .build_cartesian_2d((f_lo..f_hi).log_scale(), p_lo..p_hi)?;
+        chart
+            .configure_mesh()
+            .bold_line_style(GRID_BOLD)
+            .light_line_style(GRID_LIGHT)
+            .x_label_formatter(&log_tick)
+            .y_labels(6)
+            .y_label_formatter(&lin_tick)
+            .y_desc("phase (°)")
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 16))
+            .draw()?;
+        draw_mode_markers(&mut chart, ch, p_lo, p_hi)?;
+        for seg in inside_segments(&pred_phase, p_lo, p_hi) {
+            chart.draw_series(DashedLineSeries::new(seg, 9, 5, PREDICTED.stroke_width(2)))?;
+        }
+        for seg in inside_segments(&fit_phase, p_lo, p_hi) {
+            chart.draw_series(LineSeries::new(seg, FITTED.stroke_width(2)))?;
+        }
+        for &(b, s, e) in &runs {
+            let colour = band_colour(b);
+            for seg in inside_segments(&meas_phase[s..e], p_lo, p_hi) {
+                chart.draw_series(LineSeries::new(seg, colour.mix(0.35).stroke_width(1)))?;
+            }
+            chart.draw_series(
+                meas_phase[s..e]
+                    .iter()
+                    .step_by(marker_step(n))
+                    .filter(|p| p.1 >= p_lo && p.1 <= p_hi)
+                    .map(|p| Circle::new(*p, 2, colour.filled())),
+            )?;
+        }
+
+        // Coherence.
+        let mut chart = ChartBuilder::on(&panels[2])
+            .margin_top(6)
+            .margin_right(24)
+            .margin_bottom(6)
+            .x_label_area_size(46)
+            .y_label_area_size(72)
+            .build_cartesian_2d((f_lo..f_hi).log_scale(), 0.0..1.05)?;
+        chart
+            .configure_mesh()
+            .bold_line_style(GRID_BOLD)
+            .light_line_style(GRID_LIGHT)
+            .x_label_formatter(&log_tick)
+            .y_labels(6)
+            .y_label_formatter(&lin_tick)
+            .x_desc("frequency (Hz)")
+            .y_desc("coherence γ²")
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 16))
+            .draw()?;
+        draw_mode_markers(&mut chart, ch, 0.0, 1.05)?;
+        for &(b, s, e) in &runs {
+            let pts: Vec<(f64, f64)> = (s..e).map(|i| (m.f_hz[i], m.coherence[i])).collect();
+            chart.draw_series(LineSeries::new(pts, band_colour(b).stroke_width(2)))?;
+        }
+        root.present()?;
+    }
+    Ok(finish(buf))
+}
+
+/// At most about 400 markers per curve; the thin line joins the rest.
+fn marker_step(n: usize) -> usize {
+    n.div_ceil(400).max(1)
+}
+
+type LogChart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<LogCoord<f64>, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Predicted modes as dashed grey verticals, fitted modes as solid vermilion verticals.
+fn draw_mode_markers(
+    chart: &mut LogChart<'_, '_>,
+    ch: &ChannelPlot,
+    y_lo: f64,
+    y_hi: f64,
+) -> Plot<()> {
+    let (x_lo, x_hi) = {
+        let r = chart.x_range();
+        (r.start, r.end)
+    };
+    let inside = |f: &&f64| **f >= x_lo && **f <= x_hi;
+    for f in ch.modes_pred_hz.iter().filter(inside) {
+        chart.draw_series(DashedLineSeries::new(
+            [(*f, y_lo), (*f, y_hi)],
+            4,
+            4,
+            PREDICTED.mix(0.55).stroke_width(1),
+        ))?;
+    }
+    for f in ch.modes_fit_hz.iter().filter(inside) {
+        chart.draw_series(LineSeries::new(
+            [(*f, y_lo), (*f, y_hi)],
+            FITTED.mix(0.45).stroke_width(1),
+        ))?;
+    }
+    Ok(())
+}
+
+/// Min/max decimation of `(t, x)` to about `buckets` pairs, keeping the visual envelope.
+fn decimate(t: &[f64], x: &[f64], buckets: usize) -> Vec<(f64, f64)> {
+    let n = t.len().min(x.len());
+    if n <= 2 * buckets {
+        return (0..n).map(|i| (t[i], x[i])).collect();
+    }
+    let per = n.div_ceil(buckets);
+    let mut out = Vec::with_capacity(2 * buckets);
+    for start in (0..n).step_by(per) {
+        let end = (start + per).min(n);
+        let (mut imin, mut imax) = (start, start);
+        for i in start..end {
+            if x[i] < x[imin] {
+                imin = i;
+            }
+            if x[i] > x[imax] {
+                imax = i;
+            }
+        }
+        let (a, b) = if imin <= imax {
+            (imin, imax)
+        } else {
+            (imax, imin)
+        };
+        out.push((t[a], x[a]));
+        if b != a {
+            out.push((t[b], x[b]));
+        }
+    }
+    out
+}
+
+fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    (lo <= hi).then_some((lo, hi))
+}
+
+/// Pads a range by 5 % (and widens a degenerate one).
+fn pad((lo, hi): (f64, f64)) -> (f64, f64) {
+    let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+    (lo - 0.05 * span, hi + 0.05 * span)
+}
+
+/// The time history of a free decay with the fitted envelope (± envelope).
+pub(crate) fn decay_svg(d: &DecayPlot) -> Plot<String> {
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (760, 340)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let pts = decimate(&d.t_s, &d.x, 1500);
+        let env: Vec<(f64, f64)> = d
+            .envelope_t_s
+            .iter()
+            .copied()
+            .zip(d.envelope.iter().copied())
+            .collect();
+        let (t_lo, t_hi) = finite_range(pts.iter().map(|p| p.0).chain(env.iter().map(|p| p.0)))
+            .unwrap_or((0.0, 1.0));
+        let amp = finite_range(
+            pts.iter()
+                .map(|p| p.1.abs())
+                .chain(env.iter().map(|p| p.1.abs())),
+        )
+        .map_or(1.0, |r| r.1);
+        let (y_lo, y_hi) = pad((-amp, amp));
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .margin_right(24)
+            .x_label_area_size(44)
+            .y_label_area_size(72)
+            .build_cartesian_2d(t_lo..t_hi.max(t_lo + 1e-9), y_lo..y_hi)?;
+        chart
+            .configure_mesh()
+            .bold_line_style(GRID_BOLD)
+            .light_line_style(GRID_LIGHT)
+            .x_label_formatter(&lin_tick)
+            .y_label_formatter(&|v: &f64| crate::format::sig(*v, 2))
+            .x_desc("time (s)")
+            .y_desc(format!("{} response", d.channel))
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .draw()?;
+        chart.draw_series(LineSeries::new(
+            pts,
+            BAND_COLOURS[0].mix(0.8).stroke_width(1),
+        ))?;
+        chart.draw_series(LineSeries::new(env.iter().copied(), FITTED.stroke_width(2)))?;
+        chart.draw_series(LineSeries::new(
+            env.iter().map(|(t, e)| (*t, -e)),
+            FITTED.stroke_width(2),
+        ))?;
+        root.present()?;
+    }
+    Ok(finish(buf))
+}
+
+/// Damping ratio against amplitude (log amplitude axis when every amplitude is positive).
+pub(crate) fn zeta_amplitude_svg(d: &DecayPlot) -> Plot<String> {
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (500, 340)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let pts: Vec<(f64, f64)> = d
+            .zeta_vs_amplitude
+            .iter()
+            .copied()
+            .filter(|(a, z)| a.is_finite() && z.is_finite() && *a > 0.0)
+            .collect();
+        let (a_lo, a_hi) = finite_range(pts.iter().map(|p| p.0)).unwrap_or((1e-3, 1.0));
+        let (a_lo, a_hi) = if a_hi > a_lo {
+            (a_lo / 1.2, a_hi * 1.2)
+        } else {
+            (a_lo / 2.0, a_lo * 2.0)
+        };
+        let (z_lo, z_hi) = pad(finite_range(pts.iter().map(|p| p.1)).unwrap_or((0.0, 0.02)));
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .margin_right(24)
+            .x_label_area_size(44)
+            .y_label_area_size(72)
+            .build_cartesian_2d((a_lo..a_hi).log_scale(), z_lo.max(0.0)..z_hi)?;
+        chart
+            .configure_mesh()
+            .bold_line_style(GRID_BOLD)
+            .light_line_style(GRID_LIGHT)
+            .x_label_formatter(&|v: &f64| {
+                let s = log_tick(v);
+                if s.is_empty() {
+                    s
+                } else {
+                    crate::format::sig(*v, 1)
+                }
+            })
+            .y_label_formatter(&|v: &f64| crate::format::sig(*v, 3))
+            .x_desc(format!("{} amplitude", d.channel))
+            .y_desc("damping ratio ζ")
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .draw()?;
+        chart.draw_series(
+            pts.iter()
+                .map(|p| Circle::new(*p, 4, BAND_COLOURS[0].filled())),
+        )?;
+        root.present()?;
+    }
+    Ok(finish(buf))
+}
+
+/// One experiment's stiffness correction of one link, for [`corrections_svg`].
+pub(crate) struct CorrectionPoint {
+    /// Index of the link on the x axis.
+    pub(crate) link: usize,
+    /// Index of the experiment (colour and offset).
+    pub(crate) experiment: usize,
+    /// k_fit / k_pred.
+    pub(crate) correction: f64,
+    /// One standard deviation, when known.
+    pub(crate) std: Option<f64>,
+}
+
+/// Stiffness corrections with ±1σ error bars, side by side per link, with the line k_fit = k_pred
+/// and the ±[`MODEL_TOLERANCE`](crate::MODEL_TOLERANCE) band.
+pub(crate) fn corrections_svg(
+    links: &[String],
+    n_experiments: usize,
+    points: &[CorrectionPoint],
+) -> Plot<String> {
+    let mut buf = String::new();
+    {
+        let width = (180 + 120 * links.len().max(1)).clamp(760, 1100) as u32;
+        let root = SVGBackend::with_string(&mut buf, (width, 380)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let tol = crate::MODEL_TOLERANCE;
+        let (lo, hi) = finite_range(points.iter().flat_map(|p| {
+            let s = p.std.unwrap_or(0.0);
+            [p.correction - s, p.correction + s]
+        }))
+        .unwrap_or((1.0, 1.0));
+        let (y_lo, y_hi) = pad((lo.min(1.0 - tol), hi.max(1.0 + tol)));
+        let n_links = links.len().max(1);
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .margin_right(24)
+            .x_label_area_size(40)
+            .y_label_area_size(72)
+            .build_cartesian_2d(-0.5..(n_links as f64 - 0.5), y_lo..y_hi)?;
+        let label = |x: &f64| {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 {
+                links.get(i as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        };
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .bold_line_style(GRID_BOLD)
+            .light_line_style(GRID_LIGHT)
+            .x_labels(n_links * 2 + 1)
+            .x_label_formatter(&label)
+            .y_label_formatter(&lin_tick)
+            .y_desc("k_fit / k_pred")
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 16))
+            .draw()?;
+        let x_end = n_links as f64 - 0.5;
+        chart.draw_series(std::iter::once(Rectangle::new(
+            [(-0.5, 1.0 - tol), (x_end, 1.0 + tol)],
+            RGBColor(0, 158, 115).mix(0.12).filled(),
+        )))?;
+        chart.draw_series(DashedLineSeries::new(
+            [(-0.5, 1.0), (x_end, 1.0)],
+            6,
+            4,
+            PREDICTED.stroke_width(1),
+        ))?;
+        let slot = 0.7 / n_experiments.max(1) as f64;
+        for p in points {
+            let x = p.link as f64 - 0.35 + slot * (p.experiment as f64 + 0.5);
+            let colour = band_colour(p.experiment);
+            if let Some(s) = p.std.filter(|s| s.is_finite()) {
+                chart.draw_series(std::iter::once(PathElement::new(
+                    [(x, p.correction - s), (x, p.correction + s)],
+                    colour.stroke_width(2),
+                )))?;
+                for y in [p.correction - s, p.correction + s] {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        [(x - slot * 0.2, y), (x + slot * 0.2, y)],
+                        colour.stroke_width(2),
+                    )))?;
+                }
+            }
+            chart.draw_series(std::iter::once(Circle::new(
+                (x, p.correction),
+                5,
+                colour.filled(),
+            )))?;
+        }
+        root.present()?;
+    }
+    Ok(finish(buf))
+}
+
+/// The colour of experiment `i` in the comparison plot, as CSS.
+pub(crate) fn experiment_css(i: usize) -> String {
+    band_css(i)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_ticks_label_only_one_two_five() {
+        let labels: Vec<String> = [10.0, 20.0, 30.0, 50.0, 70.0, 100.0, 0.5, 0.3]
+            .iter()
+            .map(log_tick)
+            .collect();
+        assert_eq!(labels, ["10", "20", "", "50", "", "100", "0.5", ""]);
+    }
+
+    #[test]
+    fn phase_is_unwrapped_and_clipped_curves_are_split() {
+        let mut p = vec![
+            (1.0, 170.0),
+            (2.0, 179.0),
+            (3.0, -178.0),
+            (4.0, -170.0),
+            (5.0, 10.0),
+        ];
+        unwrap_deg(&mut p);
+        let ys: Vec<f64> = p.iter().map(|q| q.1).collect();
+        assert_eq!(ys, [170.0, 179.0, 182.0, 190.0, 10.0]);
+        let segs = inside_segments(
+            &[
+                (1.0, 0.0),
+                (2.0, -200.0),
+                (3.0, 1.0),
+                (4.0, f64::NAN),
+                (5.0, 2.0),
+            ],
+            -100.0,
+            100.0,
+        );
+        assert_eq!(
+            segs,
+            vec![vec![(1.0, 0.0)], vec![(3.0, 1.0)], vec![(5.0, 2.0)]]
+        );
+    }
+
+    #[test]
+    fn band_runs_cover_every_line_once() {
+        let runs = band_runs(&[0, 0, 1, 1, 1, 0], 6);
+        assert_eq!(runs, vec![(0, 0, 2), (1, 2, 5), (0, 5, 6)]);
+    }
+
+    #[test]
+    fn decimation_keeps_the_extremes() {
+        let t: Vec<f64> = (0..10_000).map(|i| i as f64 * 1e-3).collect();
+        let x: Vec<f64> = t
+            .iter()
+            .map(|t| (-t).exp() * (2.0 * std::f64::consts::PI * 15.0 * t).sin())
+            .collect();
+        let d = decimate(&t, &x, 500);
+        assert!(d.len() <= 1000, "{} points", d.len());
+        let max = |v: &mut dyn Iterator<Item = f64>| v.fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(max(&mut d.iter().map(|p| p.1)), max(&mut x.iter().copied()));
+    }
+}

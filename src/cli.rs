@@ -1,0 +1,240 @@
+//! Command-line arguments: what the user typed, checked by clap, with no I/O.
+//!
+//! Each command's arguments are one struct; `pipeline` validates them against the input and runs
+//! the work.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+/// Measurement and system identification for vibration-isolation experiments.
+#[derive(Debug, Parser)]
+#[command(name = "ident", version, about, long_about = None, propagate_version = true)]
+pub struct Args {
+    /// The command to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The whole pipeline on one experiment: FRFs, predictions, the model fit (stiffness
+    /// corrections and damping), nonparametric modes, violin modes and free-decay damping.
+    ///
+    /// Writes OUT (default DIR/report) atomically: summary.json (schema ident.summary/1) and
+    /// frf.parquet. Nothing else is written inside the experiment directory.
+    #[command(
+        after_help = "Examples:\n  ident run fixtures/three-mass\n  ident run fixtures/three-mass --out /tmp/three-mass-report --quiet"
+    )]
+    Run(RunArgs),
+    /// Show what a recording holds: groups, channels, rate, duration and per-channel statistics.
+    ///
+    /// The recording is validated like in every command; an invalid one is refused (exit 2).
+    #[command(
+        after_help = "Examples:\n  ident inspect fixtures/python-mcap/two-groups.mcap\n  ident inspect runs/noise.csv --sample-rate-hz 4096 --json"
+    )]
+    Inspect(InspectArgs),
+    /// Validate an experiment (its manifest and every recording it names) without analysing it.
+    #[command(after_help = "Example:\n  ident check fixtures/three-mass")]
+    Check(CheckArgs),
+    /// The spectral stage alone: FRFs of every run and the stitched FRF of every output channel.
+    ///
+    /// Writes OUT/frf.parquet (columns channel, band, f_hz, re, im, coherence, rel_err; band is a
+    /// run name or `stitched`) and OUT/frf-summary.json.
+    #[command(after_help = "Example:\n  ident frf fixtures/three-mass --out /tmp/three-mass-frf")]
+    Frf(FrfArgs),
+    /// The nominal (design) model alone: modes, link stiffnesses with violin and internal-mode
+    /// frequencies, attenuation, optimum rod lengths and parameter sweeps.
+    #[command(
+        after_help = "Examples:\n  ident predict fixtures/three-mass\n  ident predict fixtures/three-mass --at 100 700 --json\n  ident predict fixtures/three-mass --optimize-length wire3 --at 700\n  ident predict fixtures/lateral --sweep cart_damping_lb_s_per_in=0:0.01:0.1"
+    )]
+    Predict(PredictArgs),
+    /// Write a virtual experiment (recordings, nominal manifest and truth) from a simulation spec:
+    /// a truth model, an excitation plan and a sensor model.
+    ///
+    /// SPEC is a TOML file with `schema = "ident.simulation/1"` (see fixtures/specs/README.md).
+    /// OUT gets experiment.toml, truth.toml, README.md and runs/*.mcap, written atomically; the
+    /// same SPEC always gives byte-identical files.
+    #[command(
+        after_help = "Example:\n  ident simulate fixtures/specs/three-mass.toml --out fixtures/three-mass"
+    )]
+    Simulate(SimulateArgs),
+}
+
+/// Arguments of `ident run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// The experiment directory (holding experiment.toml).
+    pub dir: PathBuf,
+    /// The output directory, written atomically [default: DIR/report].
+    #[arg(long, value_name = "OUT")]
+    pub out: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Arguments of `ident inspect`.
+#[derive(Debug, clap::Args)]
+pub struct InspectArgs {
+    /// The recording: .mcap, .csv or .parquet.
+    pub file: PathBuf,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Sample rate of a CSV/Parquet file that has no `time_s` column.
+    #[arg(long, value_name = "HZ", value_parser = positive_f64)]
+    pub sample_rate_hz: Option<f64>,
+}
+
+/// Arguments of `ident check`.
+#[derive(Debug, clap::Args)]
+pub struct CheckArgs {
+    /// The experiment directory (holding experiment.toml).
+    pub dir: PathBuf,
+}
+
+/// Arguments of `ident frf`.
+#[derive(Debug, clap::Args)]
+pub struct FrfArgs {
+    /// The experiment directory (holding experiment.toml).
+    pub dir: PathBuf,
+    /// The output directory, written atomically [default: DIR/report].
+    #[arg(long, value_name = "OUT")]
+    pub out: Option<PathBuf>,
+}
+
+/// Arguments of `ident simulate`.
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// The simulation spec (TOML, schema "ident.simulation/1").
+    pub spec: PathBuf,
+    /// The experiment directory to write (replaced only if it is itself a simulation output).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// Arguments of `ident predict`.
+#[derive(Debug, clap::Args)]
+pub struct PredictArgs {
+    /// The experiment directory (holding experiment.toml).
+    pub dir: PathBuf,
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Frequencies for the attenuation table (or for --optimize-length), Hz.
+    #[arg(long, value_name = "F_HZ", num_args = 1.., value_parser = positive_f64)]
+    pub at: Vec<f64>,
+    /// Sweep a named model parameter and list the modes at each value: PARAM=START:STEP:STOP.
+    #[arg(long, value_name = "PARAM=START:STEP:STOP")]
+    pub sweep: Option<Sweep>,
+    /// The length of this chain link (a rod sized by its load) that isolates best at --at.
+    #[arg(long, value_name = "LINK")]
+    pub optimize_length: Option<String>,
+}
+
+/// A parameter sweep `PARAM=START:STEP:STOP` (inclusive of STOP within rounding).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    /// The parameter name, e.g. `wire1.stiffness`.
+    pub param: String,
+    /// First value.
+    pub start: f64,
+    /// Increment (non-zero, towards `stop`).
+    pub step: f64,
+    /// Last value.
+    pub stop: f64,
+}
+
+/// The most values a sweep may list.
+pub const MAX_SWEEP_POINTS: usize = 10_000;
+
+impl Sweep {
+    /// The swept values.
+    pub fn values(&self) -> Vec<f64> {
+        let n = ((self.stop - self.start) / self.step + 1e-9).floor() as usize;
+        (0..=n).map(|i| self.start + i as f64 * self.step).collect()
+    }
+}
+
+impl std::str::FromStr for Sweep {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        let (param, range) = text
+            .split_once('=')
+            .ok_or_else(|| format!("expected PARAM=START:STEP:STOP, got `{text}`"))?;
+        let parts: Vec<&str> = range.split(':').collect();
+        let [start, step, stop] = parts.as_slice() else {
+            return Err(format!(
+                "expected START:STEP:STOP after `{param}=`, got `{range}`"
+            ));
+        };
+        let num = |what: &str, v: &str| -> Result<f64, String> {
+            v.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("{what} `{v}` is not a finite number"))
+        };
+        let (start, step, stop) = (num("START", start)?, num("STEP", step)?, num("STOP", stop)?);
+        if param.trim().is_empty() {
+            return Err("the parameter name before `=` is empty".into());
+        }
+        if step == 0.0 || (stop - start) * step < 0.0 {
+            return Err(format!(
+                "STEP {step} does not lead from START {start} to STOP {stop}"
+            ));
+        }
+        if ((stop - start) / step).abs() > MAX_SWEEP_POINTS as f64 {
+            return Err(format!(
+                "more than {MAX_SWEEP_POINTS} values; use a larger STEP"
+            ));
+        }
+        Ok(Sweep {
+            param: param.trim().to_string(),
+            start,
+            step,
+            stop,
+        })
+    }
+}
+
+/// A finite number greater than zero.
+fn positive_f64(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a positive finite number, got {v}")),
+        Err(e) => Err(format!("not a number: {e}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn the_command_line_is_consistent() {
+        Args::command().debug_assert();
+    }
+
+    #[test]
+    fn sweeps_parse_and_refuse_nonsense() {
+        let s: Sweep = "wire1.stiffness=1e5:1e5:3e5".parse().unwrap();
+        assert_eq!(s.param, "wire1.stiffness");
+        assert_eq!(s.values().len(), 3);
+        for bad in ["k=1:0:3", "k=3:1:1", "k=1:2", "=1:1:2", "k1:1:2", "k=a:1:2"] {
+            assert!(bad.parse::<Sweep>().is_err(), "{bad} accepted");
+        }
+    }
+
+    #[test]
+    fn positive_numbers_only() {
+        assert_eq!(positive_f64("4096"), Ok(4096.0));
+        for bad in ["0", "-5", "inf", "NaN", "fast"] {
+            assert!(positive_f64(bad).is_err(), "{bad} accepted");
+        }
+    }
+}

@@ -1,0 +1,22 @@
+//! `ident`: measurement and system identification for vibration-isolation experiments.
+//!
+//! The binary only wires the library crates together: `ingest` reads experiments and recordings,
+//! `dsp` estimates spectra and FRFs, `identify` predicts and fits physical models, and `reports`
+//! writes the output files. See `ident --help`.
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+mod cli;
+mod failure;
+mod model;
+mod pipeline;
+
+fn main() -> ExitCode {
+    let args = cli::Args::parse();
+    match pipeline::dispatch(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => failure::report(&err),
+    }
+}

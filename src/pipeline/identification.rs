@@ -1,0 +1,379 @@
+//! The model stage of `ident run`: predictions from the nominal model, nonparametric modes of the
+//! stitched FRFs, the joint fit of every output channel, and violin modes.
+//!
+//! Rules (documented here because they shape `summary.json`):
+//! - **Fit lines.** The stitched lines inside the analysis range, less a ±[`VIOLIN_GUARD`]
+//!   window around every predicted violin frequency: a violin peak is a narrow resonance of the
+//!   wire that the chain model lacks, and it would bias the chain's corrections.
+//! - **Nulls.** A fitted value is reported only when the fit converged and the parameter is
+//!   identified ([`identify::FittedParam::is_identified`]: finite, off its bounds, with a standard
+//!   deviation below 20 % of the value); otherwise it is `null` and the warnings say why. A large
+//!   residual is a warning: the standard deviations are already scaled by the reduced χ².
+//! - **Measured modes** are the poles of the nonparametric (LSCF) estimate; each model mode takes
+//!   the nearest unclaimed pole within [`MODE_MATCH`] of its fitted (or, without a fit,
+//!   predicted) frequency.
+
+use identify::{ChainModel, Model};
+use ingest::Experiment;
+
+use crate::model;
+use crate::pipeline::spectra::Spectra;
+
+/// Relative half-width of the window around a predicted violin frequency left out of the fit.
+pub const VIOLIN_GUARD: f64 = 0.03;
+/// Violin orders predicted per wire.
+pub const VIOLIN_ORDERS: usize = 3;
+/// Lines with a lower coherence are left out of the fit: there the output is dominated by noise,
+/// the first-order random-error formula no longer describes the scatter of ln H, and the line
+/// carries almost no information about the model.
+pub const FIT_COHERENCE_MIN: f64 = 0.5;
+/// An unexplained peak is reported only when its normalised residual exceeds the violin detection
+/// threshold by this factor: the random error of a few synchronous averages is itself uncertain,
+/// and a line-by-line threshold alone flags noise.
+pub const UNEXPLAINED_SIGNIFICANCE: f64 = 10.0;
+/// The most unexplained peaks reported, the most significant first.
+pub const MAX_UNEXPLAINED: usize = 10;
+/// Largest relative distance between a model mode and the measured pole it is paired with.
+pub const MODE_MATCH: f64 = 0.1;
+
+/// What the model stage found, as summary entries.
+#[derive(Default)]
+pub struct Identification {
+    /// Per link.
+    pub links: Vec<reports::LinkResult>,
+    /// Per model mode.
+    pub modes: Vec<reports::ModeResult>,
+    /// Violin modes and unexplained peaks.
+    pub violin: Vec<reports::ViolinResult>,
+    /// Fit diagnostics.
+    pub fit: Option<reports::FitSummary>,
+    /// Problems met.
+    pub warnings: Vec<reports::WarningEntry>,
+    /// The fitted model, when the fit ran.
+    pub fitted: Option<Box<dyn Model>>,
+    /// The nominal model.
+    pub nominal: Option<Box<dyn Model>>,
+}
+
+fn warn(code: &str, message: String) -> reports::WarningEntry {
+    reports::WarningEntry {
+        code: code.into(),
+        message,
+    }
+}
+
+/// Runs the model stage.
+pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<Identification> {
+    let nominal = model::build_model(exp)?;
+    let mck = nominal.mck()?;
+    let pred_modes = identify::damped_modes(&mck)?;
+    let chain = match &exp.model {
+        ingest::ModelSpec::Chain(spec) => {
+            Some(ChainModel::new(model::build_chain(spec, &exp.materials)?)?)
+        }
+        _ => None,
+    };
+    let link_pred = match &chain {
+        Some(c) => c.link_predictions(VIOLIN_ORDERS)?,
+        None => Vec::new(),
+    };
+    let mut out = Identification::default();
+    out.links = link_pred
+        .iter()
+        .map(|l| reports::LinkResult {
+            name: l.name.clone(),
+            k_pred_n_per_m: Some(l.stiffness_n_per_m),
+            zeta_pred: nominal.get(&format!("{}.damping_ratio", l.name)).ok(),
+            ..Default::default()
+        })
+        .collect();
+    out.modes = pred_modes
+        .iter()
+        .filter(|m| m.f_hz > 0.0)
+        .enumerate()
+        .map(|(i, m)| reports::ModeResult {
+            index: i + 1,
+            f_pred_hz: Some(m.f_hz),
+            zeta_pred: Some(m.zeta),
+            ..Default::default()
+        })
+        .collect();
+    let Some(spectra) = measured else {
+        out.nominal = Some(nominal);
+        return Ok(out);
+    };
+    let outputs = model::channel_outputs(exp, nominal.as_ref())?;
+    let grid = &spectra.stitched[0].f_hz;
+    let lines: Vec<usize> = (0..grid.len())
+        .filter(|&k| {
+            grid[k] >= spectra.range_hz.0 && grid[k] <= spectra.range_hz.1 && grid[k] > 0.0
+        })
+        .collect();
+    // Nonparametric modes on the whole analysed band.
+    let f_all: Vec<f64> = lines.iter().map(|&k| grid[k]).collect();
+    let h_all: Vec<Vec<num_complex::Complex64>> = spectra
+        .stitched
+        .iter()
+        .map(|st| lines.iter().map(|&k| st.h[k]).collect())
+        .collect();
+    let w_all: Vec<Vec<f64>> = spectra
+        .stitched
+        .iter()
+        .map(|st| {
+            lines
+                .iter()
+                .map(|&k| 1.0 / (st.rel_err[k].max(1e-6) * st.h[k].norm().max(1e-300)))
+                .collect()
+        })
+        .collect();
+    let poles = {
+        let hs: Vec<&[num_complex::Complex64]> = h_all.iter().map(Vec::as_slice).collect();
+        let ws: Vec<&[f64]> = w_all.iter().map(Vec::as_slice).collect();
+        match identify::estimate_poles(&f_all, &hs, Some(&ws), &identify::PolesConfig::default()) {
+            Ok(est) => {
+                for w in &est.warnings {
+                    out.warnings
+                        .push(warn(&w.code, format!("nonparametric modes: {}", w.message)));
+                }
+                est.poles
+            }
+            Err(e) => {
+                out.warnings.push(warn(
+                    "modes-not-estimated",
+                    format!("nonparametric modes: {e}"),
+                ));
+                Vec::new()
+            }
+        }
+    };
+    // The fit, on every output channel at once, without the violin windows.
+    let violin_pred: Vec<f64> = link_pred
+        .iter()
+        .flat_map(|l| l.violin_hz.iter().copied())
+        .collect();
+    let fit_lines: Vec<usize> = lines
+        .iter()
+        .copied()
+        .filter(|&k| {
+            violin_pred
+                .iter()
+                .all(|&fv| ((grid[k] - fv) / fv).abs() > VIOLIN_GUARD)
+        })
+        .collect();
+    let data = identify::FitData {
+        f_hz: fit_lines.iter().map(|&k| grid[k]).collect(),
+        outputs: outputs
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let st = &spectra.stitched[i];
+                identify::FitChannel {
+                    output_index: o.output,
+                    h: fit_lines.iter().map(|&k| st.h[k]).collect(),
+                    rel_err: fit_lines.iter().map(|&k| st.rel_err[k]).collect(),
+                    coherence: fit_lines.iter().map(|&k| st.coherence[k]).collect(),
+                }
+            })
+            .collect(),
+    };
+    let mut measured_modes: Vec<identify::MeasuredMode> = poles
+        .iter()
+        .filter(|p| {
+            violin_pred
+                .iter()
+                .all(|&fv| ((p.f_hz - fv) / fv).abs() > VIOLIN_GUARD)
+        })
+        .map(|p| identify::MeasuredMode {
+            f_hz: p.f_hz,
+            zeta: Some(p.zeta),
+        })
+        .collect();
+    measured_modes.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+    let cfg = identify::FitConfig {
+        params: match exp.analysis.fit {
+            Some(ingest::FitMode::Shared) => identify::FitParams::Shared,
+            _ => identify::FitParams::PerLink,
+        },
+        coherence_min: FIT_COHERENCE_MIN,
+        ..Default::default()
+    };
+    let fit = identify::fit_model(nominal.as_ref(), &data, &measured_modes, &cfg);
+    let fit = match fit {
+        Ok(f) => Some(f),
+        Err(e) => {
+            out.warnings
+                .push(warn("fit-failed", format!("model fit: {e}")));
+            None
+        }
+    };
+    if let Some(f) = &fit {
+        fill_fit(&mut out, f, nominal.as_ref());
+        if f.converged && !link_pred.is_empty() {
+            let all = identify::FitData {
+                f_hz: f_all.clone(),
+                outputs: outputs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, o)| {
+                        let st = &spectra.stitched[i];
+                        identify::FitChannel {
+                            output_index: o.output,
+                            h: lines.iter().map(|&k| st.h[k]).collect(),
+                            // Noise-dominated lines carry no information about narrow peaks:
+                            // an infinite error takes them out of the search.
+                            rel_err: lines
+                                .iter()
+                                .map(|&k| {
+                                    if st.coherence[k] >= FIT_COHERENCE_MIN {
+                                        st.rel_err[k]
+                                    } else {
+                                        f64::INFINITY
+                                    }
+                                })
+                                .collect(),
+                            coherence: lines.iter().map(|&k| st.coherence[k]).collect(),
+                        }
+                    })
+                    .collect(),
+            };
+            match identify::match_violin(
+                f.model.as_ref(),
+                &all,
+                &link_pred,
+                &identify::ViolinConfig::default(),
+            ) {
+                Ok(report) => fill_violin(&mut out, &report),
+                Err(e) => out
+                    .warnings
+                    .push(warn("violin-failed", format!("violin modes: {e}"))),
+            }
+        }
+    }
+    // Measured modes next to the model modes.
+    let mut claimed = vec![false; poles.len()];
+    for m in &mut out.modes {
+        let Some(target) = m.f_fit_hz.or(m.f_pred_hz) else {
+            continue;
+        };
+        let best = poles
+            .iter()
+            .enumerate()
+            .filter(|(j, p)| !claimed[*j] && ((p.f_hz - target) / target).abs() <= MODE_MATCH)
+            .min_by(|a, b| {
+                (a.1.f_hz - target)
+                    .abs()
+                    .total_cmp(&(b.1.f_hz - target).abs())
+            });
+        if let Some((j, p)) = best {
+            claimed[j] = true;
+            m.f_meas_hz = Some(p.f_hz);
+            m.zeta_meas = Some(p.zeta);
+        }
+    }
+    out.fitted = fit.map(|f| f.model);
+    out.nominal = Some(nominal);
+    Ok(out)
+}
+
+/// Links, modes and diagnostics from a fit; `null` where not identified.
+fn fill_fit(out: &mut Identification, f: &identify::FitResult, nominal: &dyn Model) {
+    // A large residual is reported as a warning and already widens every standard deviation
+    // (scaled by the reduced χ²); values are withheld when the fit did not converge or the
+    // parameter is not determined by the data.
+    let usable = f.converged;
+    for link in &mut out.links {
+        let k_name = format!("{}.stiffness", link.name);
+        let z_name = format!("{}.damping_ratio", link.name);
+        if let Some(p) = f.params.iter().find(|p| p.targets.contains(&k_name))
+            && usable
+            && p.is_identified()
+        {
+            let k_pred = nominal.get(&k_name).ok().or(link.k_pred_n_per_m);
+            link.correction = Some(p.factor);
+            link.correction_std = Some(p.factor_std);
+            link.k_fit_n_per_m = k_pred.map(|k| k * p.factor);
+            link.k_attach_n_per_m = match (k_pred, link.k_fit_n_per_m) {
+                (Some(kp), Some(kf)) if kf < kp => Some(1.0 / (1.0 / kf - 1.0 / kp)),
+                _ => None,
+            };
+        }
+        if let Some(p) = f.params.iter().find(|p| p.targets.contains(&z_name))
+            && usable
+            && p.is_identified()
+        {
+            link.zeta_fit = Some(p.value);
+            link.zeta_fit_std = Some(p.std);
+        }
+    }
+    if usable {
+        let fitted: Vec<&identify::Mode> = f.modes.iter().filter(|m| m.f_hz > 0.0).collect();
+        for (m, fm) in out.modes.iter_mut().zip(fitted) {
+            m.f_fit_hz = Some(fm.f_hz);
+            m.zeta_fit = Some(fm.zeta);
+        }
+    }
+    out.fit = Some(reports::FitSummary {
+        converged: f.converged,
+        iterations: f.iterations as u32,
+        cost: f.cost,
+        rms_log_residual: f.rms_log_residual,
+    });
+    for w in &f.warnings {
+        out.warnings.push(warn(w.code(), format!("model fit: {w}")));
+    }
+}
+
+/// Violin matches, then the peaks no wire explains (with `link` and `order` null).
+fn fill_violin(out: &mut Identification, r: &identify::ViolinReport) {
+    // One entry per (link, order): the most significant peak attributed to it.
+    let mut best: Vec<&identify::ViolinMatch> = Vec::new();
+    for m in &r.matches {
+        match best
+            .iter_mut()
+            .find(|b| b.link == m.link && b.order == m.order)
+        {
+            Some(b) if b.significance < m.significance => *b = m,
+            Some(_) => {}
+            None => best.push(m),
+        }
+    }
+    best.sort_by(|a, b| a.f_meas_hz.total_cmp(&b.f_meas_hz));
+    for m in best {
+        out.violin.push(reports::ViolinResult {
+            link: Some(m.link.clone()),
+            order: Some(m.order as u32),
+            f_pred_hz: Some(m.f_pred_hz),
+            f_meas_hz: Some(m.f_meas_hz),
+            zeta_meas: m.zeta_meas,
+        });
+    }
+    let cfg = identify::ViolinConfig::default();
+    let mut strong: Vec<&identify::UnexplainedPeak> = r
+        .unexplained
+        .iter()
+        .filter(|p| p.significance >= UNEXPLAINED_SIGNIFICANCE * cfg.min_significance)
+        .collect();
+    strong.sort_by(|a, b| b.significance.total_cmp(&a.significance));
+    strong.truncate(MAX_UNEXPLAINED);
+    strong.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+    for p in strong {
+        out.violin.push(reports::ViolinResult {
+            link: None,
+            order: None,
+            f_pred_hz: None,
+            f_meas_hz: Some(p.f_hz),
+            zeta_meas: p.zeta,
+        });
+        out.warnings.push(warn(
+            "unexplained-peak",
+            format!(
+                "a narrow peak at {:.2} Hz is explained neither by the fitted model nor by a violin mode{}; \
+                 look for an unmodelled resonance (a bracket, a cable, the shaker)",
+                p.f_hz,
+                p.nearest
+                    .as_ref()
+                    .map_or(String::new(), |(l, o, f)| format!(" (nearest: {l} order {o} at {f:.1} Hz)"))
+            ),
+        ));
+    }
+}

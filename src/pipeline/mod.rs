@@ -1,0 +1,27 @@
+//! The commands: each module validates its arguments against the input and wires the library
+//! crates together. Nothing here does numerical work of its own.
+
+use crate::cli::{Args, Command};
+
+mod check;
+mod decays;
+mod frf;
+mod identification;
+mod inspect;
+mod predict;
+mod results;
+mod run;
+mod simulate;
+mod spectra;
+
+/// Runs the chosen command.
+pub fn dispatch(args: Args) -> anyhow::Result<()> {
+    match args.command {
+        Command::Run(a) => run::run(&a),
+        Command::Inspect(a) => inspect::run(&a),
+        Command::Check(a) => check::run(&a),
+        Command::Frf(a) => frf::run(&a),
+        Command::Predict(a) => predict::run(&a),
+        Command::Simulate(a) => simulate::run(&a),
+    }
+}

@@ -1,0 +1,177 @@
+//! `ident run DIR`: the whole pipeline — ingest, spectra, predictions, nonparametric modes, the
+//! model fit, violin modes and free decays — written atomically to `OUT` (default `DIR/report`).
+
+use std::io::Write;
+
+use anyhow::Context;
+
+use ingest::Experiment;
+
+use crate::cli::RunArgs;
+use crate::failure::Usage;
+use crate::pipeline::identification::{self, Identification};
+use crate::pipeline::{decays, results, spectra};
+
+pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let exp = Experiment::load(&args.dir)
+        .with_context(|| format!("experiment {} is invalid", args.dir.display()))?;
+    if exp.runs.is_empty() {
+        return Err(Usage(format!(
+            "{}: the experiment has no [[run]]: `ident run` analyses recordings; use `ident predict {}` \
+             for the nominal model alone",
+            exp.dir.join(ingest::MANIFEST_FILE).display(),
+            args.dir.display()
+        ))
+        .into());
+    }
+    let measured = if exp.runs.iter().any(|r| spectra::is_frf_run(r.kind)) {
+        Some(spectra::measure(&exp)?)
+    } else {
+        None
+    };
+    let ident = identification::identify(&exp, measured.as_ref())?;
+    let (decay_data, decay_warnings) = decays::measure(&exp)?;
+    let summary = summary(&exp, measured.as_ref(), &ident, &decay_data, decay_warnings)?;
+    let table = measured
+        .as_ref()
+        .map(results::frf_table)
+        .unwrap_or_default();
+    let out = args.out.clone().unwrap_or_else(|| exp.dir.join("report"));
+    reports::OutputDir::new(&out)
+        .write(&[
+            &reports::JsonFile::new("summary.json", &summary),
+            &reports::ParquetFrf::new(&table),
+        ])
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    if !args.quiet {
+        print_summary(&summary, &out)?;
+    }
+    Ok(())
+}
+
+fn summary(
+    exp: &Experiment,
+    measured: Option<&spectra::Spectra>,
+    ident: &Identification,
+    decay_data: &[decays::ChannelDecay],
+    decay_warnings: Vec<reports::WarningEntry>,
+) -> anyhow::Result<reports::Summary> {
+    let mut s = reports::Summary::new(exp.name.clone());
+    if let Some(m) = measured {
+        s.runs = results::run_summaries(m);
+        s.frf = results::channel_summaries(m);
+        s.warnings.extend(results::spectral_warnings(m));
+    }
+    for d in decay_data {
+        if !s.runs.iter().any(|r| r.name == d.run) {
+            let run = exp
+                .run(&d.run)
+                .expect("decays come from the manifest's runs");
+            s.runs.push(reports::RunSummary {
+                name: run.name.clone(),
+                kind: run.kind.to_string(),
+                sample_rate_hz: d.sample_rate_hz,
+                n_samples: d.signal.len() as u64,
+                channels: exp.channels.iter().map(|c| c.name.clone()).collect(),
+            });
+        }
+    }
+    // Runs in manifest order.
+    s.runs
+        .sort_by_key(|r| exp.runs.iter().position(|m| m.name == r.name));
+    s.links = ident.links.clone();
+    s.modes = ident.modes.clone();
+    s.violin = ident.violin.clone();
+    s.fit = ident.fit.clone();
+    s.warnings.extend(ident.warnings.iter().cloned());
+    s.decays = decays::results(decay_data);
+    s.warnings.extend(decay_warnings);
+    for d in decay_data {
+        for w in &d.analysis.warnings {
+            s.warnings.push(reports::WarningEntry {
+                code: w.code.clone(),
+                message: format!("run `{}`, channel `{}`: {}", d.run, d.channel, w.message),
+            });
+        }
+    }
+    Ok(s)
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("—".to_string(), |x| format!("{x:.digits$}"))
+}
+
+fn print_summary(s: &reports::Summary, out: &std::path::Path) -> std::io::Result<()> {
+    let mut o = std::io::stdout().lock();
+    writeln!(o, "{}", s.experiment)?;
+    if !s.links.is_empty() {
+        writeln!(
+            o,
+            "  {:<10} {:>12} {:>12} {:>18} {:>10}",
+            "link", "k_pred N/m", "k_fit N/m", "correction ± σ", "ζ_fit"
+        )?;
+        for l in &s.links {
+            let corr = match (l.correction, l.correction_std) {
+                (Some(c), Some(sd)) => format!("{c:.4} ± {sd:.4}"),
+                (Some(c), None) => format!("{c:.4}"),
+                _ => "—".into(),
+            };
+            writeln!(
+                o,
+                "  {:<10} {:>12} {:>12} {:>18} {:>10}",
+                l.name,
+                l.k_pred_n_per_m.map_or("—".into(), |k| format!("{k:.4e}")),
+                l.k_fit_n_per_m.map_or("—".into(), |k| format!("{k:.4e}")),
+                corr,
+                opt(l.zeta_fit, 5)
+            )?;
+        }
+    }
+    if !s.modes.is_empty() {
+        writeln!(
+            o,
+            "  {:<4} {:>10} {:>10} {:>10} {:>9} {:>9}",
+            "mode", "f_pred Hz", "f_fit Hz", "f_meas Hz", "ζ_fit", "ζ_meas"
+        )?;
+        for m in &s.modes {
+            writeln!(
+                o,
+                "  {:<4} {:>10} {:>10} {:>10} {:>9} {:>9}",
+                m.index,
+                opt(m.f_pred_hz, 3),
+                opt(m.f_fit_hz, 3),
+                opt(m.f_meas_hz, 3),
+                opt(m.zeta_fit, 5),
+                opt(m.zeta_meas, 5)
+            )?;
+        }
+    }
+    for v in &s.violin {
+        match (&v.link, v.order) {
+            (Some(link), Some(order)) => writeln!(
+                o,
+                "  violin {link} #{order}: predicted {} Hz, measured {} Hz",
+                opt(v.f_pred_hz, 1),
+                opt(v.f_meas_hz, 2)
+            )?,
+            _ => writeln!(o, "  unexplained peak at {} Hz", opt(v.f_meas_hz, 2))?,
+        }
+    }
+    for d in &s.decays {
+        writeln!(
+            o,
+            "  decay {} / {}: {} Hz, ζ = {} ± {} ({})",
+            d.run,
+            d.channel,
+            opt(d.f_hz, 4),
+            opt(d.zeta, 5),
+            opt(d.zeta_std, 5),
+            d.method.as_deref().unwrap_or("no estimator passed")
+        )?;
+    }
+    for w in &s.warnings {
+        writeln!(o, "  warning [{}]: {}", w.code, w.message)?;
+    }
+    writeln!(o, "report: {}", out.display())?;
+    Ok(())
+}

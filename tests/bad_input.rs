@@ -1,0 +1,143 @@
+//! The bad-input corpus (`fixtures/bad/`): every case is refused with exit code 2, a message that
+//! names the file and the offending item, and no output.
+
+mod common;
+
+use common::*;
+
+/// `ident inspect` on a bad recording, run from an empty directory that must stay empty.
+fn inspect_refuses(file: &str, needles: &[&str]) {
+    let path = fixture(&format!("bad/recordings/{file}"));
+    let before = std::fs::read(&path).expect("the corpus file exists");
+    let cwd = tempfile::tempdir().unwrap();
+    let out = ident_in(cwd.path(), &["inspect", path.to_str().unwrap()]);
+    let mut all = vec![file];
+    all.extend_from_slice(needles);
+    assert_refused(&out, &all);
+    assert!(stdout(&out).is_empty(), "nothing may be printed on stdout");
+    assert!(entries(cwd.path()).is_empty(), "inspect created files");
+    assert_eq!(
+        std::fs::read(&path).unwrap(),
+        before,
+        "the input was modified"
+    );
+}
+
+/// `ident check` on a bad experiment: refused, and nothing is written into the experiment.
+fn check_refuses(case: &str, needles: &[&str]) {
+    let dir = fixture(&format!("bad/experiments/{case}"));
+    let before = entries(&dir);
+    let out = ident(&["check", dir.to_str().unwrap()]);
+    assert_refused(&out, needles);
+    assert_eq!(entries(&dir), before, "check wrote into the experiment");
+}
+
+macro_rules! recording_cases {
+    ($($name:ident: $file:literal => [$($needle:literal),*];)*) => {
+        $(#[test] fn $name() { inspect_refuses($file, &[$($needle),*]); })*
+    };
+}
+
+macro_rules! experiment_cases {
+    ($($name:ident: $case:literal => [$($needle:literal),*];)*) => {
+        $(#[test] fn $name() { check_refuses($case, &[$($needle),*]); })*
+    };
+}
+
+recording_cases! {
+    truncated: "truncated.mcap" => ["truncated"];
+    bad_magic: "bad-magic.mcap" => ["magic"];
+    crc_corrupted: "crc-corrupted.mcap" => ["CRC", "stored", "computed"];
+    unknown_dtype: "unknown-dtype.mcap" => ["/daq", "dtype", "u8"];
+    block_length: "block-length.mcap" => ["/daq", "sample index 100", "expected 176"];
+    block_channels: "block-channels.mcap" => ["/daq", "n_channels"];
+    gap: "gap.mcap" => ["/daq", "gap", "expected 200", "found 250"];
+    overlap: "overlap.mcap" => ["/daq", "overlap", "expected 100", "found 90"];
+    mismatched_rates: "mismatched-rates.mcap" => ["/daq/c", "/daq/ab", "sample_rate_hz"];
+    mismatched_start: "mismatched-start.mcap" => ["/daq/c", "start"];
+    nan: "nan.mcap" => ["channel `b`", "NaN", "sample index 137"];
+    inf_csv: "inf.csv" => ["row 8", "column `b`", "inf"];
+    empty: "empty.mcap" => ["empty"];
+    wrong_encoding: "wrong-encoding.mcap" => ["x-ident-samples", "/log", "json", "/camera"];
+    non_uniform_time: "non-uniform-time.csv" => ["row 13", "time_s"];
+}
+
+experiment_cases! {
+    missing_channel: "missing-channel" => ["run.mcap", "`disk1`", "`base`, `disk2`"];
+    missing_key: "missing-key" => ["experiment.toml", "model.link[0].length_m", "missing"];
+    missing_run_file: "missing-run-file" => ["experiment.toml", "run[0].file", "absent.mcap"];
+    negative_mass: "negative-mass" => ["experiment.toml", "model.body[0].mass_kg", "-3.35"];
+    two_inputs: "two-inputs" => ["experiment.toml", "role = \"input\"", "`base`, `disk1`"];
+    typo_key: "typo-key" => ["experiment.toml", "model.body[0]", "`mas_kg`", "did you mean `mass_kg`?"];
+    unknown_key: "unknown-key" => ["experiment.toml", "`colour`", "valid keys are"];
+    unresolved_body: "unresolved-body" => ["experiment.toml", "channel[1].body", "`disk9`"];
+    wrong_schema: "wrong-schema" => ["experiment.toml", "schema", "ident.experiment/1"];
+}
+
+#[test]
+fn every_corpus_file_has_a_test() {
+    // A new corpus file without a case above would go untested.
+    let listed = [
+        "bad-magic.mcap",
+        "block-channels.mcap",
+        "block-length.mcap",
+        "crc-corrupted.mcap",
+        "empty.mcap",
+        "gap.mcap",
+        "inf.csv",
+        "mismatched-rates.mcap",
+        "mismatched-start.mcap",
+        "nan.mcap",
+        "non-uniform-time.csv",
+        "overlap.mcap",
+        "truncated.mcap",
+        "unknown-dtype.mcap",
+        "wrong-encoding.mcap",
+    ];
+    let on_disk: Vec<String> = entries(&fixture("bad/recordings"))
+        .into_iter()
+        .filter(|n| !n.ends_with(".md") && !n.ends_with(".py"))
+        .collect();
+    assert_eq!(on_disk, listed);
+    for f in &on_disk {
+        let size = std::fs::metadata(fixture(&format!("bad/recordings/{f}")))
+            .unwrap()
+            .len();
+        assert!(size <= 100 * 1024, "{f} is {size} bytes, over 100 kB");
+    }
+    let experiments = entries(&fixture("bad/experiments"));
+    assert_eq!(
+        experiments,
+        [
+            "missing-channel",
+            "missing-key",
+            "missing-run-file",
+            "negative-mass",
+            "two-inputs",
+            "typo-key",
+            "unknown-key",
+            "unresolved-body",
+            "wrong-schema"
+        ]
+    );
+}
+
+#[test]
+fn usage_errors_exit_2_and_name_the_flag() {
+    let out = ident(&[
+        "inspect",
+        "fixtures/python-mcap/two-groups.mcap",
+        "--sample-rate-hz=-5",
+    ]);
+    assert_refused(&out, &["--sample-rate-hz"]);
+    let out = ident(&["inspect"]);
+    assert_refused(&out, &["FILE"]);
+    let out = ident(&["frobnicate"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn a_missing_file_is_bad_input() {
+    let out = ident(&["inspect", "fixtures/does-not-exist.mcap"]);
+    assert_refused(&out, &["does-not-exist.mcap"]);
+}
