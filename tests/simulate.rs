@@ -200,7 +200,7 @@ fn bad_specs_exit_2_name_the_key_and_write_nothing() {
         ),
         (
             SPEC.replace("mass_kg = 3.35", "mass = 3.35"),
-            "model.body[0].mass",
+            "model.body[0]: unknown key `mass`",
         ),
     ];
     for (text, key) in cases {
@@ -242,11 +242,9 @@ fn an_existing_directory_that_is_not_a_simulation_is_left_alone() {
     assert_eq!(files(&out).len(), 1);
 }
 
-/// Every committed fixture made by `ident simulate` regenerates byte for byte from its spec.
-/// Slow in debug builds (the three-mass fixture alone is ~ 1.5 M samples): run with
-/// `cargo test --release --test simulate -- --ignored`.
+/// Every committed fixture made by `ident simulate` regenerates byte for byte from its spec
+/// (about 10 s in a debug build).
 #[test]
-#[ignore = "regenerates every fixture: about a minute in release, several in debug"]
 fn committed_fixtures_regenerate_byte_identically() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
     let mut checked = 0;

@@ -207,7 +207,7 @@ pub(crate) fn rolloff(x: &[f64], fs: f64, corner_hz: f64, periodic: bool) -> Vec
         *v *= s * s / (s * s + SQRT_2 * wc * s + wc * wc);
     }
     spec[0] = Complex64::new(0.0, 0.0);
-    if n % 2 == 0 {
+    if n.is_multiple_of(2) {
         spec[n_bins - 1].im = 0.0;
     }
     let mut out = inverse.make_output_vec();

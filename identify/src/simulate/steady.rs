@@ -56,7 +56,7 @@ pub fn steady_state(
         Some(t) => (Error::non_negative("steady state: tail_s", t)? * fs).ceil() as usize,
     };
     let mut n = input.len() + tail;
-    if tail > 0 && n % 2 == 1 {
+    if tail > 0 && !n.is_multiple_of(2) {
         n += 1;
     }
     let mut planner = RealFftPlanner::<f64>::new();
@@ -92,7 +92,7 @@ pub fn steady_state(
             let s = Complex64::new(0.0, 2.0 * PI * f[k]);
             bins[k] = spectrum[k] * h_o[k - 1] * s.powi(config.derivative_order);
         }
-        if n % 2 == 0 {
+        if n.is_multiple_of(2) {
             bins[n_bins - 1].im = 0.0;
         }
         inverse

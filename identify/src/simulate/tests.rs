@@ -284,13 +284,13 @@ fn noise_meets_the_snr_and_the_seed_fixes_it() {
         ..Sensor::default()
     };
     let m = measure(&clean, fs, true, &sensor, 7, 3).unwrap();
-    for c in 0..2 {
-        let rms_clean = (clean[c].iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
+    for (c, x) in clean.iter().enumerate() {
+        let rms_clean = (x.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
         assert_rel_close(m.clean_rms[c], rms_clean, 1e-12, "clean rms");
         let noise: f64 = m.counts[c]
             .iter()
-            .zip(&clean[c])
-            .map(|(&q, &x)| (f64::from(q) * m.scale[c] - x).powi(2))
+            .zip(x)
+            .map(|(&q, &v)| (f64::from(q) * m.scale[c] - v).powi(2))
             .sum::<f64>()
             / n as f64;
         let snr = 20.0 * (rms_clean / noise.sqrt()).log10();

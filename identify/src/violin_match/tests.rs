@@ -136,17 +136,3 @@ fn local_fit_recovers_an_exact_violin_shape() {
     assert_rel_close(fp, 479.3, 1e-6, "peak frequency");
     assert_rel_close(z.unwrap(), 2e-3, 1e-3, "peak damping");
 }
-
-#[test]
-fn zz_numbers() {
-    for (floor, seed) in [(1e-9, 11), (1e-5, 13)] {
-        let (report, first) = violin_case(floor, seed);
-        println!(
-            "floor {floor}: {report:#?}\ntruth first: {:?}",
-            first
-                .iter()
-                .map(|p| (p.name.clone(), p.violin_hz[0]))
-                .collect::<Vec<_>>()
-        );
-    }
-}
