@@ -73,6 +73,11 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Also write OUT/recording.rrd for the Rerun viewer: the time series of every run, the
+    /// measured, predicted and fitted FRFs and the decay envelopes. Needs a build with the
+    /// `rerun` cargo feature.
+    #[arg(long)]
+    pub rerun: bool,
 }
 
 /// Arguments of `ident inspect`.

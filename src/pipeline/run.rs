@@ -13,6 +13,14 @@ use crate::pipeline::identification::{self, Identification};
 use crate::pipeline::{decays, results, spectra};
 
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    if args.rerun && !cfg!(feature = "rerun") {
+        return Err(Usage(
+            "--rerun: this ident was built without the `rerun` feature; rebuild with \
+             `cargo build --release --features rerun`"
+                .into(),
+        )
+        .into());
+    }
     let exp = Experiment::load(&args.dir)
         .with_context(|| format!("experiment {} is invalid", args.dir.display()))?;
     if exp.runs.is_empty() {
