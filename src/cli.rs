@@ -44,6 +44,17 @@ pub enum Command {
     /// run name or `stitched`) and OUT/frf-summary.json.
     #[command(after_help = "Example:\n  ident frf fixtures/three-mass --out /tmp/three-mass-frf")]
     Frf(FrfArgs),
+    /// Compare experiments: per link, the stiffness corrections with error bars side by side;
+    /// modes predicted against fitted; damping; one verdict per experiment.
+    ///
+    /// Each DIR is an experiment directory or an output directory of `ident run` (holding
+    /// summary.json). An experiment's DIR/report/summary.json is used when it is newer than the
+    /// manifest and every recording; otherwise the experiment is analysed again (nothing is
+    /// written inside it). Writes OUT/compare.html and OUT/compare.json atomically.
+    #[command(
+        after_help = "Example:\n  ident compare fixtures/one-mass fixtures/two-mass fixtures/three-mass --out /tmp/compare"
+    )]
+    Compare(CompareArgs),
     /// The nominal (design) model alone: modes, link stiffnesses with violin and internal-mode
     /// frequencies, attenuation, optimum rod lengths and parameter sweeps.
     #[command(
@@ -108,6 +119,20 @@ pub struct FrfArgs {
     /// The output directory, written atomically [default: DIR/report].
     #[arg(long, value_name = "OUT")]
     pub out: Option<PathBuf>,
+}
+
+/// Arguments of `ident compare`.
+#[derive(Debug, clap::Args)]
+pub struct CompareArgs {
+    /// Experiment directories or `ident run` output directories, in the order to show them.
+    #[arg(required = true, num_args = 1.., value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// The output directory, written atomically.
+    #[arg(long, value_name = "OUT")]
+    pub out: PathBuf,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Arguments of `ident simulate`.

@@ -12,6 +12,7 @@ mod cli;
 mod failure;
 mod model;
 mod pipeline;
+mod progress;
 
 fn main() -> ExitCode {
     let args = cli::Args::parse();

@@ -4,11 +4,13 @@
 use crate::cli::{Args, Command};
 
 mod check;
+mod compare;
 mod decays;
 mod frf;
 mod identification;
 mod inspect;
 mod predict;
+mod report;
 mod results;
 mod run;
 mod simulate;
@@ -21,6 +23,7 @@ pub fn dispatch(args: Args) -> anyhow::Result<()> {
         Command::Inspect(a) => inspect::run(&a),
         Command::Check(a) => check::run(&a),
         Command::Frf(a) => frf::run(&a),
+        Command::Compare(a) => compare::run(&a),
         Command::Predict(a) => predict::run(&a),
         Command::Simulate(a) => simulate::run(&a),
     }

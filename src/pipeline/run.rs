@@ -10,7 +10,8 @@ use ingest::Experiment;
 use crate::cli::RunArgs;
 use crate::failure::Usage;
 use crate::pipeline::identification::{self, Identification};
-use crate::pipeline::{decays, results, spectra};
+use crate::pipeline::{decays, report, results, spectra};
+use crate::progress::Progress;
 
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if args.rerun && !cfg!(feature = "rerun") {
@@ -23,38 +24,101 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     let exp = Experiment::load(&args.dir)
         .with_context(|| format!("experiment {} is invalid", args.dir.display()))?;
+    let progress = Progress::new(stages(&exp) + 1, args.quiet);
+    let Analysis {
+        measured,
+        ident,
+        decays: decay_data,
+        summary,
+    } = analyse(&exp, &progress)?;
+    let table = measured
+        .as_ref()
+        .map(results::frf_table)
+        .unwrap_or_default();
+    let data = report::report_data(&report::RunResults {
+        exp: &exp,
+        measured: measured.as_ref(),
+        ident: &ident,
+        decays: &decay_data,
+        summary: &summary,
+    })?;
+    let uff_meta = report::uff_meta(&exp);
+    let json = reports::JsonFile::new("summary.json", &summary);
+    let parquet = reports::ParquetFrf::new(&table);
+    let html = reports::HtmlReport::new(&data);
+    let uff = reports::UffFrf::new(&table, &uff_meta);
+    let mut files: Vec<&dyn reports::Exporter> = vec![&json, &parquet, &html];
+    if measured.is_some() {
+        files.push(&uff);
+    }
+    let out = args.out.clone().unwrap_or_else(|| exp.dir.join("report"));
+    progress.stage(format!("writing {}", out.display()));
+    reports::OutputDir::new(&out)
+        .write(&files)
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    progress.finish();
+    if !args.quiet {
+        print_summary(&summary, &out)?;
+    }
+    Ok(())
+}
+
+/// Everything `ident run` computes for one experiment, before anything is written.
+pub struct Analysis {
+    /// The spectral stage, when the experiment has FRF runs.
+    pub measured: Option<spectra::Spectra>,
+    /// The model stage.
+    pub ident: Identification,
+    /// The free decays.
+    pub decays: Vec<decays::ChannelDecay>,
+    /// The contents of summary.json.
+    pub summary: reports::Summary,
+}
+
+/// The number of progress stages of [`analyse`] for `exp`.
+pub fn stages(exp: &Experiment) -> u64 {
+    let frf = exp.runs.iter().any(|r| spectra::is_frf_run(r.kind));
+    let decay = exp.runs.iter().any(|r| !spectra::is_frf_run(r.kind));
+    u64::from(frf) + 1 + u64::from(decay)
+}
+
+/// Runs every stage on `exp`; refuses an experiment without runs.
+pub fn analyse(exp: &Experiment, progress: &Progress) -> anyhow::Result<Analysis> {
     if exp.runs.is_empty() {
         return Err(Usage(format!(
             "{}: the experiment has no [[run]]: `ident run` analyses recordings; use `ident predict {}` \
              for the nominal model alone",
             exp.dir.join(ingest::MANIFEST_FILE).display(),
-            args.dir.display()
+            exp.dir.display()
         ))
         .into());
     }
     let measured = if exp.runs.iter().any(|r| spectra::is_frf_run(r.kind)) {
-        Some(spectra::measure(&exp)?)
+        progress.stage(format!("{}: spectra", exp.name));
+        let m = spectra::measure(exp)?;
+        progress.done();
+        Some(m)
     } else {
         None
     };
-    let ident = identification::identify(&exp, measured.as_ref())?;
-    let (decay_data, decay_warnings) = decays::measure(&exp)?;
-    let summary = summary(&exp, measured.as_ref(), &ident, &decay_data, decay_warnings)?;
-    let table = measured
-        .as_ref()
-        .map(results::frf_table)
-        .unwrap_or_default();
-    let out = args.out.clone().unwrap_or_else(|| exp.dir.join("report"));
-    reports::OutputDir::new(&out)
-        .write(&[
-            &reports::JsonFile::new("summary.json", &summary),
-            &reports::ParquetFrf::new(&table),
-        ])
-        .with_context(|| format!("cannot write {}", out.display()))?;
-    if !args.quiet {
-        print_summary(&summary, &out)?;
-    }
-    Ok(())
+    progress.stage(format!("{}: predictions, modes and model fit", exp.name));
+    let ident = identification::identify(exp, measured.as_ref())?;
+    progress.done();
+    let (decays, decay_warnings) = if exp.runs.iter().any(|r| !spectra::is_frf_run(r.kind)) {
+        progress.stage(format!("{}: free decays", exp.name));
+        let d = decays::measure(exp)?;
+        progress.done();
+        d
+    } else {
+        (Vec::new(), Vec::new())
+    };
+    let summary = summary(exp, measured.as_ref(), &ident, &decays, decay_warnings)?;
+    Ok(Analysis {
+        measured,
+        ident,
+        decays,
+        summary,
+    })
 }
 
 fn summary(
@@ -105,6 +169,18 @@ fn summary(
     Ok(s)
 }
 
+/// `value ± σ` with σ to two significant digits and the value to the same decimal place.
+fn pm(v: Option<f64>, sd: Option<f64>, default_digits: usize) -> String {
+    match (v, sd) {
+        (Some(v), Some(sd)) if sd > 0.0 && sd.is_finite() => {
+            let decimals = (1 - sd.log10().floor() as i32).clamp(0, 12) as usize;
+            format!("{v:.decimals$} ± {sd:.decimals$}")
+        }
+        (Some(v), _) => format!("{v:.default_digits$}"),
+        _ => "—".into(),
+    }
+}
+
 fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("—".to_string(), |x| format!("{x:.digits$}"))
 }
@@ -115,23 +191,19 @@ fn print_summary(s: &reports::Summary, out: &std::path::Path) -> std::io::Result
     if !s.links.is_empty() {
         writeln!(
             o,
-            "  {:<10} {:>12} {:>12} {:>18} {:>10}",
-            "link", "k_pred N/m", "k_fit N/m", "correction ± σ", "ζ_fit"
+            "  {:<10} {:>12} {:>12} {:>20} {:>20}",
+            "link", "k_pred N/m", "k_fit N/m", "correction ± σ", "ζ_fit ± σ"
         )?;
         for l in &s.links {
-            let corr = match (l.correction, l.correction_std) {
-                (Some(c), Some(sd)) => format!("{c:.4} ± {sd:.4}"),
-                (Some(c), None) => format!("{c:.4}"),
-                _ => "—".into(),
-            };
+            let corr = pm(l.correction, l.correction_std, 4);
             writeln!(
                 o,
-                "  {:<10} {:>12} {:>12} {:>18} {:>10}",
+                "  {:<10} {:>12} {:>12} {:>20} {:>20}",
                 l.name,
                 l.k_pred_n_per_m.map_or("—".into(), |k| format!("{k:.4e}")),
                 l.k_fit_n_per_m.map_or("—".into(), |k| format!("{k:.4e}")),
                 corr,
-                opt(l.zeta_fit, 5)
+                pm(l.zeta_fit, l.zeta_fit_std, 5)
             )?;
         }
     }
@@ -168,18 +240,17 @@ fn print_summary(s: &reports::Summary, out: &std::path::Path) -> std::io::Result
     for d in &s.decays {
         writeln!(
             o,
-            "  decay {} / {}: {} Hz, ζ = {} ± {} ({})",
+            "  decay {} / {}: {} Hz, ζ = {} ({})",
             d.run,
             d.channel,
             opt(d.f_hz, 4),
-            opt(d.zeta, 5),
-            opt(d.zeta_std, 5),
+            pm(d.zeta, d.zeta_std, 5),
             d.method.as_deref().unwrap_or("no estimator passed")
         )?;
     }
     for w in &s.warnings {
         writeln!(o, "  warning [{}]: {}", w.code, w.message)?;
     }
-    writeln!(o, "report: {}", out.display())?;
+    writeln!(o, "report: {}", out.join("report.html").display())?;
     Ok(())
 }
