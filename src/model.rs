@@ -224,7 +224,7 @@ pub fn build_mck(spec: &MckSpec) -> anyhow::Result<Mck> {
             DVector::from_column_slice(damping),
         ),
     };
-    Ok(mck.with_input(input).context("model.input")?)
+    mck.with_input(input).context("model.input")
 }
 
 /// A seed model from its parameters (ingest fills every default).
