@@ -201,6 +201,8 @@ struct EstimateView {
 struct DecayPlotView {
     run: String,
     channel: String,
+    f: String,
+    anchor: String,
     svg_time: String,
     svg_zeta: String,
     estimates: Vec<EstimateView>,
@@ -432,9 +434,15 @@ fn channel_view(d: &ReportData, ch: &ChannelPlot) -> Result<ChannelView, Error> 
 
 fn decay_view(d: &DecayPlot) -> Result<DecayPlotView, Error> {
     let what = format!("decay plot of {}/{}", d.run, d.channel);
+    let f = crate::format::opt(d.f_hz, F_DIGITS);
     Ok(DecayPlotView {
         run: d.run.clone(),
         channel: d.channel.clone(),
+        anchor: match d.f_hz {
+            Some(hz) => format!("{}-{}-{:.0}mHz", d.run, d.channel, hz * 1e3),
+            None => format!("{}-{}", d.run, d.channel),
+        },
+        f,
         svg_time: plots::decay_svg(d).map_err(|e| plot_error(FILE, &what, e))?,
         svg_zeta: plots::zeta_amplitude_svg(d).map_err(|e| plot_error(FILE, &what, e))?,
         estimates: d

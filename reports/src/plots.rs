@@ -92,6 +92,24 @@ fn lin_tick(v: &f64) -> String {
     }
 }
 
+/// Tick labels for a linear axis over `lo..hi`: as many decimals as the finest tick spacing
+/// plotters picks (at least a twentieth of the span) needs to tell neighbours apart, and exactly 0 for values that are zero up to
+/// rounding (no `1.4 × 10⁻¹⁷` at the origin).
+fn span_ticks(lo: f64, hi: f64) -> impl Fn(&f64) -> String {
+    let step = ((hi - lo).abs() / 20.0).max(f64::MIN_POSITIVE);
+    let decimals = (-step.log10().floor() as i32).clamp(0, 12) as usize;
+    move |v: &f64| {
+        if v.abs() < 1e-3 * step {
+            return "0".into();
+        }
+        let exp = v.abs().log10().floor() as i32;
+        if !(-4..6).contains(&exp) {
+            return crate::format::sig(*v, (exp + decimals as i32 + 1).clamp(1, 6) as usize);
+        }
+        format!("{v:.decimals$}").replace('-', "−")
+    }
+}
+
 fn magnitude_db(re: f64, im: f64) -> f64 {
     20.0 * re.hypot(im).log10()
 }
@@ -514,7 +532,7 @@ pub(crate) fn decay_svg(d: &DecayPlot) -> Plot<String> {
             .bold_line_style(GRID_BOLD)
             .light_line_style(GRID_LIGHT)
             .x_label_formatter(&lin_tick)
-            .y_label_formatter(&|v: &f64| crate::format::sig(*v, 2))
+            .y_label_formatter(&span_ticks(y_lo, y_hi))
             .x_desc("time (s)")
             .y_desc(format!("{} response", d.channel))
             .label_style((FONT, 14))
@@ -557,7 +575,7 @@ pub(crate) fn zeta_amplitude_svg(d: &DecayPlot) -> Plot<String> {
             .margin(12)
             .margin_right(24)
             .x_label_area_size(44)
-            .y_label_area_size(72)
+            .y_label_area_size(90)
             .build_cartesian_2d((a_lo..a_hi).log_scale(), z_lo.max(0.0)..z_hi)?;
         chart
             .configure_mesh()
@@ -571,7 +589,7 @@ pub(crate) fn zeta_amplitude_svg(d: &DecayPlot) -> Plot<String> {
                     crate::format::sig(*v, 1)
                 }
             })
-            .y_label_formatter(&|v: &f64| crate::format::sig(*v, 3))
+            .y_label_formatter(&span_ticks(z_lo.max(0.0), z_hi))
             .x_desc(format!("{} amplitude", d.channel))
             .y_desc("damping ratio ζ")
             .label_style((FONT, 14))
@@ -733,6 +751,20 @@ mod tests {
     fn band_runs_cover_every_line_once() {
         let runs = band_runs(&[0, 0, 1, 1, 1, 0], 6);
         assert_eq!(runs, vec![(0, 0, 2), (1, 2, 5), (0, 5, 6)]);
+    }
+
+    #[test]
+    fn span_ticks_tell_neighbours_apart_and_print_zero() {
+        let f = span_ticks(-0.3, 0.3);
+        assert_eq!(f(&1.4e-17), "0");
+        assert_eq!(f(&0.1), "0.10");
+        assert_eq!(f(&-0.2), "−0.20");
+        let z = span_ticks(0.003655, 0.003705);
+        let labels: Vec<String> = (0..6).map(|i| z(&(0.00366 + 0.00001 * i as f64))).collect();
+        let mut unique = labels.clone();
+        unique.dedup();
+        assert_eq!(unique, labels, "neighbouring ticks must differ: {labels:?}");
+        assert_eq!(labels[0], "0.003660");
     }
 
     #[test]

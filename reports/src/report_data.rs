@@ -109,6 +109,8 @@ pub struct DecayPlot {
     pub run: String,
     /// The channel analysed.
     pub channel: String,
+    /// Damped frequency of the mode analysed, Hz (a channel may hold several modes).
+    pub f_hz: Option<f64>,
     /// Time of each sample, s.
     pub t_s: Vec<f64>,
     /// The (band-passed) response, in the channel's unit.

@@ -188,6 +188,7 @@ fn decay_plot(d: &ChannelDecay) -> reports::DecayPlot {
     reports::DecayPlot {
         run: d.run.clone(),
         channel: d.channel.clone(),
+        f_hz: Some(a.f_hz).filter(|f| f.is_finite() && *f > 0.0),
         t_s: (0..d.signal.len()).map(|k| k as f64 / fs).collect(),
         x: d.signal.clone(),
         envelope_t_s,

@@ -220,6 +220,7 @@ pub fn three_mass() -> Sample {
     let decays = vec![DecayPlot {
         run: "decay-1".into(),
         channel: "cylinder".into(),
+        f_hz: Some(f1),
         t_s,
         x,
         envelope_t_s,
