@@ -9,6 +9,8 @@ mod frf;
 mod identification;
 mod inspect;
 mod predict;
+#[cfg(feature = "rerun")]
+mod recording;
 mod results;
 mod run;
 mod simulate;
