@@ -4,6 +4,7 @@
 use crate::cli::{Args, Command};
 
 mod check;
+mod compare;
 mod decays;
 mod frf;
 mod identification;
@@ -11,6 +12,7 @@ mod inspect;
 mod predict;
 #[cfg(feature = "rerun")]
 mod recording;
+mod report;
 mod results;
 mod run;
 mod simulate;
@@ -23,6 +25,7 @@ pub fn dispatch(args: Args) -> anyhow::Result<()> {
         Command::Inspect(a) => inspect::run(&a),
         Command::Check(a) => check::run(&a),
         Command::Frf(a) => frf::run(&a),
+        Command::Compare(a) => compare::run(&a),
         Command::Predict(a) => predict::run(&a),
         Command::Simulate(a) => simulate::run(&a),
     }
