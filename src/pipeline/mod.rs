@@ -10,6 +10,8 @@ mod frf;
 mod identification;
 mod inspect;
 mod predict;
+#[cfg(feature = "rerun")]
+mod recording;
 mod report;
 mod results;
 mod run;

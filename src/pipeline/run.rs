@@ -24,7 +24,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     }
     let exp = Experiment::load(&args.dir)
         .with_context(|| format!("experiment {} is invalid", args.dir.display()))?;
-    let progress = Progress::new(stages(&exp) + 1, args.quiet);
+    let progress = Progress::new(stages(&exp) + 1 + u64::from(args.rerun), args.quiet);
     let Analysis {
         measured,
         ident,
@@ -50,6 +50,19 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let mut files: Vec<&dyn reports::Exporter> = vec![&json, &parquet, &html];
     if measured.is_some() {
         files.push(&uff);
+    }
+    #[cfg(feature = "rerun")]
+    let rrd = if args.rerun {
+        progress.stage(format!("{}: recording.rrd (runs re-read)", exp.name));
+        let rrd = crate::pipeline::recording::recording(&exp, &data)?;
+        progress.done();
+        Some(rrd)
+    } else {
+        None
+    };
+    #[cfg(feature = "rerun")]
+    if let Some(rrd) = &rrd {
+        files.push(rrd);
     }
     let out = args.out.clone().unwrap_or_else(|| exp.dir.join("report"));
     progress.stage(format!("writing {}", out.display()));
