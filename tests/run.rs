@@ -44,7 +44,7 @@ fn three_mass_recovers_the_truth() {
     }
     let t = truth();
     // Stiffness corrections within ±0.01 (absolute, on the factor) and damping within ±5 %:
-    // the simulated SNR is 40 dB with five synchronous periods per band, for which the fit's
+    // the simulated SNR is 40 dB with 12–15 synchronous averages per band, for which the fit's
     // own 1σ is below 0.001 on every factor.
     for link in t["link"].as_array().unwrap() {
         let name = link["name"].as_str().unwrap();
@@ -97,6 +97,118 @@ fn three_mass_recovers_the_truth() {
         );
     }
     assert_eq!(s["fit"]["converged"], true);
+}
+
+/// Relative distance.
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+#[test]
+fn three_mass_nonparametric_modes_match_the_truth() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = run_three_mass(&tmp.path().join("report"));
+    let t = truth();
+    // The LSCF poles of the stitched FRFs, independent of the physical model: f within ±0.1 %,
+    // ζ within ±5 % (issue #5). The leakage-free synchronous averages are unbiased at the lines,
+    // and with 12 averages at 40 dB the pole scatter is well below these bounds.
+    for (m, tm) in s["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(t["mode"].as_array().unwrap())
+    {
+        let (f, ft) = (num(&m["f_meas_hz"]), tm["f_hz"].as_float().unwrap());
+        assert!(
+            rel(f, ft) <= 1e-3,
+            "mode {}: f_meas {f}, truth {ft}",
+            m["index"]
+        );
+        let (z, zt) = (num(&m["zeta_meas"]), tm["zeta"].as_float().unwrap());
+        assert!(
+            rel(z, zt) <= 0.05,
+            "mode {}: ζ_meas {z}, truth {zt}",
+            m["index"]
+        );
+    }
+}
+
+#[test]
+fn three_mass_first_violin_mode_of_every_wire_is_found() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = run_three_mass(&tmp.path().join("report"));
+    let t = truth();
+    let violin = s["violin"].as_array().unwrap();
+    // Issue #5: the first violin mode of every wire within ±0.5 %. Each band's line spacing is
+    // 0.125–0.5 Hz, 0.1 % or less of these frequencies, and the local fit of the violin shape
+    // interpolates between lines.
+    let truth_violin = t["violin"].as_array().unwrap();
+    let mut firsts = 0;
+    for tv in truth_violin
+        .iter()
+        .filter(|v| v["order"].as_integer() == Some(1))
+    {
+        let link = tv["link"].as_str().unwrap();
+        let ft = tv["f_hz"].as_float().unwrap();
+        let got = violin
+            .iter()
+            .find(|v| v["link"] == link && v["order"] == 1)
+            .unwrap_or_else(|| panic!("{link}: violin order 1 ({ft:.1} Hz) not found"));
+        let f = num(&got["f_meas_hz"]);
+        assert!(rel(f, ft) <= 5e-3, "{link} order 1: {f} Hz, truth {ft} Hz");
+        firsts += 1;
+    }
+    assert_eq!(
+        firsts, 3,
+        "every wire has a first violin mode in the 5–2000 Hz band"
+    );
+    // Nothing is reported where the truth has no resonance: every peak, matched or not, lies
+    // within 1 % of a truth violin mode or chain mode.
+    let resonances: Vec<f64> = truth_violin
+        .iter()
+        .chain(t["mode"].as_array().unwrap())
+        .map(|v| v["f_hz"].as_float().unwrap())
+        .collect();
+    for v in violin {
+        let f = num(&v["f_meas_hz"]);
+        assert!(
+            resonances.iter().any(|&r| rel(f, r) <= 0.01),
+            "a peak at {f} Hz ({}) where the truth has no resonance",
+            v["link"]
+        );
+    }
+    for w in s["warnings"].as_array().unwrap() {
+        assert_ne!(w["code"], "unexplained-peak", "{}", w["message"]);
+    }
+}
+
+#[test]
+fn lateral_nonparametric_modes_include_the_sub_hz_mode() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("report");
+    let o = ident(&[
+        "run",
+        "fixtures/lateral",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    let s: Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let text = std::fs::read_to_string(fixture("lateral/truth.toml")).unwrap();
+    let t: toml::Table = text.parse().unwrap();
+    let tm = &t["mode"].as_array().unwrap()[0];
+    let (ft, zt) = (
+        tm["f_hz"].as_float().unwrap(),
+        tm["zeta"].as_float().unwrap(),
+    );
+    assert!(ft < 1.0, "the fixture's first mode is below 1 Hz");
+    // The 0.26 Hz pendulum mode (ζ ≈ 0.11), from the LSCF poles: ±0.1 % in f, ±5 % in ζ.
+    let m = &s["modes"].as_array().unwrap()[0];
+    let (f, z) = (num(&m["f_meas_hz"]), num(&m["zeta_meas"]));
+    assert!(rel(f, ft) <= 1e-3, "f_meas {f}, truth {ft}");
+    assert!(rel(z, zt) <= 0.05, "ζ_meas {z}, truth {zt}");
 }
 
 #[test]
@@ -167,4 +279,63 @@ fn a_prediction_only_experiment_is_refused_and_nothing_is_written() {
     let o = ident(&["run", tmp.path().to_str().unwrap()]);
     assert_refused(&o, &["experiment.toml", "[[run]]", "ident predict"]);
     assert_eq!(entries(tmp.path()), ["experiment.toml"]);
+}
+
+/// The reported 1σ of the corrections and damping ratios is calibrated (issue #5): over 50 seeds
+/// of the three-mass spec (its FRF runs only), simulate → run, the truth lies within 1σ of the
+/// fitted value in 60–80 % of the cases (68 % for a Gaussian estimate with a correct error).
+/// Slow (50 simulations): `cargo test --release --test run -- --ignored calibration --nocapture`.
+#[test]
+#[ignore]
+fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
+    let spec = std::fs::read_to_string(root().join("fixtures/specs/three-mass.toml")).unwrap();
+    let cut = spec
+        .find("[[run]]\nname = \"sweep\"")
+        .expect("the spec's FRF runs come first");
+    let t = truth();
+    let (mut inside, mut total) = (0usize, 0usize);
+    let (mut inside_zeta, mut total_zeta) = (0usize, 0usize);
+    let tmp = tempfile::tempdir().unwrap();
+    for seed in 0..50u64 {
+        let text = spec[..cut].replace("seed = 1996", &format!("seed = {}", 7000 + seed));
+        let spec_path = tmp.path().join(format!("s{seed}.toml"));
+        std::fs::write(&spec_path, text).unwrap();
+        let exp = tmp.path().join(format!("e{seed}"));
+        let o = ident(&[
+            "simulate",
+            spec_path.to_str().unwrap(),
+            "--out",
+            exp.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let out = exp.join("report");
+        let o = ident(&["run", exp.to_str().unwrap(), "--quiet"]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let s: Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        for link in t["link"].as_array().unwrap() {
+            let got = s["links"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|l| l["name"] == link["name"].as_str().unwrap())
+                .unwrap();
+            let (c, sd) = (num(&got["correction"]), num(&got["correction_std"]));
+            let want = link["stiffness_factor"].as_float().unwrap();
+            inside += usize::from((c - want).abs() <= sd);
+            total += 1;
+            let (z, zsd) = (num(&got["zeta_fit"]), num(&got["zeta_fit_std"]));
+            let zt = link["damping_ratio"].as_float().unwrap();
+            inside_zeta += usize::from((z - zt).abs() <= zsd);
+            total_zeta += 1;
+        }
+        std::fs::remove_dir_all(&exp).unwrap();
+    }
+    let frac = inside as f64 / total as f64;
+    let frac_zeta = inside_zeta as f64 / total_zeta as f64;
+    println!(
+        "truth within 1σ: corrections {frac:.3} ({inside}/{total}), ζ {frac_zeta:.3} ({inside_zeta}/{total_zeta})"
+    );
+    assert!((0.6..=0.8).contains(&frac), "corrections: {frac}");
+    assert!((0.6..=0.8).contains(&frac_zeta), "damping: {frac_zeta}");
 }

@@ -98,7 +98,8 @@ pub use nalgebra::{DMatrix, DVector};
 pub use params::Parameterized;
 pub use poles::{
     ModalEstimate, Peak, PhysicalPole, PolesConfig, PolesError, PolesWarning, ResidueFit,
-    StabilisationOrder, StabilisationPole, estimate_poles, fit_residues, peak_pick,
+    SEGMENT_LINES_PER_ORDER, SEGMENT_RATIO, StabilisationOrder, StabilisationPole, estimate_poles,
+    estimate_poles_over, estimate_poles_segmented, fit_residues, peak_pick,
 };
 pub use roots::{brent_root, golden_section_min};
 pub use seeds::{
@@ -110,4 +111,6 @@ pub use simulate::{
     steady_state,
 };
 pub use violin::{ViolinCoupling, ViolinMode};
-pub use violin_match::{UnexplainedPeak, ViolinConfig, ViolinMatch, ViolinReport, match_violin};
+pub use violin_match::{
+    UnexplainedPeak, ViolinConfig, ViolinMatch, ViolinReport, detection_threshold, match_violin,
+};

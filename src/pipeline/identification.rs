@@ -9,9 +9,9 @@
 //!   identified ([`identify::FittedParam::is_identified`]: finite, off its bounds, with a standard
 //!   deviation below 20 % of the value); otherwise it is `null` and the warnings say why. A large
 //!   residual is a warning: the standard deviations are already scaled by the reduced χ².
-//! - **Measured modes** are the poles of the nonparametric (LSCF) estimate; each model mode takes
-//!   the nearest unclaimed pole within [`MODE_MATCH`] of its fitted (or, without a fit,
-//!   predicted) frequency.
+//! - **Measured modes** are the poles of the nonparametric (LSCF) estimate, made segment by
+//!   segment ([`identify::estimate_poles_segmented`]); each model mode takes the nearest
+//!   unclaimed pole within [`MODE_MATCH`] of its fitted frequency, else of its predicted one.
 
 use identify::{ChainModel, Model};
 use ingest::Experiment;
@@ -27,10 +27,11 @@ pub const VIOLIN_ORDERS: usize = 3;
 /// the first-order random-error formula no longer describes the scatter of ln H, and the line
 /// carries almost no information about the model.
 pub const FIT_COHERENCE_MIN: f64 = 0.5;
-/// An unexplained peak is reported only when its normalised residual exceeds the violin detection
-/// threshold by this factor: the random error of a few synchronous averages is itself uncertain,
-/// and a line-by-line threshold alone flags noise.
-pub const UNEXPLAINED_SIGNIFICANCE: f64 = 10.0;
+/// Family-wise probability that noise alone puts a false narrow peak into one band's violin
+/// search (all its lines and channels together); see [`identify::detection_threshold`].
+pub const VIOLIN_FALSE_ALARM: f64 = 1e-3;
+/// Two detected peaks closer than this, relative, are the same peak (seen by two bands).
+pub const VIOLIN_SAME_PEAK: f64 = 0.002;
 /// The most unexplained peaks reported, the most significant first.
 pub const MAX_UNEXPLAINED: usize = 10;
 /// Largest relative distance between a model mode and the measured pole it is paired with.
@@ -129,7 +130,26 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     let poles = {
         let hs: Vec<&[num_complex::Complex64]> = h_all.iter().map(Vec::as_slice).collect();
         let ws: Vec<&[f64]> = w_all.iter().map(Vec::as_slice).collect();
-        match identify::estimate_poles(&f_all, &hs, Some(&ws), &identify::PolesConfig::default()) {
+        let cfg = identify::PolesConfig {
+            band_hz: Some(spectra.range_hz),
+            ..Default::default()
+        };
+        // One estimate per band the stitched FRF is made of (each cut to the analysis range),
+        // merged by nearest band centre: each band's own dynamic range, not the whole curve's.
+        let segments: Vec<(f64, f64)> = spectra
+            .runs
+            .iter()
+            .filter(|r| spectra.stitched_runs.contains(&r.run.name))
+            .map(|r| {
+                (
+                    r.band_hz.0.max(spectra.range_hz.0),
+                    r.band_hz.1.min(spectra.range_hz.1),
+                )
+            })
+            .filter(|s| s.1 > s.0)
+            .collect();
+        let est = identify::estimate_poles_over(&f_all, &hs, Some(&ws), &cfg, &segments);
+        match est {
             Ok(est) => {
                 for w in &est.warnings {
                     out.warnings
@@ -209,39 +229,7 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     if let Some(f) = &fit {
         fill_fit(&mut out, f, nominal.as_ref());
         if f.converged && !link_pred.is_empty() {
-            let all = identify::FitData {
-                f_hz: f_all.clone(),
-                outputs: outputs
-                    .iter()
-                    .enumerate()
-                    .map(|(i, o)| {
-                        let st = &spectra.stitched[i];
-                        identify::FitChannel {
-                            output_index: o.output,
-                            h: lines.iter().map(|&k| st.h[k]).collect(),
-                            // Noise-dominated lines carry no information about narrow peaks:
-                            // an infinite error takes them out of the search.
-                            rel_err: lines
-                                .iter()
-                                .map(|&k| {
-                                    if st.coherence[k] >= FIT_COHERENCE_MIN {
-                                        st.rel_err[k]
-                                    } else {
-                                        f64::INFINITY
-                                    }
-                                })
-                                .collect(),
-                            coherence: lines.iter().map(|&k| st.coherence[k]).collect(),
-                        }
-                    })
-                    .collect(),
-            };
-            match identify::match_violin(
-                f.model.as_ref(),
-                &all,
-                &link_pred,
-                &identify::ViolinConfig::default(),
-            ) {
+            match detect_violin(spectra, &outputs, f.model.as_ref(), &link_pred) {
                 Ok(report) => fill_violin(&mut out, &report),
                 Err(e) => out
                     .warnings
@@ -252,17 +240,23 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     // Measured modes next to the model modes.
     let mut claimed = vec![false; poles.len()];
     for m in &mut out.modes {
-        let Some(target) = m.f_fit_hz.or(m.f_pred_hz) else {
-            continue;
-        };
-        let best = poles
-            .iter()
-            .enumerate()
-            .filter(|(j, p)| !claimed[*j] && ((p.f_hz - target) / target).abs() <= MODE_MATCH)
-            .min_by(|a, b| {
-                (a.1.f_hz - target)
-                    .abs()
-                    .total_cmp(&(b.1.f_hz - target).abs())
+        // The fitted frequency first; the predicted one when no pole is near the fit (a fit
+        // that went astray must not hide a measured mode).
+        let best = [m.f_fit_hz, m.f_pred_hz]
+            .into_iter()
+            .flatten()
+            .find_map(|target| {
+                poles
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, p)| {
+                        !claimed[*j] && ((p.f_hz - target) / target).abs() <= MODE_MATCH
+                    })
+                    .min_by(|a, b| {
+                        (a.1.f_hz - target)
+                            .abs()
+                            .total_cmp(&(b.1.f_hz - target).abs())
+                    })
             });
         if let Some((j, p)) = best {
             claimed[j] = true;
@@ -323,6 +317,140 @@ fn fill_fit(out: &mut Identification, f: &identify::FitResult, nominal: &dyn Mod
     }
 }
 
+/// Narrow peaks the fitted model does not explain, searched band by band.
+///
+/// Each run the stitched FRF is made of is searched on its own lines and band (cut to the
+/// analysis range): a band's H1, random error and number of averages belong together, while the
+/// stitched curve mixes line spacings and error models. The threshold is
+/// [`identify::detection_threshold`] for that band's averages, its lines × channels and a
+/// family-wise false-alarm probability [`VIOLIN_FALSE_ALARM`]. A peak seen by two overlapping
+/// bands is kept once, from the band where it is most significant.
+fn detect_violin(
+    spectra: &Spectra,
+    outputs: &[model::ChannelOutput],
+    fitted: &dyn Model,
+    link_pred: &[identify::LinkPrediction],
+) -> Result<identify::ViolinReport, identify::FitError> {
+    let mut merged = identify::ViolinReport::default();
+    for run in spectra
+        .runs
+        .iter()
+        .filter(|r| spectra.stitched_runs.contains(&r.run.name))
+    {
+        let Some(first) = run.frfs.first() else {
+            continue;
+        };
+        let lo = run.band_hz.0.max(spectra.range_hz.0);
+        let hi = run.band_hz.1.min(spectra.range_hz.1);
+        let lines: Vec<usize> = (0..first.f_hz.len())
+            .filter(|&k| first.f_hz[k] > 0.0 && first.f_hz[k] >= lo && first.f_hz[k] <= hi)
+            .collect();
+        if lines.is_empty() {
+            continue;
+        }
+        let n_tests = lines.len() * outputs.len();
+        let coherence_min = FIT_COHERENCE_MIN.max(crate::pipeline::spectra::coherence_threshold(
+            first.n_averages,
+            n_tests,
+            VIOLIN_FALSE_ALARM,
+        ));
+        let band_index = spectra
+            .stitched_runs
+            .iter()
+            .position(|n| *n == run.run.name)
+            .expect("filtered on stitched_runs");
+        let data = identify::FitData {
+            f_hz: lines.iter().map(|&k| first.f_hz[k]).collect(),
+            outputs: outputs
+                .iter()
+                .enumerate()
+                .map(|(i, o)| {
+                    let e = &run.frfs[i];
+                    let st = &spectra.stitched[i];
+                    identify::FitChannel {
+                        output_index: o.output,
+                        h: lines.iter().map(|&k| e.h1[k]).collect(),
+                        // Lines where another band dominates the stitched estimate, or whose
+                        // coherence noise alone could give, are left out of this band's search
+                        // (an infinite error): there the error formula does not describe the
+                        // scatter, and the better band is searched instead.
+                        rel_err: lines
+                            .iter()
+                            .map(|&k| {
+                                let dominant = dominant_band(st, e.f_hz[k]) == Some(band_index);
+                                if dominant && e.coherence[k] >= coherence_min {
+                                    e.rel_err[k]
+                                } else {
+                                    f64::INFINITY
+                                }
+                            })
+                            .collect(),
+                        coherence: lines.iter().map(|&k| e.coherence[k]).collect(),
+                    }
+                })
+                .collect(),
+        };
+        let cfg = identify::ViolinConfig {
+            min_significance: identify::detection_threshold(
+                first.n_averages,
+                n_tests,
+                VIOLIN_FALSE_ALARM,
+            ),
+            ..Default::default()
+        };
+        if !cfg.min_significance.is_finite() {
+            continue;
+        }
+        let report = identify::match_violin(fitted, &data, link_pred, &cfg)?;
+        let same = |a: f64, b: f64| (a - b).abs() <= VIOLIN_SAME_PEAK * a.max(b);
+        for m in report.matches {
+            match merged
+                .matches
+                .iter_mut()
+                .find(|x| same(x.f_meas_hz, m.f_meas_hz))
+            {
+                Some(x) if x.significance < m.significance => *x = m,
+                Some(_) => {}
+                None => merged.matches.push(m),
+            }
+        }
+        for p in report.unexplained {
+            match merged.unexplained.iter_mut().find(|x| same(x.f_hz, p.f_hz)) {
+                Some(x) if x.significance < p.significance => *x = p,
+                Some(_) => {}
+                None => merged.unexplained.push(p),
+            }
+        }
+    }
+    // A peak matched in one band and left unexplained in another is the match.
+    merged.unexplained.retain(|p| {
+        !merged
+            .matches
+            .iter()
+            .any(|m| (m.f_meas_hz - p.f_hz).abs() <= VIOLIN_SAME_PEAK * p.f_hz)
+    });
+    merged
+        .matches
+        .sort_by(|a, b| a.f_meas_hz.total_cmp(&b.f_meas_hz));
+    merged.unexplained.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+    Ok(merged)
+}
+
+/// The band that dominates the stitched estimate at the line nearest `f_hz`.
+fn dominant_band(st: &dsp::Stitched, f_hz: f64) -> Option<usize> {
+    let j = st.f_hz.partition_point(|&x| x < f_hz);
+    let best = [j.checked_sub(1), Some(j)]
+        .into_iter()
+        .flatten()
+        .filter(|&i| i < st.f_hz.len())
+        .min_by(|&a, &b| {
+            (st.f_hz[a] - f_hz)
+                .abs()
+                .total_cmp(&(st.f_hz[b] - f_hz).abs())
+        })?;
+    st.dominant_band.get(best).copied()
+}
+
 /// Violin matches, then the peaks no wire explains (with `link` and `order` null).
 fn fill_violin(out: &mut Identification, r: &identify::ViolinReport) {
     // One entry per (link, order): the most significant peak attributed to it.
@@ -347,12 +475,7 @@ fn fill_violin(out: &mut Identification, r: &identify::ViolinReport) {
             zeta_meas: m.zeta_meas,
         });
     }
-    let cfg = identify::ViolinConfig::default();
-    let mut strong: Vec<&identify::UnexplainedPeak> = r
-        .unexplained
-        .iter()
-        .filter(|p| p.significance >= UNEXPLAINED_SIGNIFICANCE * cfg.min_significance)
-        .collect();
+    let mut strong: Vec<&identify::UnexplainedPeak> = r.unexplained.iter().collect();
     strong.sort_by(|a, b| b.significance.total_cmp(&a.significance));
     strong.truncate(MAX_UNEXPLAINED);
     strong.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));

@@ -41,6 +41,7 @@
 //! period_s = 8.0                  # chirp
 //! periods = 4                     # chirp
 //! shape = "linear"                # chirp: linear | log
+//! # band_limited = true           # chirp: no energy outside band_hz (default false)
 //! # duration_s = 20.0             # noise, sweep (the sweep itself), free-decay
 //! # fade_in_s, fade_out_s, silence_s   # sweep (defaults 0.1, 0.01, 1.0 s)
 //! # body = "cylinder"             # free-decay: the body held by a static force...
@@ -264,6 +265,8 @@ struct RunSpec {
     block_samples: usize,
     band_hz: Option<[f64; 2]>,
     excitation: Excitation,
+    /// Periodic chirp: the DFT lines of one period outside `band_hz` are zeroed.
+    band_limited: bool,
 }
 
 impl RunSpec {
@@ -684,7 +687,14 @@ impl RunSpec {
         }
         let kind = t.req_str("kind")?;
         let specific: &[&str] = match kind {
-            "periodic-chirp" => &["band_hz", "amplitude", "period_s", "periods", "shape"],
+            "periodic-chirp" => &[
+                "band_hz",
+                "amplitude",
+                "period_s",
+                "periods",
+                "shape",
+                "band_limited",
+            ],
             "noise" => &["band_hz", "amplitude", "duration_s"],
             "sweep" => &[
                 "band_hz",
@@ -818,6 +828,12 @@ impl RunSpec {
             sample_rate_hz: fs,
             block_samples,
             band_hz: if kind == "free-decay" { None } else { band_hz },
+            band_limited: match t.get("band_limited") {
+                None => false,
+                Some(v) => v.as_bool().ok_or_else(|| {
+                    t.err("band_limited", format!("expected true or false, got {v}"))
+                })?,
+            },
             excitation,
         })
     }
@@ -1177,6 +1193,7 @@ fn simulate_run(
     let fs = run.sample_rate_hz;
     let units = truth.units;
     let (excitation, tail_s) = match &run.excitation {
+        Excitation::Chirp(c) if run.band_limited => (band_limited_chirp(c)?, None),
         Excitation::Chirp(c) => (dsp::generate(c)?, None),
         Excitation::Noise(n) => (dsp::generate(n)?, None),
         Excitation::Sweep(s) => (
@@ -1274,6 +1291,40 @@ fn simulate_run(
     Ok(out)
 }
 
+/// A periodic chirp with no energy outside its band: one period is generated, the lines of its DFT
+/// below `f_start_hz` and above `f_stop_hz` are zeroed, and the result is scaled back to the
+/// chirp's peak amplitude and repeated. A plain chirp leaks a small part of its energy outside
+/// the band (the Fresnel skirt of the sweep's start and stop); a high-band run then still drives
+/// the lightly damped low modes, whose response sets the channel's RMS and with it the noise
+/// floor of the band it is meant to measure.
+fn band_limited_chirp(c: &dsp::PeriodicChirp) -> anyhow::Result<Vec<f64>> {
+    let one = dsp::generate(&dsp::PeriodicChirp { n_periods: 1, ..*c })?;
+    let n = one.len();
+    let mut planner = realfft::RealFftPlanner::<f64>::new();
+    let forward = planner.plan_fft_forward(n);
+    let inverse = planner.plan_fft_inverse(n);
+    let mut buf = one;
+    let mut spectrum = forward.make_output_vec();
+    forward
+        .process(&mut buf, &mut spectrum)
+        .map_err(|e| anyhow::anyhow!("band-limiting the chirp: {e}"))?;
+    let df = c.sample_rate_hz / n as f64;
+    for (k, v) in spectrum.iter_mut().enumerate() {
+        let f = k as f64 * df;
+        if f < c.f_start_hz || f > c.f_stop_hz {
+            *v = num_complex::Complex64::new(0.0, 0.0);
+        }
+    }
+    inverse
+        .process(&mut spectrum, &mut buf)
+        .map_err(|e| anyhow::anyhow!("band-limiting the chirp: {e}"))?;
+    let peak = buf.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let scale = if peak > 0.0 { c.amplitude / peak } else { 0.0 };
+    buf.iter_mut().for_each(|v| *v *= scale);
+    let n_total = n * c.n_periods;
+    Ok(buf.iter().copied().cycle().take(n_total).collect())
+}
+
 // ---------------------------------------------------------------------------------------------
 // README.md
 
@@ -1342,8 +1393,18 @@ fn readme(spec: &Spec, spec_path: &Path, out: &Path, truth: &Truth) -> String {
             Excitation::Chirp(c) => (
                 (c.period_samples() as usize) * c.n_periods,
                 format!(
-                    "{:?} chirp {}–{} Hz, {} periods of {} s, peak {}",
-                    c.shape, c.f_start_hz, c.f_stop_hz, c.n_periods, c.period_s, c.amplitude
+                    "{:?} chirp {}–{} Hz{}, {} periods of {} s, peak {}",
+                    c.shape,
+                    c.f_start_hz,
+                    c.f_stop_hz,
+                    if run.band_limited {
+                        " (band-limited)"
+                    } else {
+                        ""
+                    },
+                    c.n_periods,
+                    c.period_s,
+                    c.amplitude
                 ),
             ),
             Excitation::Noise(b) => (

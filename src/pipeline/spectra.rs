@@ -107,7 +107,13 @@ pub fn measure(exp: &Experiment) -> anyhow::Result<Spectra> {
         let bands: Vec<dsp::BandEstimate> = runs
             .iter()
             .filter(|r| !any_leakage_free || leakage_free(r))
-            .map(|r| dsp::BandEstimate::from_frf(r.run.name.clone(), r.band_hz, &r.frfs[i]))
+            .map(|r| {
+                dsp::BandEstimate::from_frf(
+                    r.run.name.clone(),
+                    r.band_hz,
+                    &without_null_coherence(&r.frfs[i], r.band_hz),
+                )
+            })
             .collect();
         stitched.push(dsp::stitch(&bands).with_context(|| format!("stitching channel `{name}`"))?);
     }
@@ -123,6 +129,47 @@ pub fn measure(exp: &Experiment) -> anyhow::Result<Spectra> {
         stitched_runs,
         range_hz,
     })
+}
+
+/// The estimated coherence that noise alone (true coherence 0) exceeds with probability
+/// `false_alarm / n_tests`: with `N` independent averages the estimate of a null coherence
+/// follows Beta(1, N − 1), so P(γ̂² > x) = (1 − x)^(N−1) (Bendat & Piersol, §9.2.3). Below it a
+/// line's coherence, and the random error computed from it, say nothing. With one average (or
+/// none) every coherence is 1 and nothing can be told apart: the threshold is 1.
+pub fn coherence_threshold(n_averages: usize, n_tests: usize, false_alarm: f64) -> f64 {
+    if n_averages < 2 {
+        return 1.0;
+    }
+    let p = false_alarm / n_tests.max(1) as f64;
+    1.0 - p.powf(1.0 / (n_averages - 1) as f64)
+}
+
+/// Family-wise probability, per band and channel, that a noise-only line keeps a finite error
+/// in the stitching (see [`without_null_coherence`]).
+pub const NULL_COHERENCE_FALSE_ALARM: f64 = 0.01;
+
+/// A band's estimate for stitching, with an infinite random error (no weight) at the lines whose
+/// coherence noise alone could give ([`coherence_threshold`] over the band's lines at
+/// [`NULL_COHERENCE_FALSE_ALARM`]). At such a line the first-order error formula, fed an
+/// estimated coherence that is biased up and scattered by few averages, can claim a small error
+/// for a pure-noise value: with 12 averages one noise line in 2000 shows γ̂² > 0.5. One such line
+/// with a large weight dominated the stitched curve and the fit's χ² (the cylinder above 300 Hz
+/// in the low band of the three-mass fixture). Every band keeps its own estimate untouched in
+/// `frf.parquet`.
+fn without_null_coherence(frf: &dsp::FrfEstimate, band_hz: (f64, f64)) -> dsp::FrfEstimate {
+    let n_lines = frf
+        .f_hz
+        .iter()
+        .filter(|&&f| f >= band_hz.0 && f <= band_hz.1)
+        .count();
+    let threshold = coherence_threshold(frf.n_averages, n_lines, NULL_COHERENCE_FALSE_ALARM);
+    let mut out = frf.clone();
+    for (e, &g) in out.rel_err.iter_mut().zip(&frf.coherence) {
+        if g < threshold {
+            *e = f64::INFINITY;
+        }
+    }
+    out
 }
 
 fn manifest(exp: &Experiment) -> String {

@@ -548,3 +548,141 @@ pub fn estimate_poles(
         warnings,
     })
 }
+
+/// Ratio f_max / f_min of one segment of [`estimate_poles_segmented`].
+pub const SEGMENT_RATIO: f64 = 100.0;
+/// A segment of [`estimate_poles_segmented`] is widened until it holds this many lines per unit
+/// of [`PolesConfig::max_order`]: fewer lines than a few per coefficient make every high order
+/// fit the noise, and nothing stabilises (a decade at the bottom of a uniform grid holds few).
+pub const SEGMENT_LINES_PER_ORDER: usize = 4;
+
+/// [`estimate_poles`] over overlapping frequency segments, merged.
+///
+/// One common-denominator polynomial over several decades needs an order high enough for every
+/// peak at once, and a low, sharp mode occupies a tiny arc of the unit circle next to a high band
+/// full of peaks: it is then missed. The band (`cfg.band_hz`, else the grid) is cut into
+/// segments `[a, a·R]` with `R =` [`SEGMENT_RATIO`] (widened to hold at least
+/// [`SEGMENT_LINES_PER_ORDER`] lines per order), starting every `√R`, each with its own basis (`Δt = 1/(2 f_max)` of the segment). A pole is
+/// kept from the segment whose logarithmic centre `√(a·b)` is nearest to it, so the segments'
+/// edges, where a pole is poorly determined, never decide ([`estimate_poles_over`]). A band no
+/// wider than `R` is one segment, exactly [`estimate_poles`]. `R` is two decades: a lightly
+/// damped 15 Hz mode is lost on a 5–2000 Hz band but found on 5–500 Hz, while a heavily damped
+/// mode (ζ ≈ 0.4) spreads over a decade and must stay inside its segment to be fitted.
+pub fn estimate_poles_segmented(
+    f_hz: &[f64],
+    frfs: &[&[Complex64]],
+    weights: Option<&[&[f64]]>,
+    cfg: &PolesConfig,
+) -> Result<ModalEstimate, PolesError> {
+    let (lo, hi) = cfg.band_hz.unwrap_or((
+        f_hz.first().copied().unwrap_or(0.0),
+        f_hz.last().copied().unwrap_or(0.0),
+    ));
+    if !(lo > 0.0 && hi > lo) || hi / lo <= SEGMENT_RATIO {
+        return estimate_poles(f_hz, frfs, weights, cfg);
+    }
+    let step = SEGMENT_RATIO.sqrt();
+    let min_lines = SEGMENT_LINES_PER_ORDER * cfg.max_order;
+    // The upper edge of a segment from `a`: a·R, or further until it holds `min_lines` lines.
+    let upper = |a: f64| {
+        let i = f_hz.partition_point(|&f| f < a);
+        let by_lines = f_hz.get(i + min_lines).copied().unwrap_or(f64::INFINITY);
+        (a * SEGMENT_RATIO).max(by_lines)
+    };
+    let mut segments = Vec::new();
+    let mut a = lo;
+    loop {
+        let b = upper(a);
+        if b >= hi {
+            segments.push((hi / SEGMENT_RATIO, hi));
+            break;
+        }
+        segments.push((a, b));
+        a *= step;
+    }
+    estimate_poles_over(f_hz, frfs, weights, cfg, &segments)
+}
+
+/// [`estimate_poles_segmented`] on each of the given frequency `segments` (for example the bands
+/// of the runs a stitched FRF is made of), merged: a pole is kept from the segment whose
+/// logarithmic centre `√(a·b)` is nearest to it. Segments with too few lines are skipped; an
+/// error is returned only when every segment fails (the first error). The `no-stable-pole`
+/// warning of a segment is dropped when other segments found poles.
+pub fn estimate_poles_over(
+    f_hz: &[f64],
+    frfs: &[&[Complex64]],
+    weights: Option<&[&[f64]]>,
+    cfg: &PolesConfig,
+    segments: &[(f64, f64)],
+) -> Result<ModalEstimate, PolesError> {
+    let lo = segments.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
+    let hi = segments
+        .iter()
+        .map(|s| s.1)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let centre = |s: &(f64, f64)| (s.0 * s.1).sqrt();
+    let mut out: Option<ModalEstimate> = None;
+    let mut first_err = None;
+    for (i, seg) in segments.iter().enumerate() {
+        let seg_cfg = PolesConfig {
+            band_hz: Some(*seg),
+            ..cfg.clone()
+        };
+        let est = match estimate_poles_segmented(f_hz, frfs, weights, &seg_cfg) {
+            Ok(e) => e,
+            Err(e) => {
+                first_err.get_or_insert(e);
+                continue;
+            }
+        };
+        let nearest = |f: f64| {
+            segments
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| f >= s.0 && f <= s.1)
+                .min_by(|x, y| {
+                    (f / centre(x.1))
+                        .ln()
+                        .abs()
+                        .total_cmp(&(f / centre(y.1)).ln().abs())
+                })
+                .map(|(j, _)| j)
+        };
+        let kept: Vec<PhysicalPole> = est
+            .poles
+            .into_iter()
+            .filter(|p| nearest(p.f_hz) == Some(i))
+            .collect();
+        match &mut out {
+            None => {
+                out = Some(ModalEstimate {
+                    poles: kept,
+                    band_hz: (lo, hi),
+                    ..est
+                });
+            }
+            Some(acc) => {
+                acc.poles.extend(kept);
+                acc.stabilisation.extend(est.stabilisation);
+                acc.reconstruction_error = acc
+                    .reconstruction_error
+                    .iter()
+                    .zip(&est.reconstruction_error)
+                    .map(|(x, y)| x.max(*y))
+                    .collect();
+                acc.warnings.extend(est.warnings);
+            }
+        }
+    }
+    match out {
+        Some(mut est) => {
+            est.poles.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+            // A segment without a resonance is normal when the others have some.
+            if !est.poles.is_empty() {
+                est.warnings.retain(|w| w.code != "no-stable-pole");
+            }
+            Ok(est)
+        }
+        None => Err(first_err.unwrap_or(PolesError::NoFrf)),
+    }
+}

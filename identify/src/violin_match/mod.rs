@@ -5,13 +5,23 @@
 //! On every line and channel the residual of the fitted model is
 //! q = |H_meas/H_fit − 1|²/(2ε²), Exp(1)-distributed for a correct model and complex Gaussian
 //! noise of relative size ε (the random error; the linear ratio, unlike its logarithm, has no
-//! heavy tail on noise-floor lines). Each line
-//! takes the largest q over the channels, divided by its running median over ±10 % in frequency
-//! (at least 1), so that a uniformly underestimated error does not count. Lines above
+//! heavy tail on noise-floor lines). Each
+//! channel's q is divided by its running median over ±10 % in frequency (taken as at least 1), so
+//! that a uniformly underestimated error or a slight broad misfit does not count, and each line
+//! takes the largest of these over the channels. Lines above
 //! [`ViolinConfig::min_significance`] are grouped (gaps of at most two lines or 0.2 %); a group is a
 //! *narrow peak* when its half-power width (where q stays above half its maximum) is at most
 //! [`ViolinConfig::max_width_rel`] of its frequency, so a broad misfit of a chain mode does not
 //! count.
+//!
+//! # Threshold
+//! q is Exp(1) only when the random error is known. It is estimated from the same `N` averages
+//! as H (through the coherence), and then q = |ΔH|²/(2ε̂²) follows approximately an
+//! F(2, 2(N − 1)) distribution, whose tail P(q > x) = (1 + x/(N − 1))^−(N−1) is much heavier
+//! than e^−x for few averages: with N = 4, one line in 250 exceeds 16. [`detection_threshold`]
+//! inverts that tail for a family-wise false-alarm probability over all the lines and channels
+//! searched (Bonferroni), so the threshold grows as the number of averages falls, and noise is
+//! not reported as a peak.
 //!
 //! # Frequency and damping
 //! Near a violin mode the wire stiffness is k(1 + εV(ω)) with
@@ -61,6 +71,20 @@ impl Default for ViolinConfig {
             band_hz: None,
         }
     }
+}
+
+/// The threshold on the normalised residual q for a family-wise false-alarm probability
+/// `false_alarm` over `n_tests` lines × channels, with the random error estimated from
+/// `n_averages` averages (see the module docs): the x with
+/// `(1 + x/(N − 1))^−(N−1) = false_alarm / n_tests`, tending to `−ln(false_alarm / n_tests)` for
+/// many averages. Infinite for fewer than two averages (no error estimate, no detection).
+pub fn detection_threshold(n_averages: usize, n_tests: usize, false_alarm: f64) -> f64 {
+    if n_averages < 2 || !(false_alarm > 0.0 && false_alarm < 1.0) {
+        return f64::INFINITY;
+    }
+    let p = false_alarm / n_tests.max(1) as f64;
+    let d = (n_averages - 1) as f64;
+    d * (p.powf(-1.0 / d) - 1.0)
 }
 
 /// Half-width of the running-median baseline, relative to the frequency.
@@ -204,8 +228,7 @@ fn detect(fitted: &dyn Model, data: &FitData, cfg: &ViolinConfig) -> FitResultOf
     let n_out = h_fit.len();
     let mut ratio = vec![vec![Complex64::new(f64::NAN, 0.0); f.len()]; data.outputs.len()];
     let mut weight = vec![vec![0.0; f.len()]; data.outputs.len()];
-    let mut q = vec![0.0f64; f.len()];
-    let mut best_channel = vec![0usize; f.len()];
+    let mut q = vec![vec![0.0f64; f.len()]; data.outputs.len()];
     for (c, ch) in data.outputs.iter().enumerate() {
         if ch.output_index >= n_out {
             return Err(FitError::OutputIndex {
@@ -232,27 +255,31 @@ fn detect(fitted: &dyn Model, data: &FitData, cfg: &ViolinConfig) -> FitResultOf
             }
             ratio[c][i] = r;
             weight[c][i] = 1.0 / e;
-            let qc = (r - 1.0).norm_sqr() / (2.0 * e * e);
-            if qc > q[i] {
-                q[i] = qc;
+            q[c][i] = (r - 1.0).norm_sqr() / (2.0 * e * e);
+        }
+    }
+    // Each channel's q over its running median over ±10 % (at least ±5 lines; the median is
+    // taken as at least 1), then the largest over the channels.
+    let mut norm = vec![0.0; f.len()];
+    let mut best_channel = vec![0usize; f.len()];
+    let mut buf = Vec::new();
+    for (c, qc) in q.iter().enumerate() {
+        let (mut lo, mut hi) = (0usize, 0usize);
+        for i in 0..f.len() {
+            while f[lo] < f[i] * (1.0 - BASELINE_REL) && i.saturating_sub(lo) > 5 {
+                lo += 1;
+            }
+            while hi + 1 < f.len() && (f[hi + 1] <= f[i] * (1.0 + BASELINE_REL) || hi < i + 5) {
+                hi += 1;
+            }
+            buf.clear();
+            buf.extend((lo..=hi).filter(|&k| weight[c][k] > 0.0).map(|k| qc[k]));
+            let n = qc[i] / median(&mut buf).max(1.0);
+            if n > norm[i] {
+                norm[i] = n;
                 best_channel[i] = c;
             }
         }
-    }
-    // Running median over ±10 % (at least ±5 lines).
-    let mut norm = vec![0.0; f.len()];
-    let (mut lo, mut hi) = (0usize, 0usize);
-    let mut buf = Vec::new();
-    for i in 0..f.len() {
-        while f[lo] < f[i] * (1.0 - BASELINE_REL) && i.saturating_sub(lo) > 5 {
-            lo += 1;
-        }
-        while hi + 1 < f.len() && (f[hi + 1] <= f[i] * (1.0 + BASELINE_REL) || hi < i + 5) {
-            hi += 1;
-        }
-        buf.clear();
-        buf.extend_from_slice(&q[lo..=hi]);
-        norm[i] = q[i] / median(&mut buf).max(1.0);
     }
     let above: Vec<usize> = (0..f.len())
         .filter(|&i| norm[i] > cfg.min_significance)
