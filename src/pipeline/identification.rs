@@ -78,8 +78,7 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
         Some(c) => c.link_predictions(VIOLIN_ORDERS)?,
         None => Vec::new(),
     };
-    let mut out = Identification::default();
-    out.links = link_pred
+    let links = link_pred
         .iter()
         .map(|l| reports::LinkResult {
             name: l.name.clone(),
@@ -88,7 +87,7 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
             ..Default::default()
         })
         .collect();
-    out.modes = pred_modes
+    let modes = pred_modes
         .iter()
         .filter(|m| m.f_hz > 0.0)
         .enumerate()
@@ -99,6 +98,11 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
             ..Default::default()
         })
         .collect();
+    let mut out = Identification {
+        links,
+        modes,
+        ..Default::default()
+    };
     let Some(spectra) = measured else {
         out.nominal = Some(nominal);
         return Ok(out);

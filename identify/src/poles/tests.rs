@@ -450,3 +450,27 @@ fn sharp_peaks_with_few_lines_in_the_half_power_band() {
     let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &PolesConfig::default()).unwrap();
     check_modes(&est, &sys.modes, "3-dof, zeta 0.003");
 }
+
+#[test]
+fn segmented_estimate_finds_a_low_sharp_mode_on_three_decades() {
+    // The three-mass chain with a lightly damped first mode on a 5–2000 Hz grid (0.125 Hz lines):
+    // the segments [5, 500] and [20, 2000] each see their own dynamic range, and every mode is
+    // kept once, from the segment whose centre is nearest.
+    let sys = three_dof_chain_with(&[0.004, 0.016, 0.021]);
+    let f = grid(5.0, 2000.0, 0.125);
+    let h = frf(&sys, &f, &[0, 1, 2]);
+    let (noisy, w) = add_noise(&h, 0.003, 5);
+    let est = estimate_poles_segmented(&f, &refs(&noisy), Some(&refs(&w)), &PolesConfig::default())
+        .unwrap();
+    check_modes(&est, &sys.modes, "3-dof, segmented");
+    // Segments over given bands merge the same way, and no pole is reported twice.
+    let over = estimate_poles_over(
+        &f,
+        &refs(&noisy),
+        Some(&refs(&w)),
+        &PolesConfig::default(),
+        &[(5.0, 400.0), (300.0, 2000.0)],
+    )
+    .unwrap();
+    check_modes(&over, &sys.modes, "3-dof, over two bands");
+}

@@ -136,3 +136,23 @@ fn local_fit_recovers_an_exact_violin_shape() {
     assert_rel_close(fp, 479.3, 1e-6, "peak frequency");
     assert_rel_close(z.unwrap(), 2e-3, 1e-3, "peak damping");
 }
+
+#[test]
+fn detection_threshold_inverts_the_f_tail() {
+    // At the threshold the F(2, 2(N − 1)) survival equals the per-test probability.
+    for (n, tests) in [(4usize, 10_000usize), (15, 4_200), (100, 1)] {
+        let x = detection_threshold(n, tests, 1e-3);
+        let d = (n - 1) as f64;
+        let survival = (1.0 + x / d).powf(-d);
+        assert!(
+            ((survival - 1e-3 / tests as f64) / (1e-3 / tests as f64)).abs() < 1e-9,
+            "N = {n}: survival {survival} at {x}"
+        );
+    }
+    // Few averages need a far higher threshold than the known-error value −ln p.
+    assert!(detection_threshold(4, 10_000, 1e-3) > 10.0 * -(1e-7f64).ln());
+    // Many averages tend to −ln p.
+    let x = detection_threshold(1_000_000, 1, 1e-3);
+    assert!((x + 1e-3f64.ln()).abs() < 1e-3, "{x}");
+    assert!(detection_threshold(1, 10, 1e-3).is_infinite());
+}
