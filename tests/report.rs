@@ -25,6 +25,8 @@ fn three_mass() -> &'static Path {
         let out = tmp.path().join("report");
         let o = ident(&["run", "fixtures/three-mass", "--out", out.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+        // stderr is not a terminal here: no progress bar is drawn.
+        assert!(stderr(&o).is_empty(), "stderr:\n{}", stderr(&o));
         let text = stdout(&o);
         let html = out.join("report.html");
         assert!(
