@@ -9,6 +9,11 @@
 //!   identified ([`identify::FittedParam::is_identified`]: finite, off its bounds, with a standard
 //!   deviation below 20 % of the value); otherwise it is `null` and the warnings say why. A large
 //!   residual is a warning: the standard deviations are already scaled by the reduced χ².
+//! - **Data that support no answer.** When every fitted mode inside the analysis range has a low
+//!   coherence over its half-power band ([`identify::FitWarning::LowCoherence`]), or none lies
+//!   in it, the FRFs are noise there (the shaker off, a disconnected sensor): the fitted values,
+//!   measured modes and violin peaks are all withheld (`null`) and a `no-identification`
+//!   warning says so; the fit diagnostics stay.
 //! - **Measured modes** are the poles of the nonparametric (LSCF) estimate; each model mode takes
 //!   the nearest unclaimed pole within [`MODE_MATCH`] of its fitted (or, without a fit,
 //!   predicted) frequency.
@@ -206,9 +211,12 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
             None
         }
     };
+    let supported = fit
+        .as_ref()
+        .is_none_or(|f| supported_by_data(f, spectra.range_hz, &mut out.warnings));
     if let Some(f) = &fit {
-        fill_fit(&mut out, f, nominal.as_ref());
-        if f.converged && !link_pred.is_empty() {
+        fill_fit(&mut out, f, nominal.as_ref(), supported);
+        if f.converged && supported && !link_pred.is_empty() {
             let all = identify::FitData {
                 f_hz: f_all.clone(),
                 outputs: outputs
@@ -251,7 +259,7 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     }
     // Measured modes next to the model modes.
     let mut claimed = vec![false; poles.len()];
-    for m in &mut out.modes {
+    for m in out.modes.iter_mut().filter(|_| supported) {
         let Some(target) = m.f_fit_hz.or(m.f_pred_hz) else {
             continue;
         };
@@ -275,12 +283,54 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     Ok(out)
 }
 
-/// Links, modes and diagnostics from a fit; `null` where not identified.
-fn fill_fit(out: &mut Identification, f: &identify::FitResult, nominal: &dyn Model) {
+/// Whether the measured FRFs support the fit: at least one fitted mode inside the analysis range
+/// without a low coherence over its half-power band. Pushes a `no-identification` warning when not.
+fn supported_by_data(
+    f: &identify::FitResult,
+    range_hz: (f64, f64),
+    warnings: &mut Vec<reports::WarningEntry>,
+) -> bool {
+    let in_band = f
+        .modes
+        .iter()
+        .filter(|m| m.f_hz > 0.0 && m.f_hz >= range_hz.0 && m.f_hz <= range_hz.1)
+        .count();
+    let low = f
+        .warnings
+        .iter()
+        .filter(|w| matches!(w, identify::FitWarning::LowCoherence { .. }))
+        .count();
+    if in_band > 0 && low < in_band {
+        return true;
+    }
+    warnings.push(warn(
+        "no-identification",
+        format!(
+            "the FRFs do not support an identification: {} of the {in_band} fitted modes in \
+             [{:.3}, {:.3}] Hz have a coherence below {} over their half-power band; the \
+             recordings look like noise there (shaker off, excitation too weak, sensor \
+             disconnected), so no fitted or measured value is reported",
+            low,
+            range_hz.0,
+            range_hz.1,
+            identify::LOW_COHERENCE
+        ),
+    ));
+    false
+}
+
+/// Links, modes and diagnostics from a fit; `null` where not identified or not `supported` by
+/// the data.
+fn fill_fit(
+    out: &mut Identification,
+    f: &identify::FitResult,
+    nominal: &dyn Model,
+    supported: bool,
+) {
     // A large residual is reported as a warning and already widens every standard deviation
-    // (scaled by the reduced χ²); values are withheld when the fit did not converge or the
-    // parameter is not determined by the data.
-    let usable = f.converged;
+    // (scaled by the reduced χ²); values are withheld when the fit did not converge, the data
+    // do not support it, or the parameter is not determined by the data.
+    let usable = f.converged && supported;
     for link in &mut out.links {
         let k_name = format!("{}.stiffness", link.name);
         let z_name = format!("{}.damping_ratio", link.name);
