@@ -5,15 +5,38 @@
 //! of its frequency and its neighbours' (a factor √2 either side when it has none), and ζ is
 //! estimated by `identify`'s four estimators on the band-passed signal and its Hilbert envelope.
 //! Decay records are short (seconds to minutes of one mode), so each is read whole.
+//!
+//! - **One mode, one peak.** A short or heavily damped decay has a broad spectral peak that noise
+//!   and the window's side lobes split into several local maxima. Peaks are taken strongest
+//!   first, and a weaker peak within [`MIN_SEPARATION`] (relative) or [`MIN_SEPARATION_BINS`]
+//!   frequency bins of the record (`fs/n`) of a stronger one is the same mode. Modes closer than
+//!   that cannot be separated by a band-pass without cutting into their half-power bands, which
+//!   distorts the decay: they are analysed as one (and the estimators' residual checks then
+//!   reject what beats).
+//! - **Transitions.** The filter's raised-cosine transitions are [`TRANSITION_FRACTION`] of the
+//!   room between each band edge and the next mode outside it (the lower edge itself for the
+//!   lowest mode), as wide as the neighbours allow: a sharp transition rings for about
+//!   `1/transition_hz` after the abrupt release and biases the envelope's slope (a 0.18 f
+//!   transition biased ζ by +0.03 % at ζ = 0.004 and −0.7 % at ζ = 0.05, several reported σ; a
+//!   0.64 f one leaves no measurable bias), and a transition reaching a neighbour leaks it into
+//!   the band.
 
 use anyhow::Context;
 
 use ingest::{Experiment, RunKind, RunSpec};
 
 /// Relative distance below which two spectral peaks of a decay count as one mode.
-pub const MIN_SEPARATION: f64 = 0.05;
+pub const MIN_SEPARATION: f64 = 0.2;
+/// Distance in frequency bins of the record (`fs/n`) below which two spectral peaks count as one
+/// mode: twice the half-width of the Hann main lobe the peaks are found with.
+pub const MIN_SEPARATION_BINS: f64 = 4.0;
+/// Width of the band-pass transitions as a fraction of the room between a band edge and the
+/// next mode beyond it (or, below the lowest mode, of the lower band edge).
+pub const TRANSITION_FRACTION: f64 = 0.9;
 /// The most modes analysed per channel.
 pub const MAX_MODES: usize = 3;
+/// Spectral peaks searched for those modes (one mode may give several).
+const PEAKS_SEARCHED: usize = 4 * MAX_MODES;
 
 /// The analysis of one mode of one channel of one decay run.
 pub struct ChannelDecay {
@@ -70,7 +93,8 @@ fn analyse_channel(
     out: &mut Vec<ChannelDecay>,
     warnings: &mut Vec<reports::WarningEntry>,
 ) {
-    let mut modes = identify::dominant_modes(x, fs, MAX_MODES);
+    let peaks = identify::dominant_modes(x, fs, PEAKS_SEARCHED);
+    let modes = distinct_modes(&peaks, fs, x.len());
     if modes.is_empty() {
         warnings.push(reports::WarningEntry {
             code: "no-decay".into(),
@@ -82,27 +106,8 @@ fn analyse_channel(
         });
         return;
     }
-    modes.sort_by(f64::total_cmp);
-    // Two spectral peaks closer than MIN_SEPARATION are one mode split by noise or leakage.
-    modes.dedup_by(|b, a| (*b - *a) / *a < MIN_SEPARATION);
     for (i, &f) in modes.iter().enumerate() {
-        let lo = if i > 0 {
-            (f * modes[i - 1]).sqrt()
-        } else {
-            f / 2f64.sqrt()
-        };
-        let hi = if i + 1 < modes.len() {
-            (f * modes[i + 1]).sqrt()
-        } else {
-            f * 2f64.sqrt()
-        };
-        let hi = hi.min(0.49 * fs);
-        let filter = dsp::BandPass {
-            low_hz: lo,
-            high_hz: hi,
-            transition_hz: 0.25 * (hi - lo),
-            sample_rate_hz: fs,
-        };
+        let filter = mode_filter(&modes, i, fs);
         let result = dsp::band_pass(x, &filter)
             .map_err(anyhow::Error::from)
             .and_then(|bp| {
@@ -116,13 +121,16 @@ fn analyse_channel(
                 Ok((bp, analysis))
             });
         match result {
-            Ok((signal, analysis)) => out.push(ChannelDecay {
-                run: run.name.clone(),
-                channel: channel.to_string(),
-                signal,
-                sample_rate_hz: fs,
-                analysis,
-            }),
+            Ok((signal, mut analysis)) => {
+                outside_band(&mut analysis, &filter);
+                out.push(ChannelDecay {
+                    run: run.name.clone(),
+                    channel: channel.to_string(),
+                    signal,
+                    sample_rate_hz: fs,
+                    analysis,
+                })
+            }
             Err(e) => warnings.push(reports::WarningEntry {
                 code: "decay-failed".into(),
                 message: format!(
@@ -131,6 +139,73 @@ fn analyse_channel(
                 ),
             }),
         }
+    }
+}
+
+/// A band whose decay rings outside the band's pass region holds the skirt of a mode beyond
+/// it (leaked through the transition), not a mode: its estimate is withdrawn with a warning.
+fn outside_band(analysis: &mut identify::DecayAnalysis, filter: &dsp::BandPass) {
+    let f = analysis.f_hz;
+    if analysis.best.is_some() && !(f >= filter.low_hz && f <= filter.high_hz) {
+        analysis.best = None;
+        analysis.warnings.push(identify::DecayWarning {
+            code: "not-a-mode".into(),
+            message: format!(
+                "the decay separated in [{:.4}, {:.4}] Hz rings at {f:.4} Hz, outside that band: \
+                 it is the skirt of a mode beyond the band, not a mode of its own",
+                filter.low_hz, filter.high_hz
+            ),
+        });
+    }
+}
+
+/// The [`MAX_MODES`] strongest distinct modes among spectral peaks given strongest first, in
+/// ascending frequency: a peak within [`MIN_SEPARATION`] or [`MIN_SEPARATION_BINS`] of a stronger
+/// one is the same mode.
+fn distinct_modes(peaks: &[f64], fs: f64, n: usize) -> Vec<f64> {
+    let bins = MIN_SEPARATION_BINS * fs / n.max(1) as f64;
+    let mut modes: Vec<f64> = Vec::new();
+    for &f in peaks {
+        if modes.len() < MAX_MODES
+            && modes
+                .iter()
+                .all(|&m| (f - m).abs() > (MIN_SEPARATION * f.min(m)).max(bins))
+        {
+            modes.push(f);
+        }
+    }
+    modes.sort_by(f64::total_cmp);
+    modes
+}
+
+/// The band-pass separating mode `i` of `modes` (ascending): edges at the geometric means with the
+/// neighbours (a factor √2 without one), transitions [`TRANSITION_FRACTION`] of the room left
+/// before the neighbours.
+fn mode_filter(modes: &[f64], i: usize, fs: f64) -> dsp::BandPass {
+    let f = modes[i];
+    let nyquist = 0.49 * fs;
+    let lo = if i > 0 {
+        (f * modes[i - 1]).sqrt()
+    } else {
+        f / 2f64.sqrt()
+    };
+    let hi = if i + 1 < modes.len() {
+        (f * modes[i + 1]).sqrt()
+    } else {
+        f * 2f64.sqrt()
+    }
+    .min(nyquist);
+    let below = if i > 0 { lo - modes[i - 1] } else { lo };
+    let above = if i + 1 < modes.len() {
+        modes[i + 1] - hi
+    } else {
+        f64::INFINITY
+    };
+    dsp::BandPass {
+        low_hz: lo,
+        high_hz: hi,
+        transition_hz: TRANSITION_FRACTION * below.min(above),
+        sample_rate_hz: fs,
     }
 }
 
