@@ -9,9 +9,9 @@
 //!   identified ([`identify::FittedParam::is_identified`]: finite, off its bounds, with a standard
 //!   deviation below 20 % of the value); otherwise it is `null` and the warnings say why. A large
 //!   residual is a warning: the standard deviations are already scaled by the reduced χ².
-//! - **Data that support no answer.** When every fitted mode inside the analysis range has a low
-//!   coherence over its half-power band ([`identify::FitWarning::LowCoherence`]), or none lies
-//!   in it, the FRFs are noise there (the shaker off, a disconnected sensor): the fitted values,
+//! - **Data that support no answer.** When every fitted mode inside the analysis range has a
+//!   median coherence below [`identify::LOW_COHERENCE`] over its half-power band (at least its
+//!   [`MODE_COHERENCE_LINES`] nearest lines), or none lies in it, the FRFs are noise there (the shaker off, a disconnected sensor): the fitted values,
 //!   measured modes and violin peaks are all withheld (`null`) and a `no-identification`
 //!   warning says so; the fit diagnostics stay.
 //! - **Measured modes** are the poles of the nonparametric (LSCF) estimate; each model mode takes
@@ -213,7 +213,7 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     };
     let supported = fit
         .as_ref()
-        .is_none_or(|f| supported_by_data(f, spectra.range_hz, &mut out.warnings));
+        .is_none_or(|f| supported_by_data(f, &data, spectra.range_hz, &mut out.warnings));
     if let Some(f) = &fit {
         fill_fit(&mut out, f, nominal.as_ref(), supported);
         if f.converged && supported && !link_pred.is_empty() {
@@ -283,22 +283,61 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     Ok(out)
 }
 
+/// Lines around a fitted mode over which its coherence is judged, at the least: a fit on noise
+/// can end with a tiny ζ whose half-power band holds no line at all.
+pub const MODE_COHERENCE_LINES: usize = 5;
+
+/// Median coherence, all channels pooled, over the fit lines in the half-power band f(1 ± ζ) of
+/// a mode, or over its [`MODE_COHERENCE_LINES`] nearest lines when the band holds fewer.
+fn mode_coherence(data: &identify::FitData, f_hz: f64, zeta: f64) -> Option<f64> {
+    let half = f_hz * zeta.clamp(1e-4, 0.5);
+    let mut idx: Vec<usize> = (0..data.f_hz.len()).collect();
+    idx.sort_by(|&a, &b| {
+        (data.f_hz[a] - f_hz)
+            .abs()
+            .total_cmp(&(data.f_hz[b] - f_hz).abs())
+    });
+    let in_band = idx
+        .iter()
+        .take_while(|&&i| (data.f_hz[i] - f_hz).abs() <= half)
+        .count();
+    let take = in_band.max(MODE_COHERENCE_LINES).min(idx.len());
+    let mut g: Vec<f64> = idx[..take]
+        .iter()
+        .flat_map(|&i| data.outputs.iter().map(move |ch| ch.coherence[i]))
+        .filter(|c| c.is_finite())
+        .collect();
+    if g.is_empty() {
+        return None;
+    }
+    g.sort_by(f64::total_cmp);
+    let k = g.len();
+    Some(if k % 2 == 1 {
+        g[k / 2]
+    } else {
+        0.5 * (g[k / 2 - 1] + g[k / 2])
+    })
+}
+
 /// Whether the measured FRFs support the fit: at least one fitted mode inside the analysis range
-/// without a low coherence over its half-power band. Pushes a `no-identification` warning when not.
+/// whose coherence ([`mode_coherence`]) reaches [`identify::LOW_COHERENCE`]. Pushes a
+/// `no-identification` warning when not.
 fn supported_by_data(
     f: &identify::FitResult,
+    data: &identify::FitData,
     range_hz: (f64, f64),
     warnings: &mut Vec<reports::WarningEntry>,
 ) -> bool {
-    let in_band = f
+    let coherences: Vec<Option<f64>> = f
         .modes
         .iter()
         .filter(|m| m.f_hz > 0.0 && m.f_hz >= range_hz.0 && m.f_hz <= range_hz.1)
-        .count();
-    let low = f
-        .warnings
+        .map(|m| mode_coherence(data, m.f_hz, m.zeta))
+        .collect();
+    let in_band = coherences.len();
+    let low = coherences
         .iter()
-        .filter(|w| matches!(w, identify::FitWarning::LowCoherence { .. }))
+        .filter(|g| g.is_none_or(|g| g < identify::LOW_COHERENCE))
         .count();
     if in_band > 0 && low < in_band {
         return true;
@@ -306,11 +345,11 @@ fn supported_by_data(
     warnings.push(warn(
         "no-identification",
         format!(
-            "the FRFs do not support an identification: {} of the {in_band} fitted modes in \
-             [{:.3}, {:.3}] Hz have a coherence below {} over their half-power band; the \
-             recordings look like noise there (shaker off, excitation too weak, sensor \
-             disconnected), so no fitted or measured value is reported",
-            low,
+            "the FRFs do not support an identification: {low} of the {in_band} fitted modes in \
+             [{:.3}, {:.3}] Hz have a median coherence below {} over their half-power band (at \
+             least their {MODE_COHERENCE_LINES} nearest lines); the recordings look like noise \
+             there (shaker off, excitation too weak, sensor disconnected), so no fitted or \
+             measured value is reported",
             range_hz.0,
             range_hz.1,
             identify::LOW_COHERENCE
