@@ -9,6 +9,11 @@
 //!   identified ([`identify::FittedParam::is_identified`]: finite, off its bounds, with a standard
 //!   deviation below 20 % of the value); otherwise it is `null` and the warnings say why. A large
 //!   residual is a warning: the standard deviations are already scaled by the reduced χ².
+//! - **Data that support no answer.** When every fitted mode inside the analysis range has a
+//!   median coherence below [`identify::LOW_COHERENCE`] over its half-power band (at least its
+//!   [`MODE_COHERENCE_LINES`] nearest lines), or none lies in it, the FRFs are noise there (the
+//!   shaker off, a disconnected sensor): the fitted values, measured modes and violin peaks are all
+//!   withheld (`null`) and a `no-identification` warning says so; the fit diagnostics stay.
 //! - **Measured modes** are the poles of the nonparametric (LSCF) estimate, made segment by
 //!   segment ([`identify::estimate_poles_segmented`]); each model mode takes the nearest
 //!   unclaimed pole within [`MODE_MATCH`] of its fitted frequency, else of its predicted one.
@@ -230,9 +235,12 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
             None
         }
     };
+    let supported = fit
+        .as_ref()
+        .is_none_or(|f| supported_by_data(f, &data, spectra.range_hz, &mut out.warnings));
     if let Some(f) = &fit {
-        fill_fit(&mut out, f, nominal.as_ref());
-        if f.converged && !link_pred.is_empty() {
+        fill_fit(&mut out, f, nominal.as_ref(), supported);
+        if f.converged && supported && !link_pred.is_empty() {
             match detect_violin(spectra, &outputs, f.model.as_ref(), &link_pred) {
                 Ok(report) => fill_violin(&mut out, &report),
                 Err(e) => out
@@ -243,7 +251,7 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     }
     // Measured modes next to the model modes.
     let mut claimed = vec![false; poles.len()];
-    for m in &mut out.modes {
+    for m in out.modes.iter_mut().filter(|_| supported) {
         // The fitted frequency first; the predicted one when no pole is near the fit (a fit
         // that went astray must not hide a measured mode).
         let best = [m.f_fit_hz, m.f_pred_hz]
@@ -273,12 +281,93 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     Ok(out)
 }
 
-/// Links, modes and diagnostics from a fit; `null` where not identified.
-fn fill_fit(out: &mut Identification, f: &identify::FitResult, nominal: &dyn Model) {
+/// Lines around a fitted mode over which its coherence is judged, at the least: a fit on noise
+/// can end with a tiny ζ whose half-power band holds no line at all.
+pub const MODE_COHERENCE_LINES: usize = 5;
+
+/// Median coherence, all channels pooled, over the fit lines in the half-power band f(1 ± ζ) of
+/// a mode, or over its [`MODE_COHERENCE_LINES`] nearest lines when the band holds fewer.
+fn mode_coherence(data: &identify::FitData, f_hz: f64, zeta: f64) -> Option<f64> {
+    let half = f_hz * zeta.clamp(1e-4, 0.5);
+    let mut idx: Vec<usize> = (0..data.f_hz.len()).collect();
+    idx.sort_by(|&a, &b| {
+        (data.f_hz[a] - f_hz)
+            .abs()
+            .total_cmp(&(data.f_hz[b] - f_hz).abs())
+    });
+    let in_band = idx
+        .iter()
+        .take_while(|&&i| (data.f_hz[i] - f_hz).abs() <= half)
+        .count();
+    let take = in_band.max(MODE_COHERENCE_LINES).min(idx.len());
+    let mut g: Vec<f64> = idx[..take]
+        .iter()
+        .flat_map(|&i| data.outputs.iter().map(move |ch| ch.coherence[i]))
+        .filter(|c| c.is_finite())
+        .collect();
+    if g.is_empty() {
+        return None;
+    }
+    g.sort_by(f64::total_cmp);
+    let k = g.len();
+    Some(if k % 2 == 1 {
+        g[k / 2]
+    } else {
+        0.5 * (g[k / 2 - 1] + g[k / 2])
+    })
+}
+
+/// Whether the measured FRFs support the fit: at least one fitted mode inside the analysis range
+/// whose coherence ([`mode_coherence`]) reaches [`identify::LOW_COHERENCE`]. Pushes a
+/// `no-identification` warning when not.
+fn supported_by_data(
+    f: &identify::FitResult,
+    data: &identify::FitData,
+    range_hz: (f64, f64),
+    warnings: &mut Vec<reports::WarningEntry>,
+) -> bool {
+    let coherences: Vec<Option<f64>> = f
+        .modes
+        .iter()
+        .filter(|m| m.f_hz > 0.0 && m.f_hz >= range_hz.0 && m.f_hz <= range_hz.1)
+        .map(|m| mode_coherence(data, m.f_hz, m.zeta))
+        .collect();
+    let in_band = coherences.len();
+    let low = coherences
+        .iter()
+        .filter(|g| g.is_none_or(|g| g < identify::LOW_COHERENCE))
+        .count();
+    if in_band > 0 && low < in_band {
+        return true;
+    }
+    warnings.push(warn(
+        "no-identification",
+        format!(
+            "the FRFs do not support an identification: {low} of the {in_band} fitted modes in \
+             [{:.3}, {:.3}] Hz have a median coherence below {} over their half-power band (at \
+             least their {MODE_COHERENCE_LINES} nearest lines); the recordings look like noise \
+             there (shaker off, excitation too weak, sensor disconnected), so no fitted or \
+             measured value is reported",
+            range_hz.0,
+            range_hz.1,
+            identify::LOW_COHERENCE
+        ),
+    ));
+    false
+}
+
+/// Links, modes and diagnostics from a fit; `null` where not identified or not `supported` by
+/// the data.
+fn fill_fit(
+    out: &mut Identification,
+    f: &identify::FitResult,
+    nominal: &dyn Model,
+    supported: bool,
+) {
     // A large residual is reported as a warning and already widens every standard deviation
-    // (scaled by the reduced χ²); values are withheld when the fit did not converge or the
-    // parameter is not determined by the data.
-    let usable = f.converged;
+    // (scaled by the reduced χ²); values are withheld when the fit did not converge, the data
+    // do not support it, or the parameter is not determined by the data.
+    let usable = f.converged && supported;
     for link in &mut out.links {
         let k_name = format!("{}.stiffness", link.name);
         let z_name = format!("{}.damping_ratio", link.name);
