@@ -250,7 +250,6 @@ fn twenty_db_snr_gives_values_within_their_sigma_or_null() {
 /// The two-mass-20db truth has no violin modes and no other resonance: every violin entry or
 /// unexplained peak reported on it is a noise peak.
 #[test]
-#[ignore = "at 20 dB the violin search reports noise peaks as violin modes and unexplained peaks (issue #5)"]
 fn twenty_db_snr_reports_no_peaks_the_truth_lacks() {
     let tmp = tempfile::tempdir().unwrap();
     let exp = simulate(&spec("two-mass-20db.toml"), tmp.path());

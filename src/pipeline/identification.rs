@@ -230,8 +230,26 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     let fit = match fit {
         Ok(f) => Some(f),
         Err(e) => {
-            out.warnings
-                .push(warn("fit-failed", format!("model fit: {e}")));
+            let usable = data.outputs.iter().any(|c| {
+                c.coherence
+                    .iter()
+                    .zip(&c.rel_err)
+                    .any(|(g, r)| *g >= FIT_COHERENCE_MIN && r.is_finite() && *r > 0.0)
+            });
+            out.warnings.push(if usable {
+                warn("fit-failed", format!("model fit: {e}"))
+            } else {
+                warn(
+                    "no-identification",
+                    format!(
+                        "the FRFs do not support an identification: no line in [{:.3}, {:.3}] Hz \
+                         has a coherence of {FIT_COHERENCE_MIN} or more; the recordings look like \
+                         noise (shaker off, excitation too weak, sensor disconnected), so no \
+                         fitted or measured value is reported",
+                        spectra.range_hz.0, spectra.range_hz.1
+                    ),
+                )
+            });
             None
         }
     };
