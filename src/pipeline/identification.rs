@@ -318,21 +318,12 @@ fn mode_coherence(data: &identify::FitData, f_hz: f64, zeta: f64) -> Option<f64>
         .take_while(|&&i| (data.f_hz[i] - f_hz).abs() <= half)
         .count();
     let take = in_band.max(MODE_COHERENCE_LINES).min(idx.len());
-    let mut g: Vec<f64> = idx[..take]
-        .iter()
-        .flat_map(|&i| data.outputs.iter().map(move |ch| ch.coherence[i]))
-        .filter(|c| c.is_finite())
-        .collect();
-    if g.is_empty() {
-        return None;
-    }
-    g.sort_by(f64::total_cmp);
-    let k = g.len();
-    Some(if k % 2 == 1 {
-        g[k / 2]
-    } else {
-        0.5 * (g[k / 2 - 1] + g[k / 2])
-    })
+    crate::pipeline::results::median(
+        idx[..take]
+            .iter()
+            .flat_map(|&i| data.outputs.iter().map(move |ch| ch.coherence[i]))
+            .collect(),
+    )
 }
 
 /// Whether the measured FRFs support the fit: at least one fitted mode inside the analysis range

@@ -59,7 +59,8 @@ pub fn run_summaries(s: &Spectra) -> Vec<reports::RunSummary> {
         .collect()
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
+/// The median of the finite values of `v`.
+pub fn median(mut v: Vec<f64>) -> Option<f64> {
     v.retain(|x| x.is_finite());
     if v.is_empty() {
         return None;
