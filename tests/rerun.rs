@@ -107,12 +107,20 @@ fn run_rerun_writes_a_valid_recording() {
         "/frf/disk1/predicted/magnitude_db",
         "/frf/disk1/fitted/phase_deg",
         "/frf/disk1/coherence",
-        "/decays/decay-disk1/disk1/signal",
-        "/decays/decay-disk1/disk1/envelope",
     ] {
         assert!(
             listing.contains(entity),
             "`rerun rrd print` does not list {entity}:\n{listing}"
+        );
+    }
+    // One decay entity per analysed mode: `…/<channel>/{signal,envelope}` for a single mode,
+    // `…/<channel>/mode-<k>/{signal,envelope}` when the channel rings in several.
+    for leaf in ["signal", "envelope"] {
+        let single = format!("/decays/decay-disk1/disk1/{leaf}");
+        let first_of_many = format!("/decays/decay-disk1/disk1/mode-1/{leaf}");
+        assert!(
+            listing.contains(&single) || listing.contains(&first_of_many),
+            "`rerun rrd print` lists no decay {leaf} of decay-disk1/disk1:\n{listing}"
         );
     }
 }
