@@ -49,18 +49,23 @@ fn rerun(cli: &Path, args: &[&str]) -> std::process::Output {
         .expect("the rerun CLI runs")
 }
 
-#[test]
-fn run_rerun_writes_a_valid_recording() {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("report");
-    let o = ident(&[
+/// `ident run fixtures/one-mass --rerun --quiet --out OUT`.
+fn run_rerun(out: &std::path::Path) -> std::process::Output {
+    ident(&[
         "run",
         "fixtures/one-mass",
         "--rerun",
         "--quiet",
         "--out",
         out.to_str().unwrap(),
-    ]);
+    ])
+}
+
+#[test]
+fn run_rerun_writes_a_valid_recording() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("report");
+    let o = run_rerun(&out);
     assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
     let files = entries(&out);
     for f in ["recording.rrd", "summary.json", "frf.parquet"] {
@@ -132,14 +137,7 @@ fn rerun_needs_an_output_it_can_write() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("report");
     std::fs::write(&out, b"in the way").unwrap();
-    let o = ident(&[
-        "run",
-        "fixtures/one-mass",
-        "--rerun",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = run_rerun(&out);
     assert_ne!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
     assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
     assert_eq!(std::fs::read(&out).unwrap(), b"in the way");

@@ -28,31 +28,24 @@ enum Source {
 }
 
 pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
-    let mut experiments: Vec<(reports::NamedSummary, Source)> = Vec::new();
+    let mut experiments = Vec::new();
+    let mut sources = Vec::new();
     for dir in &args.dirs {
         let (summary, source) = load(dir, args.quiet)?;
-        experiments.push((
-            reports::NamedSummary {
-                name: summary.experiment.clone(),
-                summary,
-            },
-            source,
-        ));
+        experiments.push(reports::NamedSummary {
+            name: summary.experiment.clone(),
+            summary,
+        });
+        sources.push(source);
     }
     // Two inputs with the same experiment name are told apart by their directories.
-    for i in 0..experiments.len() {
-        let name = &experiments[i].0.name;
-        if experiments.iter().filter(|(e, _)| &e.name == name).count() > 1 {
-            experiments[i].0.name = format!("{name} ({})", args.dirs[i].display());
+    let names: Vec<String> = experiments.iter().map(|e| e.name.clone()).collect();
+    for (i, e) in experiments.iter_mut().enumerate() {
+        if names.iter().filter(|n| **n == e.name).count() > 1 {
+            e.name = format!("{} ({})", e.name, args.dirs[i].display());
         }
     }
-    let sources: Vec<Source> = experiments
-        .iter_mut()
-        .map(|(_, s)| std::mem::replace(s, Source::Analysed))
-        .collect();
-    let data = reports::CompareData {
-        experiments: experiments.into_iter().map(|(e, _)| e).collect(),
-    };
+    let data = reports::CompareData { experiments };
     let version = report::version();
     reports::OutputDir::new(&args.out)
         .write(&[

@@ -46,6 +46,8 @@ pub struct ChannelDecay {
     pub channel: String,
     /// The band-passed signal (calibrated units), its sample rate and the analysis.
     pub signal: Vec<f64>,
+    /// The Hilbert envelope of `signal`, as the estimators used it.
+    pub envelope: Vec<f64>,
     /// Sample rate, Hz.
     pub sample_rate_hz: f64,
     /// The estimates.
@@ -118,15 +120,16 @@ fn analyse_channel(
                     Some(&env),
                     &identify::DecayAnalysisConfig::default(),
                 )?;
-                Ok((bp, analysis))
+                Ok((bp, env, analysis))
             });
         match result {
-            Ok((signal, mut analysis)) => {
+            Ok((signal, envelope, mut analysis)) => {
                 outside_band(&mut analysis, &filter);
                 out.push(ChannelDecay {
                     run: run.name.clone(),
                     channel: channel.to_string(),
                     signal,
+                    envelope,
                     sample_rate_hz: fs,
                     analysis,
                 })

@@ -91,17 +91,22 @@ fn header(r: &RunResults) -> reports::ExperimentHeader {
     }
 }
 
-fn model_curve(
+/// One model curve per output channel, in the order of `outputs`: the model's FRF evaluated once
+/// at `f_hz` for every output.
+fn model_curves(
     model: &dyn identify::Model,
-    output: usize,
+    outputs: &[model::ChannelOutput],
     f_hz: &[f64],
-) -> anyhow::Result<reports::ModelCurve> {
-    let h = model.frf(f_hz)?.swap_remove(output);
-    Ok(reports::ModelCurve {
-        f_hz: f_hz.to_vec(),
-        re: h.iter().map(|z| z.re).collect(),
-        im: h.iter().map(|z| z.im).collect(),
-    })
+) -> anyhow::Result<Vec<reports::ModelCurve>> {
+    let h = model.frf(f_hz)?;
+    Ok(outputs
+        .iter()
+        .map(|o| reports::ModelCurve {
+            f_hz: f_hz.to_vec(),
+            re: h[o.output].iter().map(|z| z.re).collect(),
+            im: h[o.output].iter().map(|z| z.im).collect(),
+        })
+        .collect())
 }
 
 fn channel_plots(r: &RunResults, m: &Spectra) -> anyhow::Result<Vec<reports::ChannelPlot>> {
@@ -119,21 +124,27 @@ fn channel_plots(r: &RunResults, m: &Spectra) -> anyhow::Result<Vec<reports::Cha
         .filter(|v| v.link.is_some())
         .filter_map(|v| v.f_meas_hz)
         .collect();
+    // Every stitched FRF shares one frequency grid (the identification stage relies on it too).
+    let grid = &m.stitched[0].f_hz;
+    let keep: Vec<usize> = (0..grid.len())
+        .filter(|&k| grid[k] > 0.0 && grid[k] >= m.range_hz.0 && grid[k] <= m.range_hz.1)
+        .collect();
+    let f_hz: Vec<f64> = keep.iter().map(|&k| grid[k]).collect();
+    let curves = |model: &Option<Box<dyn identify::Model>>| -> anyhow::Result<Vec<Option<reports::ModelCurve>>> {
+        Ok(match (model, &outputs) {
+            (Some(model), Some(o)) => model_curves(model.as_ref(), o, &f_hz)?
+                .into_iter()
+                .map(Some)
+                .collect(),
+            _ => vec![None; m.outputs.len()],
+        })
+    };
+    let predicted = curves(&r.ident.nominal)?;
+    let fitted = curves(&r.ident.fitted)?;
     let mut plots = Vec::new();
-    for (i, (channel, st)) in m.outputs.iter().zip(&m.stitched).enumerate() {
-        let keep: Vec<usize> = (0..st.f_hz.len())
-            .filter(|&k| {
-                st.f_hz[k] > 0.0 && st.f_hz[k] >= m.range_hz.0 && st.f_hz[k] <= m.range_hz.1
-            })
-            .collect();
-        let f_hz: Vec<f64> = keep.iter().map(|&k| st.f_hz[k]).collect();
-        let output = outputs.as_ref().map(|o| o[i].output);
-        let curve = |model: &Option<Box<dyn identify::Model>>| -> anyhow::Result<Option<reports::ModelCurve>> {
-            match (model, output) {
-                (Some(model), Some(o)) => Ok(Some(model_curve(model.as_ref(), o, &f_hz)?)),
-                _ => Ok(None),
-            }
-        };
+    for (((channel, st), predicted), fitted) in
+        m.outputs.iter().zip(&m.stitched).zip(predicted).zip(fitted)
+    {
         plots.push(reports::ChannelPlot {
             channel: channel.clone(),
             measured: reports::MeasuredCurve {
@@ -145,8 +156,8 @@ fn channel_plots(r: &RunResults, m: &Spectra) -> anyhow::Result<Vec<reports::Cha
                 bands: m.stitched_runs.clone(),
                 band_of_line: keep.iter().map(|&k| st.dominant_band[k]).collect(),
             },
-            predicted: curve(&r.ident.nominal)?,
-            fitted: curve(&r.ident.fitted)?,
+            predicted,
+            fitted,
             modes_pred_hz: mode_hz(|m| m.f_pred_hz),
             modes_fit_hz: mode_hz(|m| m.f_fit_hz),
             violin_hz: violin_hz.clone(),
@@ -160,7 +171,7 @@ fn decay_plot(d: &ChannelDecay) -> reports::DecayPlot {
     let a = &d.analysis;
     let (envelope_t_s, envelope) = match a.best_estimate() {
         Some(best) if a.end_sample > a.start_sample + 1 => {
-            let hilbert = dsp::envelope(&d.signal);
+            let hilbert = &d.envelope;
             let sigma = best.zeta * 2.0 * std::f64::consts::PI * best.f_hz
                 / (1.0 - best.zeta * best.zeta).max(1e-12).sqrt();
             let span = a.start_sample..a.end_sample.min(hilbert.len());
