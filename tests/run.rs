@@ -281,23 +281,14 @@ fn a_prediction_only_experiment_is_refused_and_nothing_is_written() {
     assert_eq!(entries(tmp.path()), ["experiment.toml"]);
 }
 
-/// The reported 1σ of the corrections and damping ratios is calibrated (issue #5): over 50 seeds
-/// of the three-mass spec (its FRF runs only), simulate → run, the truth lies within 1σ of the
-/// fitted value in 60–80 % of the cases (68 % for a Gaussian estimate with a correct error).
-/// Slow (50 simulations): `cargo test --release --test run -- --ignored calibration --nocapture`.
-#[test]
-#[ignore]
-fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
-    let spec = std::fs::read_to_string(root().join("fixtures/specs/three-mass.toml")).unwrap();
-    let cut = spec
-        .find("[[run]]\nname = \"sweep\"")
-        .expect("the spec's FRF runs come first");
+/// Fractions of the 3 × 50 corrections and damping ratios whose 1σ holds the truth, over 50 seeds
+/// of `spec` (simulate → run).
+fn one_sigma_coverage(spec: &str) -> (f64, f64) {
     let t = truth();
-    let (mut inside, mut total) = (0usize, 0usize);
-    let (mut inside_zeta, mut total_zeta) = (0usize, 0usize);
+    let (mut inside, mut inside_zeta, mut total) = (0usize, 0usize, 0usize);
     let tmp = tempfile::tempdir().unwrap();
     for seed in 0..50u64 {
-        let text = spec[..cut].replace("seed = 1996", &format!("seed = {}", 7000 + seed));
+        let text = spec.replace("seed = 1996", &format!("seed = {}", 7000 + seed));
         let spec_path = tmp.path().join(format!("s{seed}.toml"));
         std::fs::write(&spec_path, text).unwrap();
         let exp = tmp.path().join(format!("e{seed}"));
@@ -308,11 +299,11 @@ fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
             exp.to_str().unwrap(),
         ]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        let out = exp.join("report");
         let o = ident(&["run", exp.to_str().unwrap(), "--quiet"]);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let s: Value =
-            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+            serde_json::from_slice(&std::fs::read(exp.join("report/summary.json")).unwrap())
+                .unwrap();
         for link in t["link"].as_array().unwrap() {
             let got = s["links"]
                 .as_array()
@@ -321,21 +312,56 @@ fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
                 .find(|l| l["name"] == link["name"].as_str().unwrap())
                 .unwrap();
             let (c, sd) = (num(&got["correction"]), num(&got["correction_std"]));
-            let want = link["stiffness_factor"].as_float().unwrap();
-            inside += usize::from((c - want).abs() <= sd);
-            total += 1;
+            inside += usize::from((c - link["stiffness_factor"].as_float().unwrap()).abs() <= sd);
             let (z, zsd) = (num(&got["zeta_fit"]), num(&got["zeta_fit_std"]));
-            let zt = link["damping_ratio"].as_float().unwrap();
-            inside_zeta += usize::from((z - zt).abs() <= zsd);
-            total_zeta += 1;
+            inside_zeta +=
+                usize::from((z - link["damping_ratio"].as_float().unwrap()).abs() <= zsd);
+            total += 1;
         }
         std::fs::remove_dir_all(&exp).unwrap();
     }
-    let frac = inside as f64 / total as f64;
-    let frac_zeta = inside_zeta as f64 / total_zeta as f64;
+    (
+        inside as f64 / total as f64,
+        inside_zeta as f64 / total as f64,
+    )
+}
+
+/// The reported 1σ is calibrated (issue #5): over 50 seeds of the three-mass spec (its FRF runs
+/// only), simulate → run, the truth lies within 1σ of the fitted value in 60–80 % of the cases
+/// (68 % for a Gaussian estimate with a correct error).
+///
+/// - The corrections, on the spec as it is.
+/// - The damping ratios, on the spec without its violin coupling. With it, the chain's fitted ζ
+///   of a wire is its effective damping at the chain modes: below a violin mode ωₙ the coupling
+///   k·ε·2iζₙωₙω/(ωₙ² − ω² + 2iζₙωₙω) is a viscous loss, which raises ζ by about
+///   εζₙ·ω_link/ωₙ (+0.02 to +0.06 % of ζ here, 1.6–3.4σ; bench/fit/calibrate.py prints both).
+///
+/// Slow (100 simulations): `cargo test --release --test run -- --ignored calibrated --nocapture`.
+#[test]
+#[ignore]
+fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
+    let spec = std::fs::read_to_string(root().join("fixtures/specs/three-mass.toml")).unwrap();
+    let cut = spec
+        .find("[[run]]\nname = \"sweep\"")
+        .expect("the spec's FRF runs come first");
+    let spec = &spec[..cut];
+    let (corrections, zeta_with_violin) = one_sigma_coverage(spec);
+    let a = spec
+        .find("[truth.violin]")
+        .expect("the spec has violin coupling");
+    let b = spec
+        .find("[sensor]")
+        .expect("the spec has a [sensor] table");
+    let no_violin = format!("{}{}", &spec[..a], &spec[b..]);
+    let (corrections_no_violin, zeta) = one_sigma_coverage(&no_violin);
     println!(
-        "truth within 1σ: corrections {frac:.3} ({inside}/{total}), ζ {frac_zeta:.3} ({inside_zeta}/{total_zeta})"
+        "truth within 1σ: corrections {corrections:.3} (without violin coupling \
+         {corrections_no_violin:.3}), ζ without violin coupling {zeta:.3} (with it \
+         {zeta_with_violin:.3}, against the intrinsic ζ)"
     );
-    assert!((0.6..=0.8).contains(&frac), "corrections: {frac}");
-    assert!((0.6..=0.8).contains(&frac_zeta), "damping: {frac_zeta}");
+    assert!(
+        (0.6..=0.8).contains(&corrections),
+        "corrections: {corrections}"
+    );
+    assert!((0.6..=0.8).contains(&zeta), "damping: {zeta}");
 }

@@ -2,8 +2,18 @@
 """1σ calibration of `ident run` at pipeline level (issue #5).
 
 Simulates the three-mass spec (its FRF runs only) under N seeds, runs `ident run` on each, and
-counts how often the truth lies within the reported 1σ of each stiffness correction and damping
-ratio. A calibrated Gaussian estimate gives 68 %; the acceptance band is 60–80 %.
+counts how often the reported 1σ of each stiffness correction and damping ratio holds
+
+- the truth of the spec (truth.toml), and
+- the noise-free answer: the same spec simulated at 150 dB SNR and analysed by the same pipeline.
+
+The two differ by what the chain model cannot describe. The truth couples every wire's violin
+modes into its stiffness, k(ω) = k·(1 + ε Σₙ 2iζₙωₙω / (ωₙ² − ω² + 2iζₙωₙω)) (PHYSICS.md §2).
+Below ωₙ that term is an extra loss i·ω·(2kεζₙ/ωₙ), a viscous damper, so the chain's fitted
+damping ratio of a link is its effective damping at the chain modes: the intrinsic ζ plus about
+εζₙ·ω_link/ωₙ per violin mode (+0.05 to +0.08 % of ζ on this fixture, ≈ 3σ). The noise-free
+answer is what the estimator converges to; the 1σ is a statement about noise and is judged
+against it. A calibrated Gaussian estimate gives 68 %; the acceptance band is 60–80 %.
 
     cargo build --release
     python3 bench/fit/calibrate.py [--ident target/release/ident] [--seeds 50]
@@ -11,44 +21,80 @@ ratio. A calibrated Gaussian estimate gives 68 %; the acceptance band is 60–80
 The same check is the ignored test `three_mass_one_sigma_is_calibrated_over_50_seeds` in
 tests/run.rs.
 """
-import argparse, json, pathlib, subprocess, tempfile, tomllib
+import argparse, json, pathlib, re, subprocess, tempfile, tomllib
 
 root = pathlib.Path(__file__).resolve().parents[2]
 ap = argparse.ArgumentParser()
 ap.add_argument("--ident", default=str(root / "target/release/ident"))
 ap.add_argument("--seeds", type=int, default=50)
+ap.add_argument("--periods", type=int, help="periods of every chirp run")
+ap.add_argument("--verbose", action="store_true", help="print every pull")
+ap.add_argument("--low-only", action="store_true", help="only the chirp-low run")
+ap.add_argument("--low-band-top", type=float, help="upper edge of chirp-low, Hz")
+ap.add_argument("--high-band-bottom", type=float, help="lower edge of chirp-high, Hz")
+ap.add_argument("--no-violin", action="store_true",
+                help="drop [truth.violin]: a truth the chain model describes exactly")
 args = ap.parse_args()
 spec = (root / "fixtures/specs/three-mass.toml").read_text()
 spec = spec[: spec.index('[[run]]\nname = "sweep"')]
+if args.periods:
+    spec = re.sub(r"periods = \d+", f"periods = {args.periods}", spec)
+if args.low_only:
+    spec = spec[: spec.index('[[run]]\nname = "chirp-mid"')]
+if args.low_band_top:
+    spec = spec.replace("band_hz = [5.0, 400.0]", f"band_hz = [5.0, {args.low_band_top}]")
+if args.high_band_bottom:
+    spec = spec.replace("band_hz = [650.0, 2000.0]", f"band_hz = [{args.high_band_bottom}, 2000.0]")
+if args.no_violin:
+    a = spec.index("[truth.violin]")
+    spec = spec[:a] + spec[spec.index("[sensor]"):]
 truth = tomllib.loads((root / "fixtures/three-mass/truth.toml").read_text())
-counts = {"correction": [0, 0], "zeta": [0, 0]}
-pulls = []
+KEYS = [("correction", "correction_std", "stiffness_factor"), ("zeta_fit", "zeta_fit_std", "damping_ratio")]
+
+
+def analyse(tmp, name, text):
+    s = tmp / f"{name}.toml"
+    s.write_text(text)
+    exp = tmp / name
+    subprocess.run([args.ident, "simulate", str(s), "--out", str(exp)], check=True, capture_output=True)
+    subprocess.run([args.ident, "run", str(exp), "--quiet"], check=True, capture_output=True)
+    summ = json.loads((exp / "report/summary.json").read_text())
+    subprocess.run(["rm", "-rf", str(exp)], check=True)
+    return {l["name"]: l for l in summ["links"]}
+
+
+rows = []  # (link, key, value, std, truth, noise-free)
 with tempfile.TemporaryDirectory() as tmp:
     tmp = pathlib.Path(tmp)
+    clean = analyse(tmp, "clean", spec.replace("snr_db = 40.0", "snr_db = 150.0"))
     for i in range(args.seeds):
-        s = tmp / f"s{i}.toml"
-        s.write_text(spec.replace("seed = 1996", f"seed = {7000 + i}"))
-        exp = tmp / f"e{i}"
-        subprocess.run([args.ident, "simulate", str(s), "--out", str(exp)], check=True, capture_output=True)
-        subprocess.run([args.ident, "run", str(exp), "--quiet"], check=True, capture_output=True)
-        summ = json.loads((exp / "report/summary.json").read_text())
+        got = analyse(tmp, f"e{i}", spec.replace("seed = 1996", f"seed = {7000 + i}"))
         for link in truth["link"]:
-            got = next(l for l in summ["links"] if l["name"] == link["name"])
-            for key, std, want in [
-                ("correction", "correction_std", link["stiffness_factor"]),
-                ("zeta_fit", "zeta_fit_std", link["damping_ratio"]),
-            ]:
-                c = counts["correction" if key == "correction" else "zeta"]
-                pull = (got[key] - want) / got[std]
-                c[0] += abs(pull) <= 1.0
-                c[1] += 1
-                pulls.append((link["name"], key, pull))
-        subprocess.run(["rm", "-rf", str(exp)], check=True)
-for k, (inside, total) in counts.items():
-    print(f"{k}: truth within 1σ in {inside}/{total} = {inside / total:.3f}")
-for name in sorted({p[0] for p in pulls}):
-    for key in ("correction", "zeta_fit"):
-        v = [p[2] for p in pulls if p[0] == name and p[1] == key]
-        m = sum(v) / len(v)
-        sd = (sum((x - m) ** 2 for x in v) / (len(v) - 1)) ** 0.5
-        print(f"  {name} {key}: mean pull {m:+.2f}, pull std {sd:.2f}")
+            g = got[link["name"]]
+            for key, std, tkey in KEYS:
+                rows.append((link["name"], key, g[key], g[std], link[tkey], clean[link["name"]][key]))
+
+for ref, col in [("truth", 4), ("noise-free answer", 5)]:
+    for key, _, _ in KEYS:
+        sel = [r for r in rows if r[1] == key]
+        inside = sum(abs(r[2] - r[col]) <= r[3] for r in sel)
+        print(f"{key} against the {ref}: within 1σ in {inside}/{len(sel)} = {inside / len(sel):.3f}")
+for name in sorted({r[0] for r in rows}):
+    for key, _, _ in KEYS:
+        sel = [r for r in rows if r[0] == name and r[1] == key]
+        t, c = sel[0][4], sel[0][5]
+        print(f"  {name} {key}: truth {t:.6g}, noise-free {c:.7g} ({(c - t) / t:+.3%})")
+        for ref, col in [("truth", 4), ("noise-free", 5)]:
+            v = [(r[2] - r[col]) / r[3] for r in sel]
+            m = sum(v) / len(v)
+            sd = (sum((x - m) ** 2 for x in v) / (len(v) - 1)) ** 0.5
+            print(f"    pull against the {ref}: mean {m:+.2f}, std {sd:.2f}")
+            if args.verbose:
+                print("      " + " ".join(f"{x:+.1f}" for x in sorted(v)))
+        vals = [r[2] for r in sel]
+        sds = [r[3] for r in sel]
+        mv = sum(vals) / len(vals)
+        emp = (sum((x - mv) ** 2 for x in vals) / (len(vals) - 1)) ** 0.5
+        rms = (sum(x * x for x in sds) / len(sds)) ** 0.5
+        print(f"    scatter of the estimates {emp:.3g}, rms reported σ {rms:.3g} "
+              f"(ratio {emp / rms:.2f}), reported σ from {min(sds):.3g} to {max(sds):.3g}")

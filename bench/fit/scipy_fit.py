@@ -4,7 +4,9 @@ The same job as `identify/benches/fit.rs`: the three-mass chain (bodies 3.35, 3.
 links k1, k2, k3 with viscous damping b_i = 2 zeta_i sqrt(k_i m_i), base excitation), its 3x3 FRF
 written in numpy (Z = K + i w B - w^2 M, r = (k1 + i w b1) e_1, X = Z^-1 r, batched solve over
 all lines), the same weighted complex-log residuals (w = 1/rel_err; ln|H_model| - ln|H_meas| and
-the wrapped phase difference), the same parameters (x = ln(k/k_nominal), ln(zeta/zeta_nominal))
+the wrapped phase difference), the same reweighting passes (w = |H_model|/(rel_err |H_meas|) with
+|H_model| clamped to a factor 3 of |H_meas|, refitted until no parameter moves by more than 1 % of
+its standard deviation, at most 4 passes), the same parameters (x = ln(k/k_nominal), ln(zeta/zeta_nominal))
 and bounds, from the same start (the values after ident's modal start), with
 `scipy.optimize.least_squares` (method "trf" for the bounds, 2-point finite-difference Jacobian,
 default tolerances). Data from `cargo run --release -p identify --example write_fit_data -- DIR`.
@@ -66,17 +68,35 @@ def main():
     x0 = np.r_[np.log(np.array(data["start_k_n_per_m"]) / k0),
                np.log(np.array(data["start_zeta"]) / z0)]
 
-    def residuals(x):
-        hm = frf(k0 * np.exp(x[:3]), z0 * np.exp(x[3:]), m, w)[outs]
+    def model(x):
+        return frf(k0 * np.exp(x[:3]), z0 * np.exp(x[3:]), m, w)[outs]
+
+    def residuals(x, wt):
+        hm = model(x)
         dl = np.log(np.abs(hm)) - ln_meas.real
         dp = np.angle(hm / h)
         return np.concatenate([(wt * dl).ravel(), (wt * dp).ravel()])
+
+    def fit():
+        sol = least_squares(residuals, x0, jac="2-point", bounds=(lower, upper), method="trf",
+                            args=(wt,))
+        for _ in range(4):
+            meas = np.abs(h)
+            hm = np.clip(np.abs(model(sol.x)), meas / 3.0, meas * 3.0)
+            w_new = wt * hm / meas
+            prev = sol.x
+            sol = least_squares(residuals, prev, jac="2-point", bounds=(lower, upper),
+                                method="trf", args=(w_new,))
+            sd = np.sqrt(np.diag(np.linalg.inv(sol.jac.T @ sol.jac)))
+            if np.all(np.abs(sol.x - prev) <= 0.01 * sd):
+                break
+        return sol
 
     times = []
     sol = None
     for _ in range(reps):
         t = time.perf_counter()
-        sol = least_squares(residuals, x0, jac="2-point", bounds=(lower, upper), method="trf")
+        sol = fit()
         times.append(time.perf_counter() - t)
     k_fit = k0 * np.exp(sol.x[:3])
     z_fit = z0 * np.exp(sol.x[3:])

@@ -53,6 +53,10 @@ pub struct CrossSpectra {
     /// Effective number of independent averages (Welch's overlap correction; equal to
     /// `n_averages` without overlap).
     pub n_eff: f64,
+    /// Period-locked runs with mean averaging only: the mean complex spectrum over the periods of
+    /// every channel (input first), X̄ = (1/M) Σ_m X_m, scaled so that |X̄|² has the units of
+    /// `sxx`. `None` for Welch estimates, whose segments are not phase-locked.
+    pub mean_spectra: Option<Vec<Vec<Complex64>>>,
     /// Normalisation of the spectra.
     pub scaling: Scaling,
     /// Averaging used.
@@ -86,6 +90,8 @@ pub struct FrfEstimate {
     pub rel_err: Vec<f64>,
     /// Standard deviation of the phase of H1, radians (≈ `rel_err`, Bendat & Piersol).
     pub phase_std_rad: Vec<f64>,
+    /// The averaged-spectra estimate of a period-locked run ([`CrossSpectra::mean_spectra`]).
+    pub averaged: Option<AveragedFrf>,
     /// Number of segments averaged.
     pub n_averages: usize,
     /// Effective number of independent averages used in the error formulas.
@@ -94,7 +100,49 @@ pub struct FrfEstimate {
     pub method: Method,
 }
 
+/// The averaged-spectra FRF of a period-locked run, H = Ȳ/X̄ over M periods (Pintelon &
+/// Schoukens, *System Identification: a Frequency Domain Approach*, 2nd ed., §2.5).
+///
+/// Noise on the input biases H1 = S_xy/S_xx by the factor S_xx/(S_xx + S_nn) at every line, and
+/// more averages do not reduce it. With the periods' spectra averaged first, the noise in X̄ falls
+/// as 1/M while the periodic input stays, so the bias is M times smaller. Noise on the input is
+/// common to every output channel, so this is also what keeps a joint fit of several channels
+/// unbiased. The random error comes from the sample (co)variances over the periods,
+/// s²_X = (1/(M−1)) Σ|X_m − X̄|² and likewise s²_Y and s_XY = (1/(M−1)) Σ conj(X_m − X̄)(Y_m − Ȳ), to
+/// first order:
+///
+/// ```text
+/// ε² = (s²_Y/|Ȳ|² + s²_X/|X̄|² − 2 Re(s_XY / (conj(X̄) Ȳ))) / (2M)
+/// ```
+///
+/// the relative error of |H| and about the phase standard deviation, as `rel_err` is for H1.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct AveragedFrf {
+    /// H = Ȳ/X̄; NaN where X̄ = 0.
+    pub h: Vec<Complex64>,
+    /// Normalised random error of |H| at each line (infinite where Ȳ or X̄ is 0).
+    pub rel_err: Vec<f64>,
+    /// Share of ε² that the input's noise contributes, (s²_X/|X̄|²)/(2Mε²) in [0, 1] (NaN where ε
+    /// is not finite and positive). That part of the error is the same for every output of the
+    /// run at the line: the outputs' errors correlate with coefficient √(q_a q_b).
+    pub input_share: Vec<f64>,
+}
+
 impl FrfEstimate {
+    /// The estimate to use downstream: [`FrfEstimate::averaged`] when present (period-locked
+    /// runs), H1 otherwise, with its random error.
+    pub fn best(&self) -> (&[Complex64], &[f64]) {
+        match &self.averaged {
+            Some(a) => (&a.h, &a.rel_err),
+            None => (&self.h1, &self.rel_err),
+        }
+    }
+
+    /// [`AveragedFrf::input_share`] of a period-locked run, `None` otherwise.
+    pub fn input_share(&self) -> Option<&[f64]> {
+        self.averaged.as_ref().map(|a| a.input_share.as_slice())
+    }
+
     /// Frequency spacing between lines, Hz.
     pub fn line_spacing_hz(&self) -> f64 {
         if self.f_hz.len() > 1 {
@@ -140,6 +188,9 @@ impl CrossSpectra {
             coherence.push(g2);
             rel_err.push(random_error(g2, root_two_n));
         }
+        let averaged = self.mean_spectra.as_ref().and_then(|mean| {
+            averaged_frf(&mean[0], &mean[index + 1], sxx, syy, sxy, self.n_averages)
+        });
         Ok(FrfEstimate {
             f_hz: self.f_hz.clone(),
             sxx: sxx.clone(),
@@ -150,6 +201,7 @@ impl CrossSpectra {
             coherence,
             phase_std_rad: rel_err.clone(),
             rel_err,
+            averaged,
             n_averages: self.n_averages,
             n_eff: self.n_eff,
             method: self.method,
@@ -162,6 +214,51 @@ impl CrossSpectra {
             .map(|i| self.frf(i).expect("index in range"))
             .collect()
     }
+}
+
+/// [`AveragedFrf`] from the mean spectra and the mean-averaged auto- and cross-spectra (same
+/// scaling) of `m` periods; `None` for fewer than two periods.
+fn averaged_frf(
+    x: &[Complex64],
+    y: &[Complex64],
+    sxx: &[f64],
+    syy: &[f64],
+    sxy: &[Complex64],
+    m: usize,
+) -> Option<AveragedFrf> {
+    if m < 2 {
+        return None;
+    }
+    let mf = m as f64;
+    let unbias = mf / (mf - 1.0);
+    let mut h = Vec::with_capacity(x.len());
+    let mut rel_err = Vec::with_capacity(x.len());
+    let mut input_share = Vec::with_capacity(x.len());
+    for k in 0..x.len() {
+        h.push(y[k] / x[k]);
+        let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());
+        let (e, q) = if px > 0.0 && py > 0.0 {
+            let s2x = (unbias * (sxx[k] - px)).max(0.0);
+            let s2y = (unbias * (syy[k] - py)).max(0.0);
+            let sxy_c = unbias * (sxy[k] - x[k].conj() * y[k]);
+            let v = s2y / py + s2x / px - 2.0 * (sxy_c / (x[k].conj() * y[k])).re;
+            let q = if v > 0.0 {
+                (s2x / px / v).clamp(0.0, 1.0)
+            } else {
+                f64::NAN
+            };
+            ((v.max(0.0) / (2.0 * mf)).sqrt(), q)
+        } else {
+            (f64::INFINITY, f64::NAN)
+        };
+        rel_err.push(e);
+        input_share.push(q);
+    }
+    Some(AveragedFrf {
+        h,
+        rel_err,
+        input_share,
+    })
 }
 
 /// `sqrt(1 − γ²) / (|γ| sqrt(2 n))`, with `root_two_n = sqrt(2 n)`.
@@ -204,6 +301,8 @@ pub struct WelchAccumulator {
     syy: Vec<Vec<f64>>,
     sxy: Vec<Vec<Complex64>>,
     median: Option<MedianStore>,
+    /// Σ_m X_m per channel, for period-locked estimates ([`CrossSpectra::mean_spectra`]).
+    sums: Option<Vec<Vec<Complex64>>>,
     n_segments: usize,
     method: Method,
 }
@@ -255,6 +354,7 @@ impl WelchAccumulator {
             syy: vec![vec![0.0; nb]; n_outputs],
             sxy: vec![vec![zero; nb]; n_outputs],
             median,
+            sums: None,
             n_segments: 0,
             method: Method::Welch {
                 segment_len: plan.segment_len(),
@@ -271,6 +371,10 @@ impl WelchAccumulator {
     }
 
     pub(crate) fn with_method(mut self, method: Method) -> Self {
+        if method.is_leakage_free() && self.median.is_none() {
+            let zero = Complex64::new(0.0, 0.0);
+            self.sums = Some(vec![vec![zero; self.plan.n_bins()]; self.n_outputs + 1]);
+        }
         self.method = method;
         self
     }
@@ -344,6 +448,13 @@ impl WelchAccumulator {
 
     fn accumulate(&mut self) {
         self.n_segments += 1;
+        if let Some(sums) = &mut self.sums {
+            for (sum, spec) in sums.iter_mut().zip(&self.spectra) {
+                for (a, b) in sum.iter_mut().zip(spec) {
+                    *a += b;
+                }
+            }
+        }
         let x = &self.spectra[0];
         match &mut self.median {
             None => {
@@ -422,6 +533,17 @@ impl WelchAccumulator {
                 *b *= f;
             }
         }
+        let mean_spectra = self.sums.map(|sums| {
+            let inv = 1.0 / k as f64;
+            sums.into_iter()
+                .map(|sum| {
+                    sum.into_iter()
+                        .enumerate()
+                        .map(|(j, v)| v * (inv * (plan.scale() * plan.one_sided_factor(j)).sqrt()))
+                        .collect()
+                })
+                .collect()
+        });
         Ok(CrossSpectra {
             f_hz: plan.f_hz().to_vec(),
             sxx,
@@ -429,6 +551,7 @@ impl WelchAccumulator {
             sxy,
             n_averages: k,
             n_eff: plan.effective_averages(k),
+            mean_spectra,
             scaling: plan.config().scaling,
             averaging: plan.config().averaging,
             method: self.method,

@@ -21,6 +21,9 @@ pub struct BandEstimate {
     pub rel_err: Vec<f64>,
     /// Coherence at each line.
     pub coherence: Vec<f64>,
+    /// Share of each line's random error due to noise on the input
+    /// ([`crate::AveragedFrf::input_share`]); empty when not known.
+    pub input_share: Vec<f64>,
     /// Whether the estimate is leakage-free (period-locked).
     pub leakage_free: bool,
     /// Resolution bandwidth `B_e` of a windowed estimate, Hz: the window's equivalent noise
@@ -29,15 +32,18 @@ pub struct BandEstimate {
 }
 
 impl BandEstimate {
-    /// From an [`FrfEstimate`] (its H1, random error and coherence).
+    /// From an [`FrfEstimate`]: its [`FrfEstimate::best`] estimate (averaged spectra for a
+    /// period-locked run, H1 otherwise) with that estimate's random error, and the coherence.
     pub fn from_frf(name: impl Into<String>, band_hz: (f64, f64), frf: &FrfEstimate) -> Self {
+        let (h, rel_err) = frf.best();
         BandEstimate {
             name: name.into(),
             band_hz,
             f_hz: frf.f_hz.clone(),
-            h: frf.h1.clone(),
-            rel_err: frf.rel_err.clone(),
+            h: h.to_vec(),
+            rel_err: rel_err.to_vec(),
             coherence: frf.coherence.clone(),
+            input_share: frf.input_share().map_or_else(Vec::new, <[f64]>::to_vec),
             leakage_free: frf.method.is_leakage_free(),
             resolution_bandwidth_hz: match frf.method {
                 Method::Welch {
@@ -122,6 +128,8 @@ pub struct Stitched {
     pub coherence: Vec<f64>,
     /// Index of the band with the largest weight at each line.
     pub dominant_band: Vec<usize>,
+    /// [`BandEstimate::input_share`] of the band with the largest weight (NaN when not known).
+    pub input_share: Vec<f64>,
     /// Resonances used for the bias estimates.
     pub peaks: Vec<Peak>,
     /// Agreement of each overlapping pair of bands.
@@ -142,7 +150,10 @@ struct Contribution {
     h: Complex64,
     rel_err: f64,
     coherence: f64,
+    input_share: f64,
     bias: f64,
+    /// The band has a line at this frequency (not an interpolation between two of its lines).
+    exact: bool,
 }
 
 impl Contribution {
@@ -156,9 +167,12 @@ impl Contribution {
 /// # Rule
 ///
 /// - **Grid:** the union of the lines of all bands, each band contributing only its lines inside
-///   its excitation band. At a line that is not its own, a band contributes a value linearly
-///   interpolated (real and imaginary parts) in log f between its two neighbouring lines, with
-///   the larger of their random errors.
+///   its excitation band, and at each grid line only the bands that have that line: an
+///   interpolation of another band between its two neighbouring lines would reuse measurements
+///   the grid already holds, so its error would not be independent, and a fit over the stitched
+///   lines would count them twice. (The mismatch test below compares overlapping bands on the
+///   lines of either, with the other interpolated linearly in log f, real and imaginary parts,
+///   with the larger of its two random errors.)
 /// - **Resonances:** peaks of |H| with both half-power points inside a band give `f_r` and the
 ///   half-power bandwidth `B_r`; the same peak seen in several bands keeps its smallest `B_r`
 ///   (the best resolved).
@@ -205,6 +219,7 @@ pub fn stitch_with(bands: &[BandEstimate], config: &StitchConfig) -> Result<Stit
         rel_err: Vec::new(),
         coherence: Vec::new(),
         dominant_band: Vec::new(),
+        input_share: Vec::new(),
         peaks: peaks.clone(),
         overlaps: Vec::new(),
         warnings: Vec::new(),
@@ -217,6 +232,13 @@ pub fn stitch_with(bands: &[BandEstimate], config: &StitchConfig) -> Result<Stit
             .enumerate()
             .filter_map(|(i, (b, &r))| contribution(i, b, r, f, &peaks))
             .collect();
+        // A band measured at this line makes the other bands' interpolations redundant: an
+        // interpolated value reuses two lines that are (or are next to) lines of the grid
+        // themselves, so its error is not independent of theirs, and a fit over the stitched
+        // lines would count those measurements several times.
+        if contributions.iter().any(|c| c.exact) {
+            contributions.retain(|c| c.exact);
+        }
         let good = |c: &Contribution| c.bias <= c.rel_err;
         if contributions.iter().any(good) {
             contributions.retain(good);
@@ -271,6 +293,7 @@ pub fn stitch_with(bands: &[BandEstimate], config: &StitchConfig) -> Result<Stit
         out.rel_err.push(rel_err);
         out.coherence.push(dominant.coherence);
         out.dominant_band.push(dominant.band);
+        out.input_share.push(dominant.input_share);
         per_line.push((f, contributions));
     }
 
@@ -392,7 +415,9 @@ fn contribution(
             h: b.h[i],
             rel_err: b.rel_err[i],
             coherence: b.coherence[i],
+            input_share: b.input_share.get(i).copied().unwrap_or(f64::NAN),
             bias: window_bias,
+            exact: true,
         });
     }
     // f lies strictly between lines i-1 and i.
@@ -407,7 +432,12 @@ fn contribution(
         h: b.h[i - 1] * (1.0 - t) + b.h[i] * t,
         rel_err: b.rel_err[i - 1].max(b.rel_err[i]),
         coherence: b.coherence[i - 1] * (1.0 - t) + b.coherence[i] * t,
+        input_share: match (b.input_share.get(i - 1), b.input_share.get(i)) {
+            (Some(a), Some(c)) => a.max(*c),
+            _ => f64::NAN,
+        },
         bias: window_bias + r2,
+        exact: false,
     })
 }
 
@@ -601,6 +631,45 @@ mod tests {
         // Complex error per component σ: P(|Δ| ≤ 3σ) = 1 − e^{−4.5} = 98.9 %.
         assert!(frac >= 0.97, "{frac}");
         assert!(worst < 6.0, "{worst}");
+    }
+
+    /// In an overlap, a line of the finer band that the coarser band does not have keeps the finer
+    /// band's own value and error: an interpolation of the coarser band would reuse its
+    /// neighbouring lines, which the grid holds already, and count them twice.
+    #[test]
+    fn overlap_lines_are_not_filled_with_interpolations() {
+        let low = run((5.0, 120.0), 2048, 1, 1.0);
+        let high = run((80.0, 400.0), 1024, 3, 1.0);
+        let s = stitch(&[low.clone(), high.clone()]).unwrap();
+        let (mut own, mut shared) = (0, 0);
+        for (k, &f) in s.f_hz.iter().enumerate() {
+            if !(90.0..=110.0).contains(&f) {
+                continue;
+            }
+            let find = |b: &BandEstimate| b.f_hz.iter().position(|&x| (x - f).abs() < 1e-9);
+            let (il, ih) = (find(&low), find(&high));
+            match (il, ih) {
+                (Some(i), None) => {
+                    own += 1;
+                    assert!(
+                        (s.h[k] - low.h[i]).norm() <= 1e-12 * low.h[i].norm(),
+                        "line {f} Hz is the low band's own value"
+                    );
+                    // Its own random error, plus the window's bias term of a Welch band.
+                    assert!(s.rel_err[k] >= low.rel_err[i], "line {f} Hz: its own error");
+                }
+                (Some(i), Some(j)) => {
+                    shared += 1;
+                    assert!(
+                        s.rel_err[k] < low.rel_err[i].min(high.rel_err[j]),
+                        "a common line combines both bands"
+                    );
+                    assert!((s.h[k] - low.h[i]).norm() > 1e-9 * low.h[i].norm());
+                }
+                _ => panic!("grid line {f} Hz belongs to no band"),
+            }
+        }
+        assert!(own > 10 && shared > 10, "own {own}, shared {shared}");
     }
 
     #[test]

@@ -496,4 +496,60 @@ mod tests {
         eprintln!("synchronous with noise: {frac:.3} of {lines} lines within 1σ");
         assert!((0.58..=0.78).contains(&frac), "within 1σ: {frac}");
     }
+
+    /// Noise on the input biases H1 low by S_nn/S_xx at every line, however many periods are
+    /// averaged; the averaged-spectra estimate Ȳ/X̄ is not biased (its bias falls as 1/M), and its
+    /// error bars, which include the input's noise, hold about 68 % of lines.
+    #[test]
+    fn averaged_spectra_are_unbiased_by_input_noise_where_h1_is_not() {
+        let (clean_x, clean_y) = chirp_record(41, 0);
+        let nx = random_signal(clean_x.len(), 11);
+        let ny = random_signal(clean_x.len(), 12);
+        let rms = (clean_x.iter().map(|v| v * v).sum::<f64>() / clean_x.len() as f64).sqrt();
+        // Input noise at -20 dB of the input's RMS: S_nn/S_xx ≈ 1e-2 · 180/500 = 3.6e-3 per line
+        // (the white noise spreads over 0–500 Hz, the chirp over 20–200 Hz), H1's bias.
+        let x: Vec<f64> = clean_x
+            .iter()
+            .zip(&nx)
+            .map(|(c, e)| c + 0.1 * rms * e)
+            .collect();
+        let y: Vec<f64> = clean_y.iter().zip(&ny).map(|(c, e)| c + 0.01 * e).collect();
+        let s = synchronous_estimate(&sync_cfg(PeriodSpec::Samples(1000.0)), &x, &[&y]).unwrap();
+        let frf = s.frf(0).unwrap();
+        let avg = frf
+            .averaged
+            .as_ref()
+            .expect("period-locked estimates carry Ȳ/X̄");
+        assert_eq!(frf.best().0, avg.h.as_slice());
+        let (mut bias_h1, mut bias_avg, mut var, mut inside, mut lines) = (0.0, 0.0, 0.0, 0, 0);
+        for k in 25..=190 {
+            let truth = resonance(frf.f_hz[k]);
+            bias_h1 += (frf.h1[k] / truth).norm().ln();
+            let e = (avg.h[k] / truth).norm().ln();
+            bias_avg += e;
+            inside += usize::from(e.abs() <= avg.rel_err[k]);
+            var += avg.rel_err[k].powi(2);
+            lines += 1;
+            let q = avg.input_share[k];
+            assert!((0.0..=1.0).contains(&q), "input share {q} at line {k}");
+        }
+        let n = lines as f64;
+        let (bias_h1, bias_avg) = (bias_h1 / n, bias_avg / n);
+        let frac = inside as f64 / n;
+        eprintln!(
+            "input noise: mean ln|H/H_true| H1 {bias_h1:.2e}, Ȳ/X̄ {bias_avg:.2e}; {frac:.3} within 1σ"
+        );
+        // Standard error of a mean over the lines, from the error bars.
+        let se = var.sqrt() / n;
+        assert!(
+            (bias_h1 + 3.6e-3).abs() < 3.0 * se + 3e-4,
+            "H1 biased low by S_nn/S_xx: {bias_h1:.2e}"
+        );
+        assert!(
+            bias_avg.abs() < 3.0 * se,
+            "Ȳ/X̄ bias {bias_avg:.2e}, 3σ {:.1e}",
+            3.0 * se
+        );
+        assert!((0.58..=0.78).contains(&frac), "within 1σ: {frac}");
+    }
 }

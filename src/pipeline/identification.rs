@@ -201,6 +201,8 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
                     h: fit_lines.iter().map(|&k| st.h[k]).collect(),
                     rel_err: fit_lines.iter().map(|&k| st.rel_err[k]).collect(),
                     coherence: fit_lines.iter().map(|&k| st.coherence[k]).collect(),
+                    input_share: fit_lines.iter().map(|&k| st.input_share[k]).collect(),
+                    source: fit_lines.iter().map(|&k| st.dominant_band[k]).collect(),
                 }
             })
             .collect(),
@@ -468,10 +470,11 @@ fn detect_violin(
                 .enumerate()
                 .map(|(i, o)| {
                     let e = &run.frfs[i];
+                    let (h, rel_err) = e.best();
                     let st = &spectra.stitched[i];
                     identify::FitChannel {
                         output_index: o.output,
-                        h: lines.iter().map(|&k| e.h1[k]).collect(),
+                        h: lines.iter().map(|&k| h[k]).collect(),
                         // Lines where another band dominates the stitched estimate, or whose
                         // coherence noise alone could give, are left out of this band's search
                         // (an infinite error): there the error formula does not describe the
@@ -481,13 +484,14 @@ fn detect_violin(
                             .map(|&k| {
                                 let dominant = dominant_band(st, e.f_hz[k]) == Some(band_index);
                                 if dominant && e.coherence[k] >= coherence_min {
-                                    e.rel_err[k]
+                                    rel_err[k]
                                 } else {
                                     f64::INFINITY
                                 }
                             })
                             .collect(),
                         coherence: lines.iter().map(|&k| e.coherence[k]).collect(),
+                        ..Default::default()
                     }
                 })
                 .collect(),

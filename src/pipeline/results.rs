@@ -15,6 +15,7 @@ pub fn frf_table(s: &Spectra) -> reports::FrfTable {
     for (i, channel) in s.outputs.iter().enumerate() {
         for run in &s.runs {
             let frf = &run.frfs[i];
+            let (h, rel_err) = frf.best();
             let keep: Vec<usize> = (0..frf.f_hz.len())
                 .filter(|&k| in_range(frf.f_hz[k], run.band_hz))
                 .collect();
@@ -22,10 +23,10 @@ pub fn frf_table(s: &Spectra) -> reports::FrfTable {
                 channel: channel.clone(),
                 band: run.run.name.clone(),
                 f_hz: keep.iter().map(|&k| frf.f_hz[k]).collect(),
-                re: keep.iter().map(|&k| frf.h1[k].re).collect(),
-                im: keep.iter().map(|&k| frf.h1[k].im).collect(),
+                re: keep.iter().map(|&k| h[k].re).collect(),
+                im: keep.iter().map(|&k| h[k].im).collect(),
                 coherence: keep.iter().map(|&k| frf.coherence[k]).collect(),
-                rel_err: keep.iter().map(|&k| frf.rel_err[k]).collect(),
+                rel_err: keep.iter().map(|&k| rel_err[k]).collect(),
             });
         }
         let st = &s.stitched[i];

@@ -164,9 +164,12 @@ fn without_null_coherence(frf: &dsp::FrfEstimate, band_hz: (f64, f64)) -> dsp::F
         .count();
     let threshold = coherence_threshold(frf.n_averages, n_lines, NULL_COHERENCE_FALSE_ALARM);
     let mut out = frf.clone();
-    for (e, &g) in out.rel_err.iter_mut().zip(&frf.coherence) {
-        if g < threshold {
-            *e = f64::INFINITY;
+    let averaged = out.averaged.as_mut().map(|a| &mut a.rel_err);
+    for errs in std::iter::once(&mut out.rel_err).chain(averaged) {
+        for (e, &g) in errs.iter_mut().zip(&frf.coherence) {
+            if g < threshold {
+                *e = f64::INFINITY;
+            }
         }
     }
     out

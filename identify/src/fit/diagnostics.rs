@@ -77,6 +77,127 @@ pub(crate) fn covariance(j: &DMatrix<f64>, s2: f64) -> DMatrix<f64> {
     cov
 }
 
+/// `cov` with each variance raised to at least `floor`'s, correlations kept: D·cov·D with
+/// D = diag(max(1, floor_ii/cov_ii))^½.
+fn floor_variances(mut cov: DMatrix<f64>, floor: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = cov.nrows();
+    let d: Vec<f64> = (0..n)
+        .map(|i| {
+            let (c, f) = (cov[(i, i)], floor[(i, i)]);
+            if c.is_finite() && c > 0.0 && f.is_finite() {
+                (f / c).max(1.0).sqrt()
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    for r in 0..n {
+        for c in 0..n {
+            cov[(r, c)] *= d[r] * d[c];
+        }
+    }
+    cov
+}
+
+/// (JᵀJ)⁻¹ with the rows and columns of undetermined parameters ([`covariance`]) set to 0, and
+/// which parameters are determined.
+fn determined_inverse(j: &DMatrix<f64>) -> (DMatrix<f64>, Vec<bool>) {
+    let n = j.ncols();
+    let a_inv = covariance(j, 1.0);
+    let determined: Vec<bool> = (0..n).map(|i| a_inv[(i, i)].is_finite()).collect();
+    let a_fin = DMatrix::from_fn(n, n, |r, c| {
+        if determined[r] && determined[c] {
+            a_inv[(r, c)]
+        } else {
+            0.0
+        }
+    });
+    (a_fin, determined)
+}
+
+/// `cov` with an infinite variance (and NaN covariances) for every undetermined parameter.
+fn undetermined_to_infinity(mut cov: DMatrix<f64>, determined: &[bool]) -> DMatrix<f64> {
+    let n = cov.nrows();
+    for i in (0..n).filter(|&i| !determined[i]) {
+        for k in 0..n {
+            cov[(i, k)] = f64::NAN;
+            cov[(k, i)] = f64::NAN;
+        }
+        cov[(i, i)] = f64::INFINITY;
+    }
+    cov
+}
+
+/// s²·A⁻¹BA⁻¹ with A = JᵀJ and B = JᵀΣJ, Σ the correlation of the weighted residuals: 1 on
+/// the diagonal, ρ at the given row pairs. This is the covariance of a least-squares estimate
+/// whose errors correlate in a known way (here the input's noise, shared by every channel at a
+/// line): it keeps the stable error model of s²(JᵀJ)⁻¹ and adds the correlation it leaves out.
+pub(crate) fn covariance_correlated(
+    j: &DMatrix<f64>,
+    pairs: &[(usize, usize, f64)],
+    s2: f64,
+) -> DMatrix<f64> {
+    let n = j.ncols();
+    let (a_fin, determined) = determined_inverse(j);
+    let mut b = j.tr_mul(j);
+    for &(ra, rb, rho) in pairs {
+        let (ja, jb) = (j.row(ra), j.row(rb));
+        for p in 0..n {
+            for q in 0..n {
+                b[(p, q)] += rho * (ja[p] * jb[q] + jb[p] * ja[q]);
+            }
+        }
+    }
+    undetermined_to_infinity(&a_fin * b * &a_fin * s2, &determined)
+}
+
+/// Cluster-robust (sandwich) covariance A⁻¹BA⁻¹ of the weighted least-squares estimate, with
+/// A = JᵀJ and B = Σ_g s_g s_gᵀ, s_g = J_gᵀ (I − H_gg)⁻¹ r_g over the rows of cluster g, H_gg =
+/// J_g A⁻¹ J_gᵀ its block of the hat matrix, times the small-sample factor G/(G − 1).
+///
+/// This is the CR3 estimator (Bell & McCaffrey 2002), the cluster form of MacKinnon & White's
+/// (1985) HC3, close to the cluster jackknife. It stays valid when the weights are only
+/// proportional to the true errors and when the residuals inside a cluster correlate: the input's
+/// noise enters every output channel's FRF at a line in the same way, so the channels of one line
+/// are not independent, and s²(JᵀJ)⁻¹ counts them as if they were. The (I − H_gg)⁻¹ factor undoes
+/// the shrinking of the residuals of influential clusters, which matters here: a lightly damped
+/// mode whose half-power band is narrower than the line spacing is seen on two or three lines,
+/// which then hold most of the information on its stiffness (cluster leverages reach 0.5 on the
+/// three-mass fixture). Parameters [`covariance`] finds undetermined stay infinite.
+pub(crate) fn covariance_robust(
+    j: &DMatrix<f64>,
+    r: &DVector<f64>,
+    clusters: &[usize],
+    n_clusters: usize,
+) -> DMatrix<f64> {
+    let n = j.ncols();
+    let (a_fin, determined) = determined_inverse(j);
+    let ja = j * &a_fin;
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); n_clusters];
+    for (row, &g) in clusters.iter().enumerate() {
+        members[g].push(row);
+    }
+    members.retain(|m| !m.is_empty());
+    let mut b = DMatrix::<f64>::zeros(n, n);
+    for rows in &members {
+        let q = rows.len();
+        let jg = DMatrix::from_fn(q, n, |a, k| j[(rows[a], k)]);
+        let jag = DMatrix::from_fn(q, n, |a, k| ja[(rows[a], k)]);
+        let rg = DVector::from_iterator(q, rows.iter().map(|&i| r[i]));
+        let i_minus_h = DMatrix::<f64>::identity(q, q) - &jag * jg.transpose();
+        let adjusted = i_minus_h.lu().solve(&rg).unwrap_or(rg);
+        let sg = jg.tr_mul(&adjusted);
+        b += &sg * sg.transpose();
+    }
+    let g = members.len();
+    let small = if g > 1 {
+        g as f64 / (g - 1) as f64
+    } else {
+        1.0
+    };
+    undetermined_to_infinity(&a_fin * b * &a_fin * small, &determined)
+}
+
 /// Builds the parameter table, correlation and warnings.
 pub(crate) fn assess(
     problem: &Problem,
@@ -94,7 +215,16 @@ pub(crate) fn assess(
         Weighting::RandomError => reduced_chi2.max(1.0),
         Weighting::Uniform => reduced_chi2,
     };
-    let cov = covariance(&out.jacobian, s2);
+    let model_cov = covariance(&out.jacobian, s2);
+    let cov = match (problem.weighting, problem.correlated_rows()) {
+        (Weighting::RandomError, Some(pairs)) => covariance_correlated(&out.jacobian, &pairs, s2),
+        (Weighting::RandomError, None) => {
+            let (clusters, n_clusters) = problem.clusters();
+            let robust = covariance_robust(&out.jacobian, &out.r, &clusters, n_clusters);
+            floor_variances(robust, &model_cov)
+        }
+        (Weighting::Uniform, _) => model_cov,
+    };
     let mut correlation = DMatrix::from_element(n, n, f64::NAN);
     for r in 0..n {
         for c in 0..n {

@@ -33,12 +33,25 @@
 //! on the measured ones, and the damping parameters are solved from the measured modal damping
 //! ratios with ζ_m ≈ φᵀBφ/(2ω_m) + φᵀK_lossφ/(2ω_m²). Only then is the full FRF fit run.
 //!
+//! # Weights
+//! The first fit weighs each line by 1/ε with the measured ε. ε is not independent of the
+//! estimate: a line whose noise happens to raise |H_meas| gets a smaller ε, and thousands of
+//! lines weighted that way bias the fit by about one standard deviation. The absolute error
+//! ε·|H_meas| is independent of the estimate (the output power not coherent with the input, over
+//! the input power), so the fit is then repeated with w = |H_model|/(ε·|H_meas|), the model taken
+//! at the previous optimum, until no parameter moves by more than 1 % of its standard deviation
+//! (at most [`REWEIGHT_PASSES`] passes).
+//!
 //! # Uncertainties and diagnostics
-//! The covariance of x is s²(JᵀJ)⁻¹ with J the weighted Jacobian at the optimum and s² the
-//! reduced χ² = Σr²/(m − n) (m residuals, n parameters); standard deviations of values and
-//! factors follow by the delta method (σ_value = value·σ_x). Directions that the data do not
-//! determine (eigenvalues of the scaled JᵀJ below 1e-12 of the largest) give an infinite standard
-//! deviation. Problems are returned as [`FitWarning`] values.
+//! The covariance of x is the cluster-robust sandwich A⁻¹BA⁻¹ (CR3, `diagnostics::covariance_robust`)
+//! with A = JᵀJ, J the weighted Jacobian at the optimum, and B built from the residuals of
+//! clusters of adjacent lines, all channels of a line in one cluster: noise on the input is common
+//! to every channel's FRF at a line, which s²(JᵀJ)⁻¹ would count as independent. The variances are
+//! never below s²(JᵀJ)⁻¹ with s² = max(1, reduced χ²), reduced χ² = Σr²/(m − n) (m residuals,
+//! n parameters). Standard deviations of values and factors follow by the delta method
+//! (σ_value = value·σ_x). Directions that the data do not determine (eigenvalues of the scaled
+//! JᵀJ below 1e-12 of the largest) give an infinite standard deviation. Problems are returned as
+//! [`FitWarning`] values.
 //!
 //! # Turning a result into nulls
 //! A caller reports a parameter as identified only when [`FitResult::is_usable`] and
@@ -82,6 +95,10 @@ pub const IDENTIFIED_MAX_REL_STD: f64 = 0.2;
 /// Reduced χ² above which [`FitWarning::LargeResidual`] is raised. For a correct model and honest
 /// random errors the reduced χ² is 1 ± a few percent; 4 means the residuals are twice the noise.
 pub const LARGE_REDUCED_CHI2: f64 = 4.0;
+
+/// Largest number of reweighting passes after the first fit with random-error weights; the
+/// passes stop once no parameter moves by more than 1 % of its standard deviation.
+const REWEIGHT_PASSES: usize = 4;
 
 /// |ρ| above which two parameters are reported as [`FitWarning::CorrelatedParameters`].
 pub const CORRELATION_LIMIT: f64 = 0.95;
@@ -169,7 +186,8 @@ pub enum FitParams {
 /// How lines are weighted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Weighting {
-    /// w = 1/ε with ε the random error of H1 ([`FitChannel::rel_err`]).
+    /// w = 1/ε with ε the random error ([`FitChannel::rel_err`]), then model-based weights
+    /// (module documentation, "Weights"), and the cluster-robust covariance.
     #[default]
     RandomError,
     /// Every line weighs 1 (the reported standard deviations then rely on the reduced χ² alone).
@@ -253,6 +271,13 @@ pub struct FitChannel {
     pub rel_err: Vec<f64>,
     /// Coherence γ² per line.
     pub coherence: Vec<f64>,
+    /// Share q ∈ [0, 1] of each line's ε² due to noise on the input (NaN when not known; empty:
+    /// not known at any line). At a line where two channels have the same [`FitChannel::source`]
+    /// their errors correlate with coefficient √(q_a q_b), which the covariance accounts for.
+    pub input_share: Vec<f64>,
+    /// The recording each line's estimate comes from (any label; empty: the same for all lines
+    /// and channels).
+    pub source: Vec<usize>,
 }
 
 /// Measured FRFs on a common set of lines (not necessarily sorted or evenly spaced).
@@ -522,7 +547,25 @@ pub fn fit_model(
         lower: problem.lower(),
         upper: problem.upper(),
     };
-    let outcome = lm::minimise(&mut problem, x, &settings)?;
+    let mut outcome = lm::minimise(&mut problem, x, &settings)?;
+    let mut iterations = outcome.iterations;
+    if cfg.weighting == Weighting::RandomError {
+        // Iteratively reweighted: weights from the model, not from the estimate (Problem::reweight).
+        for _ in 0..REWEIGHT_PASSES {
+            problem.reweight(&outcome.x)?;
+            let x_prev = outcome.x.clone();
+            outcome = lm::minimise(&mut problem, x_prev.clone(), &settings)?;
+            iterations += outcome.iterations;
+            let sd = diagnostics::covariance(&outcome.jacobian, 1.0).diagonal();
+            let settled = (0..x_prev.len()).all(|i| {
+                !sd[i].is_finite() || (outcome.x[i] - x_prev[i]).abs() <= 0.01 * sd[i].sqrt()
+            });
+            if settled {
+                break;
+            }
+        }
+    }
+    outcome.iterations = iterations;
     let fitted = problem.model_at(&outcome.x)?;
     let modes = damped_modes(&fitted.mck()?)?;
     let report = diagnostics::assess(&problem, &outcome, &x_start, &modes)?;

@@ -16,8 +16,18 @@ pub(crate) struct Channel {
     pub line: Vec<usize>,
     /// Weight of each used line.
     pub weight: Vec<f64>,
+    /// Output-noise part of each used line's error variance, absolute: (1 − q)·(ε·|H_meas|)²,
+    /// smoothed over neighbouring lines ([`NOISE_SMOOTH_LINES`]) where q is known.
+    pub out_var: Vec<f64>,
+    /// Input-noise part, relative: q·ε², smoothed likewise (0 where q is not known).
+    pub in_var: Vec<f64>,
     /// ln H_meas = ln|H| + i·arg H of each used line.
     pub ln_meas: Vec<Complex64>,
+    /// Input-noise share of each used line's error under the current weights (NaN when not
+    /// known).
+    pub input_share: Vec<f64>,
+    /// Recording of each used line.
+    pub source: Vec<usize>,
 }
 
 /// The fit problem.
@@ -34,6 +44,72 @@ pub(crate) struct Problem {
     pub band_hz: Option<(f64, f64)>,
     /// The weighting.
     pub weighting: Weighting,
+}
+
+/// Largest factor by which the model magnitude may differ from the measured one in
+/// [`Problem::reweight`].
+pub(crate) const REWEIGHT_CLAMP: f64 = 3.0;
+
+/// Adjacent lines (in data order) grouped into one cluster of the robust covariance: leakage-free
+/// lines are independent, but windowed (Welch) lines correlate with their neighbours.
+pub(crate) const CLUSTER_LINES: usize = 4;
+
+/// Lines on each side over which the noise estimates of a period-locked band are averaged. Each
+/// line's estimate has only 2(M − 1) degrees of freedom (M periods), and weights that noisy make a
+/// least-squares fit less precise than its (JᵀJ)⁻¹ says by about ν/(ν − 4) in variance (≈ 1.1 in
+/// σ for M = 12); averaging 2·8 + 1 lines removes that. Both parts are smooth in frequency: the
+/// output sensor's noise over the input's spectrum, and the input's relative noise.
+pub(crate) const NOISE_SMOOTH_LINES: usize = 8;
+
+/// Fills `ch.out_var`, `ch.in_var` and the first weights from the data: the error of each used
+/// line split into its output- and input-noise parts with the line's input share q, each part
+/// averaged over the neighbouring used lines of the same recording (within
+/// [`NOISE_SMOOTH_LINES`]) where q is known, and the weights taken at |H_meas|.
+fn noise_model(ch: &mut Channel, data: &super::FitChannel, used: &[usize]) {
+    let n = used.len();
+    let abs2: Vec<f64> = used
+        .iter()
+        .map(|&j| (data.rel_err[j] * data.h[j].norm()).powi(2))
+        .collect();
+    let rel2: Vec<f64> = used.iter().map(|&j| data.rel_err[j].powi(2)).collect();
+    let q = &ch.input_share;
+    ch.out_var = abs2.clone();
+    ch.in_var = vec![0.0; n];
+    for i in 0..n {
+        if !q[i].is_finite() {
+            continue;
+        }
+        let lo = i.saturating_sub(NOISE_SMOOTH_LINES);
+        let hi = (i + NOISE_SMOOTH_LINES + 1).min(n);
+        let (mut so, mut si, mut count) = (0.0, 0.0, 0usize);
+        for k in lo..hi {
+            if q[k].is_finite() && ch.source[k] == ch.source[i] && abs2[k].is_finite() {
+                so += (1.0 - q[k]) * abs2[k];
+                si += q[k] * rel2[k];
+                count += 1;
+            }
+        }
+        ch.out_var[i] = so / count as f64;
+        ch.in_var[i] = si / count as f64;
+    }
+    for i in 0..n {
+        let meas = ch.ln_meas[i].re.exp();
+        ch.set_error(i, meas);
+    }
+}
+
+impl Channel {
+    /// Weight and input share of used line `i` for a model magnitude `h_abs`:
+    /// ε² = out_var/|H|² + in_var, w = 1/ε.
+    fn set_error(&mut self, i: usize, h_abs: f64) {
+        let e2 = self.out_var[i] / (h_abs * h_abs) + self.in_var[i];
+        if e2 > 0.0 && e2.is_finite() {
+            self.weight[i] = 1.0 / e2.sqrt();
+            if self.input_share[i].is_finite() {
+                self.input_share[i] = self.in_var[i] / e2;
+            }
+        }
+    }
 }
 
 /// Wraps an angle to (−π, π].
@@ -125,7 +201,7 @@ impl Problem {
         for (i, &j) in lines.iter().enumerate() {
             eval_index[j] = i;
         }
-        let channels = data
+        let channels: Vec<Channel> = data
             .outputs
             .iter()
             .zip(&keep)
@@ -138,9 +214,25 @@ impl Problem {
                         Weighting::Uniform => 1.0,
                     })
                     .collect(),
+                out_var: Vec::new(),
+                in_var: Vec::new(),
                 ln_meas: k.iter().map(|&j| ln(ch.h[j])).collect(),
+                input_share: k
+                    .iter()
+                    .map(|&j| ch.input_share.get(j).copied().unwrap_or(f64::NAN))
+                    .collect(),
+                source: k
+                    .iter()
+                    .map(|&j| ch.source.get(j).copied().unwrap_or(0))
+                    .collect(),
             })
             .collect();
+        let mut channels: Vec<Channel> = channels;
+        if cfg.weighting == Weighting::RandomError {
+            for (ch, (data_ch, k)) in channels.iter_mut().zip(data.outputs.iter().zip(&keep)) {
+                noise_model(ch, data_ch, k);
+            }
+        }
         let eval = Evaluator::new(
             lines.iter().map(|&j| data.f_hz[j]).collect(),
             data.outputs.iter().map(|c| c.output_index).collect(),
@@ -241,6 +333,85 @@ impl Problem {
             }
         }
         Ok((r, jac))
+    }
+
+    /// Re-derives the random-error weights from the model at `x`: w = |H_model|/(ε·|H_meas|).
+    ///
+    /// ε·|H_meas| is the absolute random error of H1, the output power not coherent with the
+    /// input over the input power, which is statistically independent of the H1 estimate (the
+    /// residual of a regression is independent of its coefficient). ε alone is not: lines whose
+    /// noise happens to raise |H_meas| get a smaller ε, and weights built from it pull the fit
+    /// towards them, a bias of the order of ε² per line that thousands of lines make comparable
+    /// to the standard deviation. The model magnitude is clamped to a factor
+    /// [`REWEIGHT_CLAMP`] of the measured one, so that a line the model misses entirely (a
+    /// noise-floor line, an unmodelled peak) keeps a weight of the order of its own.
+    pub fn reweight(&mut self, x: &DVector<f64>) -> FitResultOf<()> {
+        if self.weighting != Weighting::RandomError {
+            return Ok(());
+        }
+        let model = self.model_at(x)?;
+        let (h, _) = self.eval.evaluate(model.as_ref(), &[])?;
+        for (c, ch) in self.channels.iter_mut().enumerate() {
+            for i in 0..ch.line.len() {
+                let meas = ch.ln_meas[i].re.exp();
+                let hm = h[c][ch.line[i]].norm();
+                if hm.is_finite() && hm > 0.0 {
+                    let m = hm.clamp(meas / REWEIGHT_CLAMP, meas * REWEIGHT_CLAMP);
+                    ch.set_error(i, m);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The cluster of every residual row: rows of lines [`CLUSTER_LINES`] apart or less, on any
+    /// channel, share a cluster (see `diagnostics::covariance_robust`). Returns the cluster index
+    /// per row and the number of clusters.
+    pub fn clusters(&self) -> (Vec<usize>, usize) {
+        let mut rows = Vec::with_capacity(2 * self.lines_used());
+        for ch in &self.channels {
+            for &j in &ch.line {
+                let g = j / CLUSTER_LINES;
+                rows.extend([g, g]);
+            }
+        }
+        let n = self.eval.f_hz().len().div_ceil(CLUSTER_LINES);
+        (rows, n)
+    }
+
+    /// Correlated pairs of residual rows: the same component (log-magnitude or phase) of two
+    /// channels at the same line from the same recording, with correlation √(q_a q_b) from their
+    /// input-noise shares. `None` when no line has a known share.
+    pub fn correlated_rows(&self) -> Option<Vec<(usize, usize, f64)>> {
+        if !self
+            .channels
+            .iter()
+            .any(|c| c.input_share.iter().any(|q| q.is_finite()))
+        {
+            return None;
+        }
+        // (row, q, source) of each channel at each evaluator line.
+        let mut at_line: Vec<Vec<(usize, f64, usize)>> = vec![Vec::new(); self.eval.f_hz().len()];
+        let mut row = 0;
+        for ch in &self.channels {
+            for (i, &j) in ch.line.iter().enumerate() {
+                at_line[j].push((row, ch.input_share[i], ch.source[i]));
+                row += 2;
+            }
+        }
+        let mut pairs = Vec::new();
+        for rows in &at_line {
+            for (a, &(ra, qa, sa)) in rows.iter().enumerate() {
+                for &(rb, qb, sb) in &rows[a + 1..] {
+                    let rho = (qa * qb).sqrt();
+                    if sa == sb && rho.is_finite() && rho > 0.0 {
+                        pairs.push((ra, rb, rho));
+                        pairs.push((ra + 1, rb + 1, rho));
+                    }
+                }
+            }
+        }
+        Some(pairs)
     }
 
     /// Unweighted RMS of |ln H_model − ln H_meas| over the used lines.

@@ -310,3 +310,36 @@ fn bad_input_is_an_error_not_a_panic() {
     };
     assert!(fit_model(&nominal, &data, &[], &cfg).is_err());
 }
+
+/// The analytic Jacobian of the residuals equals central differences at a point away from the
+/// optimum (every free parameter, every residual).
+#[test]
+fn jacobian_matches_central_differences() {
+    let t = truth();
+    let f = stitched_lines();
+    let data = synthesize(&t, &f, Noise::snr40(), 3);
+    let nominal = three_mass([1.0; 3], [0.02; 3]);
+    let cfg = FitConfig::default();
+    let free = params::select(&nominal, &cfg).unwrap();
+    let mut problem = problem::Problem::new(&nominal, &data, free, &cfg).unwrap();
+    let x = problem.initial_x().map(|v| v - 0.35)
+        + nalgebra::DVector::from_fn(6, |i, _| 0.01 * i as f64);
+    use super::lm::LeastSquares;
+    let (_, j) = problem.residuals_and_jacobian(&x).unwrap();
+    for k in 0..x.len() {
+        let h = 1e-6;
+        let mut xp = x.clone();
+        xp[k] += h;
+        let mut xm = x.clone();
+        xm[k] -= h;
+        let (rp, _) = problem.residuals_and_jacobian(&xp).unwrap();
+        let (rm, _) = problem.residuals_and_jacobian(&xm).unwrap();
+        let fd = (rp - rm) / (2.0 * h);
+        let col = j.column(k);
+        let err = (&fd - col).norm() / col.norm();
+        assert!(
+            err < 1e-5,
+            "param {k}: analytic vs central difference {err:.2e}"
+        );
+    }
+}
