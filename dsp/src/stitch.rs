@@ -72,6 +72,11 @@ pub struct StitchConfig {
     pub min_overlap_lines: usize,
     /// A peak is only used for bias estimates if its random error is below this (default 0.2).
     pub max_peak_rel_err: f64,
+    /// Lines where either band's random error exceeds this are left out of the mismatch test
+    /// (default 0.1). Above it the error comes from a coherence estimated from few averages,
+    /// which is biased up and scattered, and the normalised difference no longer follows its χ²
+    /// law: the noisy end of a band would raise false mismatches.
+    pub max_overlap_rel_err: f64,
 }
 
 impl Default for StitchConfig {
@@ -81,6 +86,7 @@ impl Default for StitchConfig {
             mismatch_fraction: 0.1,
             min_overlap_lines: 8,
             max_peak_rel_err: 0.2,
+            max_overlap_rel_err: 0.1,
         }
     }
 }
@@ -517,7 +523,10 @@ fn overlap_report(
             continue;
         };
         let var = ca.variance() + cb.variance();
-        if !var.is_finite() {
+        if !var.is_finite()
+            || ca.rel_err > config.max_overlap_rel_err
+            || cb.rel_err > config.max_overlap_rel_err
+        {
             continue;
         }
         f_lo = f_lo.min(f);
