@@ -58,12 +58,39 @@ pub struct ChannelOutput {
     pub dof: usize,
     /// Index into [`Model::outputs`] (the row of [`Model::frf`]).
     pub output: usize,
+    /// The channel's FRF is (iω)^order times the model's: the model gives X/F for a force input
+    /// and X/X_g for a base input, the channel measures its own quantity over the input
+    /// channel's (an accelerometer over a force sensor: order 2; accelerometers on the base and
+    /// the body: order 0).
+    pub order: i32,
+}
+
+impl ChannelOutput {
+    /// (iω)^order at `f_hz`: measured FRF = factor · model FRF.
+    pub fn factor(&self, f_hz: f64) -> dsp::Complex64 {
+        dsp::Complex64::new(0.0, 2.0 * std::f64::consts::PI * f_hz).powi(self.order)
+    }
+}
+
+/// How many times a quantity differentiates displacement: 0 for displacement and force, 1 for
+/// velocity, 2 for acceleration.
+pub fn derivative_order(q: ingest::Quantity) -> i32 {
+    match q {
+        ingest::Quantity::Displacement | ingest::Quantity::Force => 0,
+        ingest::Quantity::Velocity => 1,
+        ingest::Quantity::Acceleration => 2,
+    }
 }
 
 /// Maps every output channel of `exp` to the model output it measures, in channel order.
 pub fn channel_outputs(exp: &Experiment, model: &dyn Model) -> anyhow::Result<Vec<ChannelOutput>> {
     let outputs = model.outputs();
     let spec_names = exp.model.body_names();
+    // A base-driven model's input channel measures the base motion in its own quantity; a
+    // force-driven one measures the force, which the model's receptance is already per.
+    let input_order = exp
+        .input_channel()
+        .map_or(0, |c| derivative_order(c.quantity));
     let mut map = Vec::new();
     for (i, ch) in exp.channels.iter().enumerate() {
         if ch.role != ChannelRole::Output {
@@ -84,6 +111,7 @@ pub fn channel_outputs(exp: &Experiment, model: &dyn Model) -> anyhow::Result<Ve
             channel: i,
             dof,
             output,
+            order: derivative_order(ch.quantity) - input_order,
         });
     }
     Ok(map)
@@ -394,7 +422,8 @@ mod tests {
             vec![ChannelOutput {
                 channel: 1,
                 dof: 0,
-                output: 0
+                output: 0,
+                order: 0,
             }]
         );
     }
@@ -542,7 +571,8 @@ mod tests {
             vec![ChannelOutput {
                 channel: 1,
                 dof: 1,
-                output: 1
+                output: 1,
+                order: 0,
             }]
         );
 

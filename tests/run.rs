@@ -209,6 +209,33 @@ fn lateral_nonparametric_modes_include_the_sub_hz_mode() {
     let (f, z) = (num(&m["f_meas_hz"]), num(&m["zeta_meas"]));
     assert!(rel(f, ft) <= 1e-3, "f_meas {f}, truth {ft}");
     assert!(rel(z, zt) <= 0.05, "ζ_meas {z}, truth {zt}");
+    // The model fit (stiffness.scale and damping.scale of the mck model, accelerations over a
+    // force: the fit divides the measured FRF by (iω)²) puts both modes on the truth, the
+    // heavily damped 2.07 Hz one (ζ ≈ 0.4) too: ±0.1 % in f, ±5 % in ζ.
+    assert_eq!(s["fit"]["converged"], true);
+    assert!(
+        s["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|w| w["code"] != "fit-at-bound" && w["code"] != "large-residual"),
+        "{:?}",
+        s["warnings"]
+    );
+    for (m, tm) in s["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(t["mode"].as_array().unwrap())
+    {
+        let (ft, zt) = (
+            tm["f_hz"].as_float().unwrap(),
+            tm["zeta"].as_float().unwrap(),
+        );
+        let (f, z) = (num(&m["f_fit_hz"]), num(&m["zeta_fit"]));
+        assert!(rel(f, ft) <= 1e-3, "f_fit {f}, truth {ft}");
+        assert!(rel(z, zt) <= 0.05, "ζ_fit {z}, truth {zt}");
+    }
 }
 
 #[test]

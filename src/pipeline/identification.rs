@@ -198,7 +198,10 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
                 let st = &spectra.stitched[i];
                 identify::FitChannel {
                     output_index: o.output,
-                    h: fit_lines.iter().map(|&k| st.h[k]).collect(),
+                    h: fit_lines
+                        .iter()
+                        .map(|&k| st.h[k] / o.factor(grid[k]))
+                        .collect(),
                     rel_err: fit_lines.iter().map(|&k| st.rel_err[k]).collect(),
                     coherence: fit_lines.iter().map(|&k| st.coherence[k]).collect(),
                     input_share: fit_lines.iter().map(|&k| st.input_share[k]).collect(),
@@ -474,7 +477,10 @@ fn detect_violin(
                     let st = &spectra.stitched[i];
                     identify::FitChannel {
                         output_index: o.output,
-                        h: lines.iter().map(|&k| h[k]).collect(),
+                        h: lines
+                            .iter()
+                            .map(|&k| h[k] / o.factor(first.f_hz[k]))
+                            .collect(),
                         // Lines where another band dominates the stitched estimate, or whose
                         // coherence noise alone could give, are left out of this band's search
                         // (an infinite error): there the error formula does not describe the

@@ -101,10 +101,18 @@ fn model_curves(
     let h = model.frf(f_hz)?;
     Ok(outputs
         .iter()
-        .map(|o| reports::ModelCurve {
-            f_hz: f_hz.to_vec(),
-            re: h[o.output].iter().map(|z| z.re).collect(),
-            im: h[o.output].iter().map(|z| z.im).collect(),
+        .map(|o| {
+            // In the channel's quantity, as measured.
+            let h: Vec<_> = h[o.output]
+                .iter()
+                .zip(f_hz)
+                .map(|(z, &f)| z * o.factor(f))
+                .collect();
+            reports::ModelCurve {
+                f_hz: f_hz.to_vec(),
+                re: h.iter().map(|z| z.re).collect(),
+                im: h.iter().map(|z| z.im).collect(),
+            }
         })
         .collect())
 }

@@ -1120,15 +1120,6 @@ impl Truth {
 // ---------------------------------------------------------------------------------------------
 // One run.
 
-fn derivative(q: Quantity) -> i32 {
-    match q {
-        Quantity::Displacement => 0,
-        Quantity::Velocity => 1,
-        Quantity::Acceleration => 2,
-        Quantity::Force => 0,
-    }
-}
-
 /// What a channel records.
 enum Source {
     /// The excitation itself (base motion or force).
@@ -1262,9 +1253,10 @@ fn simulate_run(
             Source::Excitation => out.push(excitation.clone()),
             Source::Dof(d, q) => {
                 let order = if force_driven {
-                    derivative(*q)
+                    crate::model::derivative_order(*q)
                 } else {
-                    derivative(*q) - derivative(input_quantity)
+                    crate::model::derivative_order(*q)
+                        - crate::model::derivative_order(input_quantity)
                 };
                 let o = outputs
                     .iter()
