@@ -1,8 +1,7 @@
 //! Robustness of `ident run` (issue #5): experiments simulated from a known truth with poor data
 //! (20 dB SNR, the shaker switched off, decays only) give `null` values with warnings where the
 //! data do not support an answer, and values within their reported σ of the truth elsewhere — no
-//! confident nonsense; free decays give ζ within ±2 % from ζ = 0.001 to 0.02 and near 0.1 Hz
-//! (ζ = 0.05 is a known failure, ignored below).
+//! confident nonsense; free decays give ζ within ±2 % from ζ = 0.001 to 0.05 and near 0.1 Hz.
 //!
 //! The experiments are simulated into temporary directories from the specs in `tests/specs/`
 //! (kept short so that the whole file runs in well under a minute in a debug build).
@@ -357,10 +356,10 @@ fn free_decays_give_zeta_within_two_percent_from_0p001_to_0p02() {
     }
 }
 
-/// ζ = 0.05 at 53 Hz: the decay lasts about 25 periods above the noise; its broad spectral
-/// peak is split into several "modes" whose bands cut into it.
+/// ζ = 0.05 at 53 Hz: the decay lasts about 25 periods above the noise and its spectral peak
+/// is broad (half-power width 5 Hz on a 2 Hz resolution); it must stay one mode, in a band wide
+/// enough not to distort it.
 #[test]
-#[ignore = "at ζ = 0.05 the decay stage splits the broad peak into several bands and ζ is 10-20 % high (issue #5)"]
 fn free_decay_gives_zeta_within_two_percent_at_0p05() {
     check_one_mass_decay(0.05, 43);
 }
@@ -385,13 +384,67 @@ fn zsrm_fixture_decay_is_within_two_percent() {
     );
 }
 
+/// The decay stage lists only modes that ring (issue #5): over several seeds, every decay entry
+/// of the three-mass decays (modes at 15.1, 56 and 143 Hz, seen through the sensors' 5 Hz
+/// high-pass) is a truth mode, the 15.1 and 56 Hz modes are found with a ζ on every channel of
+/// the disk release (where they ring 30–70 dB above the noise), and a one-mass decay lists its
+/// one mode and nothing else (the former −40 dB peak rule also listed noise peaks there).
+#[test]
+fn decays_list_only_true_modes() {
+    let base: toml::Table = spec("three-mass-decays.toml").parse().unwrap();
+    for seed in [11, 12] {
+        let tmp = tempfile::tempdir().unwrap();
+        let mut doc = base.clone();
+        doc.insert("seed".into(), toml::Value::Integer(seed));
+        let exp = simulate(&toml::to_string(&doc).unwrap(), tmp.path());
+        let s = run(&exp, &tmp.path().join("out"));
+        let modes = truth_modes(&truth(&exp));
+        let decays = arr(&s["decays"]);
+        for d in decays {
+            let f = opt(&d["f_hz"]).expect("a decay entry has a frequency");
+            assert!(
+                modes
+                    .iter()
+                    .any(|(ft, _)| ((f - ft) / ft).abs() <= MODE_MATCH_REL),
+                "seed {seed}: decay {} / {} at {f} Hz, where the truth has no mode",
+                d["run"],
+                d["channel"]
+            );
+        }
+        for channel in ["disk1", "disk2", "cylinder"] {
+            for &(ft, _) in &modes[..2] {
+                assert!(
+                    decays.iter().any(|d| d["run"] == "decay-disk1"
+                        && d["channel"] == channel
+                        && !d["zeta"].is_null()
+                        && ((opt(&d["f_hz"]).unwrap() - ft) / ft).abs() <= MODE_MATCH_REL),
+                    "seed {seed}: the {ft:.1} Hz mode is missing from decay-disk1 / {channel}: {}",
+                    s["decays"]
+                );
+            }
+        }
+        check_decays(&s, &modes);
+    }
+    for seed in [21, 22, 23] {
+        let tmp = tempfile::tempdir().unwrap();
+        let exp = simulate(&one_mass_decay(0.011, seed), tmp.path());
+        let s = run(&exp, &tmp.path().join("out"));
+        assert_eq!(
+            arr(&s["decays"]).len(),
+            1,
+            "seed {seed}: one mode, one decay entry: {}",
+            s["decays"]
+        );
+    }
+}
+
 /// Calibration of `zeta_std` through the whole decay path (simulation with the fixture's sensors,
 /// band-pass separation of the modes, the four estimators, the selection rule): the free decays
 /// of fixtures/three-mass over 30 seeds. For an honest σ the truth lies within 1σ in 68 % of the
 /// cases; 60–80 % is accepted. Prints the figure per mode and channel.
 /// Run with `cargo test --test robustness -- --ignored --nocapture`.
 #[test]
-#[ignore = "a 30-seed study, about 100 s in a debug build; the coverage is 0.50, below 0.6 (issue #5)"]
+#[ignore = "slow: a 30-seed study, about 100 s in a debug build (20 s in release)"]
 fn three_mass_decay_sigma_is_calibrated() {
     let base: toml::Table = spec("three-mass-decays.toml").parse().unwrap();
     let seeds = 30;

@@ -73,9 +73,9 @@ pub use continuous::{
     lumped_rod, optimum_length,
 };
 pub use decay::{
-    Damping, DecayAnalysis, DecayAnalysisConfig, DecayError, DecayEstimate, DecayWarning,
-    analyse_decay, analytic_signal, dominant_modes, half_amplitude_zeta, hilbert_envelope,
-    nasa_viscous_constant,
+    Damping, DecayAnalysis, DecayAnalysisConfig, DecayComponent, DecayError, DecayEstimate,
+    DecayWarning, ModeSearchConfig, analyse_decay, analytic_signal, decay_components,
+    dominant_modes, half_amplitude_zeta, hilbert_envelope, nasa_viscous_constant,
 };
 pub use devices::{ShuntDamper, Skyhook, optimum_resistance, optimum_shunt_damping_ratio};
 pub use element::{

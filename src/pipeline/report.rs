@@ -4,10 +4,10 @@
 //! Everything the renderer shows is computed here or earlier, never in `reports`:
 //! - **Model curves** are the FRFs of the nominal and of the fitted model, evaluated at the lines of
 //!   the stitched measurement, for the model output each channel measures.
-//! - **The fitted decay envelope** is `A·exp(−ζ·ωₙ·t)` with the reported ζ and the damped
-//!   frequency f (ωₙ = 2πf/√(1−ζ²)); `A` is the least-squares fit of `ln A − ζωₙt` to the log of
-//!   the Hilbert envelope over the usable span, the span the estimators used. It is drawn over that
-//!   span only, and not at all when no estimator passed.
+//! - **The fitted decay envelope** is `identify`'s (`DecayAnalysis::fitted_envelope`:
+//!   `A·exp(−ζ·ωₙ·(t − t₀))` with the reported ζ and damped frequency, `A` fitted to the Hilbert
+//!   envelope over the usable span, the span the estimators used). It is drawn over that span
+//!   only, and not at all when no estimator passed.
 
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -169,33 +169,17 @@ fn channel_plots(r: &RunResults, m: &Spectra) -> anyhow::Result<Vec<reports::Cha
 fn decay_plot(d: &ChannelDecay) -> reports::DecayPlot {
     let fs = d.sample_rate_hz;
     let a = &d.analysis;
-    let (envelope_t_s, envelope) = match a.best_estimate() {
-        Some(best) if a.end_sample > a.start_sample + 1 => {
-            let hilbert = &d.envelope;
-            let sigma = best.zeta * 2.0 * std::f64::consts::PI * best.f_hz
-                / (1.0 - best.zeta * best.zeta).max(1e-12).sqrt();
-            let span = a.start_sample..a.end_sample.min(hilbert.len());
-            let t = |k: usize| k as f64 / fs;
-            let logs: Vec<f64> = span
-                .clone()
-                .filter(|&k| hilbert[k] > 0.0)
-                .map(|k| hilbert[k].ln() + sigma * t(k))
-                .collect();
-            if logs.is_empty() {
-                (Vec::new(), Vec::new())
-            } else {
-                let ln_a = logs.iter().sum::<f64>() / logs.len() as f64;
-                // A few hundred points draw a smooth exponential.
-                let step = (span.len() / 400).max(1);
-                let ks: Vec<usize> = span.step_by(step).collect();
-                (
-                    ks.iter().map(|&k| t(k)).collect(),
-                    ks.iter().map(|&k| (ln_a - sigma * t(k)).exp()).collect(),
-                )
-            }
-        }
-        _ => (Vec::new(), Vec::new()),
-    };
+    let (envelope_t_s, envelope) =
+        if a.envelope_amplitude.is_some() && a.end_sample > a.start_sample + 1 {
+            // A few hundred points draw a smooth exponential.
+            let span = a.start_sample..a.end_sample.min(d.signal.len());
+            let step = (span.len() / 400).max(1);
+            span.step_by(step)
+                .filter_map(|k| a.fitted_envelope(k, fs).map(|e| (k as f64 / fs, e)))
+                .unzip()
+        } else {
+            (Vec::new(), Vec::new())
+        };
     reports::DecayPlot {
         run: d.run.clone(),
         channel: d.channel.clone(),

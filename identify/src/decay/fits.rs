@@ -77,7 +77,10 @@ pub(crate) fn wls_log_amplitude(x: &[f64], y: &[f64], w0: &[f64]) -> Option<Line
 
 /// Variance inflation of a regression on slowly varying regressors from coloured residuals: the
 /// mean periodogram of the residuals over the lowest `K = clamp(n/8, 2, 16)` non-zero frequency
-/// bins over its mean over all non-zero bins (1 for white residuals).
+/// bins over its mean over all non-zero bins (1 for white residuals), and at least 1: with few
+/// residuals the ratio rests on a few bins and is itself noisy (a χ² with `2K` degrees of
+/// freedom), and a ratio below 1 would shrink the standard error on that noise alone (twenty
+/// cycle peaks gave 0.06).
 pub(crate) fn lowfreq_inflation(r: &[f64]) -> f64 {
     let n = r.len();
     if n < 16 {
@@ -98,7 +101,7 @@ pub(crate) fn lowfreq_inflation(r: &[f64]) -> f64 {
     }
     let k = (n / 8).clamp(2, 16).min(p.len() - 1);
     let low = p[1..=k].iter().sum::<f64>() / k as f64;
-    low / all
+    (low / all).max(1.0)
 }
 
 /// `ζ = δ / √(4π² + δ²)` and its derivative with respect to `δ`.

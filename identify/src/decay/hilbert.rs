@@ -1,4 +1,4 @@
-//! Analytic signal (FFT Hilbert transform) and spectral peaks of a decay.
+//! Analytic signal (FFT Hilbert transform) and the strongest spectral peaks of a signal.
 
 use num_complex::Complex64;
 use rustfft::FftPlanner;
@@ -34,14 +34,15 @@ pub fn hilbert_envelope(signal: &[f64]) -> Vec<f64> {
     analytic_signal(signal).iter().map(|v| v.norm()).collect()
 }
 
-/// Frequencies (Hz) of the strongest spectral peaks of a decay, strongest first, at most
-/// `max_modes`.
+/// Frequencies (Hz) of the strongest spectral peaks of a signal, strongest first, at most
+/// `max_modes`, without any test against the noise (for a signal already band-passed around one
+/// mode; [`super::dominant_modes`] finds the modes of a raw decay).
 ///
 /// The mean is removed, a Hann window applied and the spectrum zero-padded four times; local
 /// maxima of the magnitude that are at least 1 % of the largest one (−40 dB) and not within the
 /// window's main lobe of a stronger peak are kept, and each frequency is refined by a parabola
 /// through the three bins around the maximum in `ln|X|`. DC is excluded.
-pub fn dominant_modes(signal: &[f64], fs_hz: f64, max_modes: usize) -> Vec<f64> {
+pub(crate) fn strongest_peaks(signal: &[f64], fs_hz: f64, max_modes: usize) -> Vec<f64> {
     let n = signal.len();
     if n < 8
         || fs_hz.is_nan()

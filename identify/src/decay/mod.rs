@@ -1,9 +1,13 @@
 //! Damping from free decays.
 //!
-//! [`analyse_decay`] takes ONE mode of one free-decay run and output channel, already band-passed
-//! by the caller (use [`dominant_modes`] to find what to band-pass), with its Hilbert envelope when
-//! the caller has it (else [`hilbert_envelope`] computes it with an FFT Hilbert transform), and
-//! estimates the damping ratio ζ four ways (\[GRAIL\] 4.2, \[NASA\] 3.4, 4.2):
+//! [`decay_components`] finds what rings in a raw decay: spectral peaks that stand above the
+//! noise floor by a false-alarm test, taken one at a time and removed by a damped-sine fit
+//! (prewhitening), so that neither noise nor the skirt of a stronger mode counts as a mode;
+//! [`dominant_modes`] gives their frequencies. [`analyse_decay`] takes ONE mode of one free-decay
+//! run and output channel, already separated by the caller (for instance the other components
+//! subtracted, then a band-pass), with its Hilbert envelope when the caller has it (else
+//! [`hilbert_envelope`] computes it with an FFT Hilbert transform), and estimates the damping
+//! ratio ζ four ways (\[GRAIL\] 4.2, \[NASA\] 3.4, 4.2):
 //!
 //! - **Logarithmic decrement** ([`Damping::LogDecrement`]): the positive peak of every cycle
 //!   (parabolic interpolation of three samples) is regressed as `ln x_k = a − δ k` over all cycles
@@ -24,14 +28,20 @@
 //!
 //! - **Release transient.** The usable span starts [`DecayAnalysisConfig::release_cycles`] periods after
 //!   the maximum of the envelope smoothed over half a period: whatever precedes the largest
-//!   amplitude (holding, the release itself) is not a free decay. The Hilbert-based fits skip
+//!   amplitude (holding, the release itself) is not a free decay; a caller that filtered the
+//!   record skips the filter's settling time as well ([`DecayAnalysisConfig::settle_s`]), since
+//!   the filter spreads the abrupt release over about one over its transition width. The
+//!   Hilbert-based fits skip
 //!   [`DecayAnalysisConfig::edge_cycles`] more periods, since the Hilbert transform rings for about a
 //!   cycle around an abrupt start.
 //! - **Noise floor.** The floor is the median envelope over the last
 //!   [`DecayAnalysisConfig::tail_fraction`] of the record. When it exceeds twice the level that the
 //!   envelope fit predicts there, the record has decayed into the noise, and the span ends where
 //!   the smoothed envelope first falls below [`DecayAnalysisConfig::noise_floor_factor`] times the floor
-//!   (iterated with the refitted envelope). Otherwise the span ends `edge_cycles` periods before
+//!   (iterated with the refitted envelope). A weak decay, whose envelope fit over the whole
+//!   record is dominated by the noise and predicts the floor itself, is tested the other way
+//!   round: the span up to that crossing is fitted, and kept when its fit puts the floor more
+//!   than twice above the decay there. Otherwise the span ends `edge_cycles` periods before
 //!   the end of the record (Hilbert end effect).
 //!
 //! # Uncertainties
@@ -60,6 +70,20 @@
 //! others stay in [`DecayAnalysis::estimates`] for comparison. With no passing estimate `best` is
 //! `None` and a warning says why.
 //!
+//! # Reported uncertainty
+//!
+//! The estimators see the same data, so without bias their differences are noise of a known
+//! size: the difference between an estimator `j` and a more efficient one has the variance
+//! `σ_j² − σ_best²` (Hausman). A larger disagreement `d_j = ζ_j − ζ_best` means a bias that the
+//! standard errors do not hold (the separation of modes, a distorted decay, an
+//! amplitude-dependent damping), and its excess enters the reported σ:
+//! [`DecayAnalysis::zeta_std`] ` = √(σ_best² + s²)` with
+//! `s² = max_j max(0, d_j² − |σ_j² − σ_best²|)` over the passing estimators
+//! ([`DecayAnalysis::method_spread`] is `s`). The half-amplitude rule is left out of `s`: it
+//! summarises the log decrement's peaks more crudely, so it checks nothing the log decrement
+//! does not, and its standard error is a rule of thumb (it put a 15 % deviation at 1.7 of its σ
+//! on a clean ζ = 0.001 decay).
+
 //! # Amplitude dependence
 //!
 //! The usable span is cut into [`DecayAnalysisConfig::amplitude_windows`] windows of equal duration (at
@@ -68,13 +92,15 @@
 
 mod fits;
 mod hilbert;
+mod modes;
 mod sine;
 #[cfg(test)]
 mod tests;
 
 use serde::{Deserialize, Serialize};
 
-pub use hilbert::{analytic_signal, dominant_modes, hilbert_envelope};
+pub use hilbert::{analytic_signal, hilbert_envelope};
+pub use modes::{DecayComponent, ModeSearchConfig, decay_components, dominant_modes};
 
 /// Errors of the free-decay analysis.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -154,6 +180,10 @@ pub struct DecayAnalysisConfig {
     /// Periods skipped after the maximum of the envelope before the usable span starts
     /// (default 0.5).
     pub release_cycles: f64,
+    /// Seconds skipped after the maximum of the envelope at least, whatever
+    /// [`DecayAnalysisConfig::release_cycles`] gives: the settling time of a filter the caller
+    /// applied (default 0).
+    pub settle_s: f64,
     /// Periods of the Hilbert envelope skipped at both ends of the usable span, and at the end of
     /// the record, against the end effects of the Hilbert transform (default 1).
     pub edge_cycles: f64,
@@ -172,6 +202,7 @@ impl Default for DecayAnalysisConfig {
             min_significance: 3.0,
             noise_floor_factor: 5.0,
             release_cycles: 0.5,
+            settle_s: 0.0,
             edge_cycles: 1.0,
             tail_fraction: 0.1,
             min_cycles: 4.0,
@@ -216,6 +247,18 @@ pub struct DecayAnalysis {
     pub estimates: Vec<DecayEstimate>,
     /// Index into `estimates` of the reported one; `None` when none passes.
     pub best: Option<usize>,
+    /// Standard deviation of the reported ζ: the best estimate's own standard error combined
+    /// with the disagreement among the passing estimators (see "Reported uncertainty" in the
+    /// module documentation); `None` when no estimate passes.
+    pub zeta_std: Option<f64>,
+    /// The disagreement term of [`DecayAnalysis::zeta_std`] (0 when the passing estimators
+    /// agree within their standard errors).
+    pub method_spread: f64,
+    /// Amplitude `A` of the fitted envelope `A·exp(−ζωₙ(t − t₀))` at the start of the usable
+    /// span (`t₀ = start_sample/fs`), with the reported ζ and the damped frequency `f`
+    /// (`ωₙ = 2πf/√(1 − ζ²)`): the least-squares fit of `ln A` to the log of the Hilbert envelope
+    /// over the usable span. `None` when no estimate passes.
+    pub envelope_amplitude: Option<f64>,
     /// `(envelope amplitude, local ζ)` over the decay, from the largest amplitude down.
     pub amplitude_dependence: Vec<(f64, f64)>,
     /// First sample of the usable span.
@@ -232,6 +275,21 @@ impl DecayAnalysis {
     /// The reported estimate, if any passed.
     pub fn best_estimate(&self) -> Option<&DecayEstimate> {
         self.best.map(|i| &self.estimates[i])
+    }
+
+    /// Decay rate `ζωₙ` (1/s) of the reported estimate.
+    pub fn decay_rate(&self) -> Option<f64> {
+        self.best_estimate().map(|b| {
+            b.zeta * 2.0 * std::f64::consts::PI * b.f_hz / (1.0 - b.zeta * b.zeta).max(1e-12).sqrt()
+        })
+    }
+
+    /// The fitted envelope (see [`DecayAnalysis::envelope_amplitude`]) at `sample` of a record
+    /// sampled at `fs_hz`; `None` when no estimate passes.
+    pub fn fitted_envelope(&self, sample: usize, fs_hz: f64) -> Option<f64> {
+        let a = self.envelope_amplitude?;
+        let sigma = self.decay_rate()?;
+        Some(a * (-sigma * (sample as f64 - self.start_sample as f64) / fs_hz).exp())
     }
 }
 
@@ -320,7 +378,7 @@ pub fn analyse_decay(
         Some(e) => e.to_vec(),
         None => analytic.iter().map(|v| v.norm()).collect(),
     };
-    let f0 = *dominant_modes(signal, fs_hz, 1)
+    let f0 = *hilbert::strongest_peaks(signal, fs_hz, 1)
         .first()
         .ok_or(DecayError::NoOscillation)?;
     let mut warnings = Vec::new();
@@ -340,7 +398,10 @@ pub fn analyse_decay(
     let imax = (0..n)
         .max_by(|&a, &b| smooth[a].total_cmp(&smooth[b]))
         .unwrap_or(0);
-    let start = (imax + (cfg.release_cycles * period).ceil() as usize).min(n);
+    let skip = (cfg.release_cycles * period)
+        .max(cfg.settle_s.max(0.0) * fs_hz)
+        .ceil() as usize;
+    let start = (imax + skip).min(n);
     let tail_len = ((cfg.tail_fraction * n as f64) as usize)
         .max((2.0 * period) as usize)
         .min(n);
@@ -373,10 +434,33 @@ pub fn analyse_decay(
             break;
         }
     }
+    if noise_floor.is_none() && floor > 0.0 {
+        // A weak decay: over the whole record the noise dominates the envelope fit, which then
+        // predicts the floor itself. Test the span that ends where the envelope meets the floor.
+        let thr = cfg.noise_floor_factor * floor;
+        let cross = (start..n)
+            .find(|&i| smooth[i] < thr)
+            .unwrap_or(n)
+            .min(n.saturating_sub(edge))
+            .max(start);
+        if cross < end
+            && cross >= start + min_span.max(8)
+            && let Some(ef) = fits::envelope_fit(&env, fs_hz, start, cross)
+        {
+            let t_tail = ((n - tail_len / 2) as f64 - start as f64) / fs_hz;
+            if floor > 2.0 * (ef.a - ef.sigma * t_tail).exp() {
+                noise_floor = Some(floor);
+                end = cross;
+            }
+        }
+    }
     let mut out = DecayAnalysis {
         f_hz: f0,
         estimates: Vec::new(),
         best: None,
+        zeta_std: None,
+        method_spread: 0.0,
+        envelope_amplitude: None,
         amplitude_dependence: Vec::new(),
         start_sample: start,
         end_sample: end,
@@ -510,7 +594,12 @@ pub fn analyse_decay(
         .min_by(|a, b| a.1.zeta_std.total_cmp(&b.1.zeta_std))
         .map(|(i, _)| i);
     match out.best {
-        Some(i) => out.f_hz = out.estimates[i].f_hz,
+        Some(i) => {
+            out.f_hz = out.estimates[i].f_hz;
+            out.method_spread = method_spread(&out.estimates, i);
+            out.zeta_std = Some(out.estimates[i].zeta_std.hypot(out.method_spread));
+            out.envelope_amplitude = envelope_amplitude(&env, fs_hz, &out);
+        }
         None => warn(
             &mut out.warnings,
             "no-confident-damping",
@@ -537,6 +626,37 @@ pub fn analyse_decay(
         }
     }
     Ok(out)
+}
+
+/// The disagreement term of the reported σ (see "Reported uncertainty" in the module
+/// documentation): `√max_j max(0, d_j² − |σ_j² − σ_best²|)` with `d_j = ζ_j − ζ_best`, over the
+/// passing estimators other than the half-amplitude rule.
+fn method_spread(estimates: &[DecayEstimate], best: usize) -> f64 {
+    let b = &estimates[best];
+    estimates
+        .iter()
+        .enumerate()
+        .filter(|&(j, e)| j != best && e.passed && e.method != Damping::HalfAmplitude)
+        .map(|(_, e)| {
+            let d2 = (e.zeta - b.zeta).powi(2);
+            (d2 - (e.zeta_std.powi(2) - b.zeta_std.powi(2)).abs()).max(0.0)
+        })
+        .fold(0.0, f64::max)
+        .sqrt()
+}
+
+/// `A` of [`DecayAnalysis::envelope_amplitude`]: the mean of `ln e_k + σ(t_k − t₀)` over the
+/// usable span (the least-squares `ln A` for a known slope).
+fn envelope_amplitude(env: &[f64], fs_hz: f64, a: &DecayAnalysis) -> Option<f64> {
+    let sigma = a.decay_rate()?;
+    let logs: Vec<f64> = (a.start_sample..a.end_sample.min(env.len()))
+        .filter(|&k| env[k] > 0.0)
+        .map(|k| env[k].ln() + sigma * (k - a.start_sample) as f64 / fs_hz)
+        .collect();
+    if logs.is_empty() {
+        return None;
+    }
+    Some((logs.iter().sum::<f64>() / logs.len() as f64).exp())
 }
 
 fn fits_median(v: &[f64]) -> f64 {

@@ -1,7 +1,7 @@
 //! Nonlinear damped-sine fit `y(t) = A e^{−σt} cos(ωt + φ) + c` by Levenberg–Marquardt with an
 //! analytic Jacobian.
 
-use nalgebra::{DMatrix, DVector, Matrix5, Vector5};
+use nalgebra::{Matrix5, Vector5};
 use realfft::RealFftPlanner;
 
 /// Result of the damped-sine fit.
@@ -14,30 +14,35 @@ pub(crate) struct SineFit {
     pub unexplained: f64,
 }
 
-fn model_and_jacobian(p: &Vector5<f64>, t: &[f64], j: Option<&mut DMatrix<f64>>) -> Vec<f64> {
+/// The model at every sample.
+fn model(p: &Vector5<f64>, t: &[f64]) -> Vec<f64> {
     let (a, s, w, ph, c) = (p[0], p[1], p[2], p[3], p[4]);
-    let mut y = Vec::with_capacity(t.len());
-    match j {
-        Some(j) => {
-            for (i, &ti) in t.iter().enumerate() {
-                let e = (-s * ti).exp();
-                let (sn, cs) = (w * ti + ph).sin_cos();
-                y.push(a * e * cs + c);
-                j[(i, 0)] = e * cs;
-                j[(i, 1)] = -ti * a * e * cs;
-                j[(i, 2)] = -ti * a * e * sn;
-                j[(i, 3)] = -a * e * sn;
-                j[(i, 4)] = 1.0;
-            }
-        }
-        None => {
-            for &ti in t {
-                let e = (-s * ti).exp();
-                y.push(a * e * (w * ti + ph).cos() + c);
-            }
-        }
+    t.iter()
+        .map(|&ti| a * (-s * ti).exp() * (w * ti + ph).cos() + c)
+        .collect()
+}
+
+/// The normal equations `JᵀJ` and `Jᵀr` (analytic Jacobian, `r = y − model`) and the residuals,
+/// accumulated sample by sample.
+fn normal_equations(
+    p: &Vector5<f64>,
+    t: &[f64],
+    y: &[f64],
+) -> (Matrix5<f64>, Vector5<f64>, Vec<f64>) {
+    let (a, s, w, ph, c) = (p[0], p[1], p[2], p[3], p[4]);
+    let mut jtj = Matrix5::<f64>::zeros();
+    let mut g = Vector5::<f64>::zeros();
+    let mut r = Vec::with_capacity(t.len());
+    for (&ti, &yi) in t.iter().zip(y) {
+        let e = (-s * ti).exp();
+        let (sn, cs) = (w * ti + ph).sin_cos();
+        let ri = yi - (a * e * cs + c);
+        let j = Vector5::new(e * cs, -ti * a * e * cs, -ti * a * e * sn, -a * e * sn, 1.0);
+        jtj += j * j.transpose();
+        g += j * ri;
+        r.push(ri);
     }
-    y
+    (jtj, g, r)
 }
 
 /// Ratio of the residual power near the carrier to its mean power: the factor by which a white
@@ -81,21 +86,19 @@ pub(crate) fn fit_damped_sine(y: &[f64], fs: f64, sigma0: f64, omega0: f64) -> O
     }
     let t: Vec<f64> = (0..n).map(|i| i as f64 / fs).collect();
     // Linear seed: y ≈ e^{−σt}(a cos ωt + b sin ωt) + c.
-    let mut a = DMatrix::<f64>::zeros(n, 3);
-    for (i, &ti) in t.iter().enumerate() {
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    for (&ti, &yi) in t.iter().zip(y) {
         let e = (-sigma0 * ti).exp();
         let (sn, cs) = (omega0 * ti).sin_cos();
-        a[(i, 0)] = e * cs;
-        a[(i, 1)] = e * sn;
-        a[(i, 2)] = 1.0;
+        let row = nalgebra::Vector3::new(e * cs, e * sn, 1.0);
+        ata += row * row.transpose();
+        atb += row * yi;
     }
-    let b = DVector::from_column_slice(y);
-    let x = (a.transpose() * &a)
-        .cholesky()?
-        .solve(&(a.transpose() * &b));
+    let x = ata.cholesky()?.solve(&atb);
     let mut p = Vector5::new(x[0].hypot(x[1]), sigma0, omega0, (-x[1]).atan2(x[0]), x[2]);
     let cost_of = |p: &Vector5<f64>| -> f64 {
-        model_and_jacobian(p, &t, None)
+        model(p, &t)
             .iter()
             .zip(y)
             .map(|(m, v)| (v - m).powi(2))
@@ -103,12 +106,8 @@ pub(crate) fn fit_damped_sine(y: &[f64], fs: f64, sigma0: f64, omega0: f64) -> O
     };
     let mut cost = cost_of(&p);
     let mut mu = 1e-3;
-    let mut j = DMatrix::<f64>::zeros(n, 5);
     for _ in 0..100 {
-        let m = model_and_jacobian(&p, &t, Some(&mut j));
-        let r = DVector::from_iterator(n, m.iter().zip(y).map(|(m, v)| v - m));
-        let jtj: Matrix5<f64> = (j.transpose() * &j).fixed_view::<5, 5>(0, 0).into_owned();
-        let g: Vector5<f64> = (j.transpose() * &r).fixed_rows::<5>(0).into_owned();
+        let (jtj, g, _) = normal_equations(&p, &t, y);
         let mut accepted = false;
         for _ in 0..16 {
             let mut aa = jtj;
@@ -143,12 +142,10 @@ pub(crate) fn fit_damped_sine(y: &[f64], fs: f64, sigma0: f64, omega0: f64) -> O
         p[0] = -p[0];
         p[3] += std::f64::consts::PI;
     }
-    let m = model_and_jacobian(&p, &t, Some(&mut j));
-    let r: Vec<f64> = m.iter().zip(y).map(|(m, v)| v - m).collect();
+    let (jtj, _, r) = normal_equations(&p, &t, y);
     let ss: f64 = r.iter().map(|v| v * v).sum();
     let ym = y.iter().sum::<f64>() / n as f64;
     let sst: f64 = y.iter().map(|v| (v - ym).powi(2)).sum();
-    let jtj: Matrix5<f64> = (j.transpose() * &j).fixed_view::<5, 5>(0, 0).into_owned();
     // Scale for a well-conditioned inverse.
     let d: Vector5<f64> = Vector5::from_fn(|i, _| 1.0 / jtj[(i, i)].max(1e-300).sqrt());
     let scaled = Matrix5::from_fn(|i, k| jtj[(i, k)] * d[i] * d[k]);

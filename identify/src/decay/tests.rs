@@ -348,3 +348,141 @@ fn decay_accuracy_survey() {
         );
     }
 }
+
+/// Second-order Butterworth high-pass at `fc` (bilinear transform), the accelerometer roll-off of
+/// the simulated sensors.
+fn high_pass(x: &[f64], fs: f64, fc: f64) -> Vec<f64> {
+    let k = (PI * fc / fs).tan();
+    let q = std::f64::consts::FRAC_1_SQRT_2;
+    let norm = 1.0 / (1.0 + k / q + k * k);
+    let (b0, b1, b2) = (norm, -2.0 * norm, norm);
+    let (a1, a2) = (2.0 * (k * k - 1.0) * norm, (1.0 - k / q + k * k) * norm);
+    let (mut x1, mut x2, mut y1, mut y2) = (0.0, 0.0, 0.0, 0.0);
+    x.iter()
+        .map(|&v| {
+            let y = b0 * v + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2;
+            (x2, x1, y2, y1) = (x1, v, y1, y);
+            y
+        })
+        .collect()
+}
+
+/// White noise alone holds no mode: with a family-wise false-alarm probability of 10⁻³ per
+/// record, none of 100 records may show one (a chance of 10 % for an honest threshold; the old
+/// −40 dB rule found a "mode" in every record).
+#[test]
+fn noise_alone_has_no_modes() {
+    for seed in 0..100 {
+        let mut rng = ChaCha8Rng::seed_from_u64(9000 + seed);
+        let n = 2048 + 97 * seed as usize;
+        let x: Vec<f64> = (0..n).map(|_| StandardNormal.sample(&mut rng)).collect();
+        let found = dominant_modes(&x, 1024.0, 3);
+        assert!(found.is_empty(), "seed {seed}: noise peaks {found:?}");
+    }
+}
+
+/// Decays with noise show exactly their modes over many seeds: one mode from ζ = 0.001 to 0.05
+/// (the broad ζ = 0.05 peak must not split), two modes 40 dB apart, and the release seen
+/// through the sensor's 5 Hz high-pass (whose heavily damped transient does not ring).
+#[test]
+fn decays_show_only_their_modes() {
+    let fs = 1024.0;
+    for seed in 0..12u64 {
+        for &(f, z) in &[(53.2, 0.001), (53.2, 0.011), (53.2, 0.05), (15.1, 0.004)] {
+            // At most 6 s (2 time constants at ζ = 0.001) keeps the test short.
+            let dur = duration(f, z).min(6.0);
+            let mut x = decay(f, z, fs, dur, 0.0, 0.001, 100 + seed);
+            if seed % 2 == 1 {
+                x = high_pass(&x, fs, 5.0);
+            }
+            let found = dominant_modes(&x, fs, 3);
+            assert_eq!(found.len(), 1, "{f} Hz ζ {z} seed {seed}: {found:?}");
+            assert!((found[0] - f).abs() < 0.01 * f, "{found:?}");
+        }
+        let clean_a = decay(15.1, 0.0037, fs, 6.0, 0.0, 0.0, 0);
+        let clean_b = decay(56.0, 0.0165, fs, 6.0, 0.0, 0.0, 0);
+        let mut rng = ChaCha8Rng::seed_from_u64(300 + seed);
+        let x: Vec<f64> = clean_a
+            .iter()
+            .zip(&clean_b)
+            .map(|(a, b)| {
+                let e: f64 = StandardNormal.sample(&mut rng);
+                a + 0.01 * b + 1e-4 * e
+            })
+            .collect();
+        let x = high_pass(&x, fs, 5.0);
+        let mut found = dominant_modes(&x, fs, 3);
+        found.sort_by(f64::total_cmp);
+        assert_eq!(found.len(), 2, "two modes, seed {seed}: {found:?}");
+        assert!(
+            (found[0] - 15.1).abs() < 0.05 && (found[1] - 56.0).abs() < 0.2,
+            "{found:?}"
+        );
+    }
+}
+
+/// The components' fits are the decays: frequency, damping and amplitude of a clean two-mode
+/// record, and the residual after subtracting both is the noise.
+#[test]
+fn components_are_the_fitted_decays() {
+    let fs = 1024.0;
+    let n = 10240;
+    let a = decay(15.1, 0.0037, fs, 10.0, 0.5, 0.0, 0);
+    let b = decay(56.0, 0.0165, fs, 10.0, 0.5, 0.0, 0);
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let x: Vec<f64> = (0..n)
+        .map(|i| {
+            let e: f64 = StandardNormal.sample(&mut rng);
+            a[i] + 0.1 * b[i] + 1e-4 * e
+        })
+        .collect();
+    let comps = decay_components(&x, fs, &ModeSearchConfig::default());
+    let ringing: Vec<&DecayComponent> = comps.iter().filter(|c| c.rings).collect();
+    assert_eq!(ringing.len(), 2, "{comps:?}");
+    for (c, &(f, z, amp)) in ringing
+        .iter()
+        .zip(&[(15.1, 0.0037, 1.0), (56.0, 0.0165, 0.1)])
+    {
+        let fd = f * (1.0f64 - z * z).sqrt();
+        assert!((c.f_hz - fd).abs() < 1e-4 * fd, "{c:?}");
+        assert_zeta_close(c.zeta, z, "component");
+        assert!((c.amplitude - amp).abs() < 0.02 * amp, "{c:?}");
+        assert!(c.start_sample.abs_diff(512) <= 2, "release {c:?}");
+    }
+    let mut r = x.clone();
+    for c in &ringing {
+        for (v, m) in r.iter_mut().zip(c.samples(n, fs)) {
+            *v -= m;
+        }
+    }
+    let rms = (r.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
+    assert!(rms < 3e-4, "residual RMS {rms}: {comps:?}");
+}
+
+/// The fitted envelope follows the true one, `e^{−ζωₙt}` of a unit decay, over the usable span:
+/// within 1 % (the Hilbert envelope of a 40 dB decay scatters by about 1 % at the span's end,
+/// and the fit averages thousands of samples).
+#[test]
+fn fitted_envelope_is_the_decay_envelope() {
+    let (f, z, fs) = (15.2, 0.004, 1000.0);
+    let x = decay(f, z, fs, duration(f, z), 0.5, 0.001, 11);
+    let a = analyse_decay(&x, fs, None, &DecayAnalysisConfig::default()).unwrap();
+    assert!(a.envelope_amplitude.is_some(), "{a:?}");
+    let wn = 2.0 * PI * f;
+    for k in (a.start_sample..a.end_sample).step_by(500) {
+        let t = k as f64 / fs - 0.5;
+        let truth = (-z * wn * t).exp();
+        let got = a.fitted_envelope(k, fs).unwrap();
+        assert!(
+            (got - truth).abs() < 0.01 * truth,
+            "sample {k}: {got} vs {truth}"
+        );
+    }
+    // Noise alone: no estimate passes, so there is no envelope to draw.
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let noise: Vec<f64> = (0..4000).map(|_| StandardNormal.sample(&mut rng)).collect();
+    let b = analyse_decay(&noise, fs, None, &DecayAnalysisConfig::default()).unwrap();
+    assert!(
+        b.best.is_none() && b.envelope_amplitude.is_none() && b.fitted_envelope(0, fs).is_none()
+    );
+}
