@@ -107,6 +107,12 @@ const OVERSAMPLING: f64 = 3.0;
 ///    `ln(A/σₙ)/(2πζ)`; components that do not (the sensor's high-pass response to the release,
 ///    a steady line) are subtracted but are not modes.
 ///
+/// The floor is one level for the whole record: noise that is far from white (a narrow band of
+/// ground motion) stands above it where it is strong and may be found as components; the
+/// estimators' checks in [`super::analyse_decay`] then decide whether a confident ζ follows. A
+/// component fitted alone next to stronger ones is biased by them (by several per cent in ζ);
+/// it serves to subtract and to separate, the damping comes from [`super::analyse_decay`].
+///
 /// The search ends after [`ModeSearchConfig::max_modes`] ringing components, after
 /// [`ModeSearchConfig::max_components`] components, or when a fit fails (that component is then
 /// the last, with `ζ = NaN` and counted as ringing: its skirt cannot be removed).
