@@ -97,8 +97,13 @@ pub const IDENTIFIED_MAX_REL_STD: f64 = 0.2;
 pub const LARGE_REDUCED_CHI2: f64 = 4.0;
 
 /// Largest number of reweighting passes after the first fit with random-error weights; the
-/// passes stop once no parameter moves by more than 1 % of its standard deviation.
+/// passes stop once the Gauss–Newton step under the new weights moves no parameter by more than
+/// 1 % of its standard deviation.
 const REWEIGHT_PASSES: usize = 4;
+
+/// Relative cost decrease at which the first pass, before the weights are re-derived from the
+/// model, stops.
+const FIRST_PASS_COST_REL: f64 = 1e-6;
 
 /// |ρ| above which two parameters are reported as [`FitWarning::CorrelatedParameters`].
 pub const CORRELATION_LIMIT: f64 = 0.95;
@@ -525,6 +530,30 @@ impl FitResult {
     }
 }
 
+/// Whether the optimum in `outcome` still holds under the problem's current weights: the
+/// Gauss–Newton step from it moves no parameter by more than 1 % of its standard deviation. If so,
+/// `outcome` takes the residuals and Jacobian under those weights.
+fn settled(problem: &mut problem::Problem, outcome: &mut lm::Outcome) -> bool {
+    use lm::LeastSquares;
+    let Some((r, j)) = problem.residuals_and_jacobian(&outcome.x) else {
+        return false;
+    };
+    let a = j.tr_mul(&j);
+    let g = j.tr_mul(&r);
+    let Some(step) = a.clone().cholesky().map(|c| c.solve(&(-&g))) else {
+        return false;
+    };
+    let var = diagnostics::covariance(&j, 1.0).diagonal();
+    let small =
+        (0..step.len()).all(|i| !var[i].is_finite() || step[i].abs() <= 0.01 * var[i].sqrt());
+    if small {
+        outcome.cost = 0.5 * r.norm_squared();
+        outcome.r = r;
+        outcome.jacobian = j;
+    }
+    small
+}
+
 /// Fits `model` to `data` (see the module documentation), starting from `measured` modes when
 /// [`FitConfig::modal_start`] is set and any are given.
 pub fn fit_model(
@@ -547,22 +576,30 @@ pub fn fit_model(
         lower: problem.lower(),
         upper: problem.upper(),
     };
-    let mut outcome = lm::minimise(&mut problem, x, &settings)?;
+    // With random-error weights the first pass only has to come close: the weights change after
+    // it, and the reweighted pass converges to the full tolerances.
+    let first = if cfg.weighting == Weighting::RandomError {
+        lm::Settings {
+            tolerances: Tolerances {
+                cost_rel: cfg.tolerances.cost_rel.max(FIRST_PASS_COST_REL),
+                ..cfg.tolerances
+            },
+            ..settings.clone()
+        }
+    } else {
+        settings.clone()
+    };
+    let mut outcome = lm::minimise(&mut problem, x, &first)?;
     let mut iterations = outcome.iterations;
     if cfg.weighting == Weighting::RandomError {
         // Iteratively reweighted: weights from the model, not from the estimate (Problem::reweight).
         for _ in 0..REWEIGHT_PASSES {
             problem.reweight(&outcome.x)?;
-            let x_prev = outcome.x.clone();
-            outcome = lm::minimise(&mut problem, x_prev.clone(), &settings)?;
-            iterations += outcome.iterations;
-            let sd = diagnostics::covariance(&outcome.jacobian, 1.0).diagonal();
-            let settled = (0..x_prev.len()).all(|i| {
-                !sd[i].is_finite() || (outcome.x[i] - x_prev[i]).abs() <= 0.01 * sd[i].sqrt()
-            });
-            if settled {
+            if settled(&mut problem, &mut outcome) {
                 break;
             }
+            outcome = lm::minimise(&mut problem, outcome.x.clone(), &settings)?;
+            iterations += outcome.iterations;
         }
     }
     outcome.iterations = iterations;
