@@ -25,7 +25,7 @@ const RANK_TOLERANCE: f64 = 1e-12;
 /// component in an undetermined direction get infinite variance.
 pub(crate) fn covariance(j: &DMatrix<f64>, s2: f64) -> DMatrix<f64> {
     let n = j.ncols();
-    let a = j.transpose() * j;
+    let a = j.tr_mul(j);
     let scale = DVector::from_iterator(
         n,
         (0..n).map(|i| {

@@ -200,17 +200,23 @@ impl SmallLu {
 /// Fewest lines per thread worth spawning for.
 const PARALLEL_MIN_LINES: usize = 2000;
 
-/// H and dH/dx at lines `f_hz` from the quadratic coefficients `q` and `dq` (one per direction).
-fn lines(q: &Quadratic, dq: &[Quadratic], dofs: &[usize], f_hz: &[f64]) -> Result<Evaluation> {
+/// H and dH/dx at lines `f_hz` from the quadratic coefficients `q` and `dq` (one per direction),
+/// written to `h[c][i]` and `dh[k·channels + c][i]` for line i.
+fn lines(
+    q: &Quadratic,
+    dq: &[Quadratic],
+    dofs: &[usize],
+    f_hz: &[f64],
+    h: &mut [&mut [Complex64]],
+    dh: &mut [&mut [Complex64]],
+) -> Result<()> {
     let n = q.r[0].len();
-    let nl = f_hz.len();
-    let mut h = vec![Vec::with_capacity(nl); dofs.len()];
-    let mut dh = vec![vec![Vec::with_capacity(nl); dofs.len()]; dq.len()];
+    let nc = dofs.len();
     let mut lu = SmallLu::new(n);
     let mut x = vec![Complex64::new(0.0, 0.0); n];
     let mut dz = vec![Complex64::new(0.0, 0.0); n * n];
     let mut dr = vec![Complex64::new(0.0, 0.0); n];
-    for &f in f_hz {
+    for (line, &f) in f_hz.iter().enumerate() {
         let omega = 2.0 * PI * f;
         poly(&q.z, omega, &mut lu.a);
         poly(&q.r, omega, &mut x);
@@ -222,7 +228,7 @@ fn lines(q: &Quadratic, dq: &[Quadratic], dofs: &[usize], f_hz: &[f64]) -> Resul
             return Err(Error::Singular { f_hz: f });
         }
         for (c, &dof) in dofs.iter().enumerate() {
-            h[c].push(x[dof]);
+            h[c][line] = x[dof];
         }
         for (k, d) in dq.iter().enumerate() {
             poly(&d.z, omega, &mut dz);
@@ -236,11 +242,11 @@ fn lines(q: &Quadratic, dq: &[Quadratic], dofs: &[usize], f_hz: &[f64]) -> Resul
             }
             lu.solve(&mut dr);
             for (c, &dof) in dofs.iter().enumerate() {
-                dh[k][c].push(dr[dof]);
+                dh[k * nc + c][line] = dr[dof];
             }
         }
     }
-    Ok((h, dh))
+    Ok(())
 }
 
 impl Evaluator {
@@ -305,20 +311,42 @@ impl Evaluator {
         }
         let outputs = model.outputs();
         let dofs: Vec<usize> = self.positions.iter().map(|&p| outputs[p]).collect();
-        // Lines are independent: split them over the available cores for large problems.
+        // Lines are independent: split them over the available cores for large problems, each
+        // thread writing its own range of every output vector.
+        let nl = self.f_hz.len();
         let threads = std::thread::available_parallelism()
             .map_or(1, |t| t.get())
-            .min(self.f_hz.len() / PARALLEL_MIN_LINES)
+            .min(nl / PARALLEL_MIN_LINES)
             .max(1);
-        let chunk = self.f_hz.len().div_ceil(threads);
-        let parts: Vec<Result<Evaluation>> = if threads == 1 {
-            vec![lines(&q, &dq, &dofs, &self.f_hz)]
+        let chunk = nl.div_ceil(threads);
+        let zero = Complex64::new(0.0, 0.0);
+        let mut h = vec![vec![zero; nl]; dofs.len()];
+        let mut dh = vec![vec![vec![zero; nl]; dofs.len()]; dirs.len()];
+        let mut h_parts: Vec<Vec<&mut [Complex64]>> = (0..threads).map(|_| Vec::new()).collect();
+        for hc in &mut h {
+            for (t, part) in hc.chunks_mut(chunk).enumerate() {
+                h_parts[t].push(part);
+            }
+        }
+        let mut dh_parts: Vec<Vec<&mut [Complex64]>> = (0..threads).map(|_| Vec::new()).collect();
+        for dk in &mut dh {
+            for dkc in dk.iter_mut() {
+                for (t, part) in dkc.chunks_mut(chunk).enumerate() {
+                    dh_parts[t].push(part);
+                }
+            }
+        }
+        let jobs = self.f_hz.chunks(chunk).zip(h_parts).zip(dh_parts);
+        let results: Vec<Result<()>> = if threads == 1 {
+            jobs.map(|((f, mut hp), mut dp)| lines(&q, &dq, &dofs, f, &mut hp, &mut dp))
+                .collect()
         } else {
             std::thread::scope(|scope| {
-                let handles: Vec<_> = self
-                    .f_hz
-                    .chunks(chunk)
-                    .map(|f| scope.spawn(|| lines(&q, &dq, &dofs, f)))
+                let handles: Vec<_> = jobs
+                    .map(|((f, mut hp), mut dp)| {
+                        let (q, dq, dofs) = (&q, &dq, &dofs);
+                        scope.spawn(move || lines(q, dq, dofs, f, &mut hp, &mut dp))
+                    })
                     .collect();
                 handles
                     .into_iter()
@@ -326,18 +354,8 @@ impl Evaluator {
                     .collect()
             })
         };
-        let mut h = vec![Vec::with_capacity(self.f_hz.len()); dofs.len()];
-        let mut dh = vec![vec![Vec::with_capacity(self.f_hz.len()); dofs.len()]; dirs.len()];
-        for part in parts {
-            let (ph, pdh) = part?;
-            for (a, b) in h.iter_mut().zip(ph) {
-                a.extend(b);
-            }
-            for (a, b) in dh.iter_mut().zip(pdh) {
-                for (x, y) in a.iter_mut().zip(b) {
-                    x.extend(y);
-                }
-            }
+        for r in results {
+            r?;
         }
         Ok(Some((h, dh)))
     }

@@ -117,14 +117,26 @@ pub(crate) fn minimise(
     x0: DVector<f64>,
     s: &Settings,
 ) -> FitResultOf<Outcome> {
-    let n = x0.len();
-    let mut x = clamp(&x0, s);
-    let (mut r, mut j) =
-        problem
-            .residuals_and_jacobian(&x)
-            .ok_or_else(|| FitError::NoUsableLines {
-                reason: "the model cannot be evaluated at the start values".into(),
-            })?;
+    let x = clamp(&x0, s);
+    let (r, j) = problem
+        .residuals_and_jacobian(&x)
+        .ok_or_else(|| FitError::NoUsableLines {
+            reason: "the model cannot be evaluated at the start values".into(),
+        })?;
+    minimise_from(problem, x, r, j, s)
+}
+
+/// [`minimise`] from a point `x` (inside the bounds) whose residuals `r` and Jacobian `j` are
+/// already known.
+pub(crate) fn minimise_from(
+    problem: &mut impl LeastSquares,
+    x: DVector<f64>,
+    r: DVector<f64>,
+    j: DMatrix<f64>,
+    s: &Settings,
+) -> FitResultOf<Outcome> {
+    let n = x.len();
+    let (mut x, mut r, mut j) = (x, r, j);
     let mut cost = 0.5 * r.norm_squared();
     let mut a = j.tr_mul(&j);
     let mut g = j.tr_mul(&r);

@@ -83,6 +83,7 @@ mod tests;
 
 use crate::model::Model;
 use crate::modes::{Mode, damped_modes};
+use lm::Outcome;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use serde::Serialize;
@@ -100,10 +101,6 @@ pub const LARGE_REDUCED_CHI2: f64 = 4.0;
 /// passes stop once the Gauss–Newton step under the new weights moves no parameter by more than
 /// 1 % of its standard deviation.
 const REWEIGHT_PASSES: usize = 4;
-
-/// Relative cost decrease at which the first pass, before the weights are re-derived from the
-/// model, stops.
-const FIRST_PASS_COST_REL: f64 = 1e-6;
 
 /// |ρ| above which two parameters are reported as [`FitWarning::CorrelatedParameters`].
 pub const CORRELATION_LIMIT: f64 = 0.95;
@@ -530,28 +527,26 @@ impl FitResult {
     }
 }
 
-/// Whether the optimum in `outcome` still holds under the problem's current weights: the
-/// Gauss–Newton step from it moves no parameter by more than 1 % of its standard deviation. If so,
-/// `outcome` takes the residuals and Jacobian under those weights.
-fn settled(problem: &mut problem::Problem, outcome: &mut lm::Outcome) -> bool {
-    use lm::LeastSquares;
-    let Some((r, j)) = problem.residuals_and_jacobian(&outcome.x) else {
-        return false;
-    };
-    let a = j.tr_mul(&j);
-    let g = j.tr_mul(&r);
-    let Some(step) = a.clone().cholesky().map(|c| c.solve(&(-&g))) else {
-        return false;
-    };
-    let var = diagnostics::covariance(&j, 1.0).diagonal();
-    let small =
-        (0..step.len()).all(|i| !var[i].is_finite() || step[i].abs() <= 0.01 * var[i].sqrt());
-    if small {
-        outcome.cost = 0.5 * r.norm_squared();
-        outcome.r = r;
-        outcome.jacobian = j;
+/// `outcome` under new weights at the same point: residual rows and Jacobian rows scaled by
+/// `scale` (new/old weight per row).
+fn rescale(outcome: &mut Outcome, scale: &nalgebra::DVector<f64>) {
+    outcome.r.component_mul_assign(scale);
+    for (i, mut row) in outcome.jacobian.row_iter_mut().enumerate() {
+        row *= scale[i];
     }
-    small
+    outcome.cost = 0.5 * outcome.r.norm_squared();
+}
+
+/// Whether the optimum in `outcome` holds under its weights: the Gauss–Newton step from it
+/// moves no parameter by more than 1 % of its standard deviation.
+fn settled(outcome: &Outcome) -> bool {
+    let (r, j) = (&outcome.r, &outcome.jacobian);
+    let Some(chol) = j.tr_mul(j).cholesky() else {
+        return false;
+    };
+    let step = chol.solve(&(-j.tr_mul(r)));
+    let var = diagnostics::covariance(j, 1.0).diagonal();
+    (0..step.len()).all(|i| !var[i].is_finite() || step[i].abs() <= 0.01 * var[i].sqrt())
 }
 
 /// Fits `model` to `data` (see the module documentation), starting from `measured` modes when
@@ -576,29 +571,18 @@ pub fn fit_model(
         lower: problem.lower(),
         upper: problem.upper(),
     };
-    // With random-error weights the first pass only has to come close: the weights change after
-    // it, and the reweighted pass converges to the full tolerances.
-    let first = if cfg.weighting == Weighting::RandomError {
-        lm::Settings {
-            tolerances: Tolerances {
-                cost_rel: cfg.tolerances.cost_rel.max(FIRST_PASS_COST_REL),
-                ..cfg.tolerances
-            },
-            ..settings.clone()
-        }
-    } else {
-        settings.clone()
-    };
-    let mut outcome = lm::minimise(&mut problem, x, &first)?;
+    let mut outcome = lm::minimise(&mut problem, x, &settings)?;
     let mut iterations = outcome.iterations;
     if cfg.weighting == Weighting::RandomError {
         // Iteratively reweighted: weights from the model, not from the estimate (Problem::reweight).
         for _ in 0..REWEIGHT_PASSES {
-            problem.reweight(&outcome.x)?;
-            if settled(&mut problem, &mut outcome) {
+            let scale = problem.reweight(&outcome.x)?;
+            rescale(&mut outcome, &scale);
+            if settled(&outcome) {
                 break;
             }
-            outcome = lm::minimise(&mut problem, outcome.x.clone(), &settings)?;
+            let Outcome { x, r, jacobian, .. } = outcome;
+            outcome = lm::minimise_from(&mut problem, x, r, jacobian, &settings)?;
             iterations += outcome.iterations;
         }
     }

@@ -345,23 +345,32 @@ impl Problem {
     /// to the standard deviation. The model magnitude is clamped to a factor
     /// [`REWEIGHT_CLAMP`] of the measured one, so that a line the model misses entirely (a
     /// noise-floor line, an unmodelled peak) keeps a weight of the order of its own.
-    pub fn reweight(&mut self, x: &DVector<f64>) -> FitResultOf<()> {
+    ///
+    /// Returns the factor new/old weight of every residual row: at the same x the residuals and
+    /// the Jacobian under the new weights are the old ones with their rows scaled by it.
+    pub fn reweight(&mut self, x: &DVector<f64>) -> FitResultOf<DVector<f64>> {
+        let mut scale = DVector::from_element(2 * self.lines_used(), 1.0);
         if self.weighting != Weighting::RandomError {
-            return Ok(());
+            return Ok(scale);
         }
         let model = self.model_at(x)?;
         let (h, _) = self.eval.evaluate(model.as_ref(), &[])?;
+        let mut row = 0;
         for (c, ch) in self.channels.iter_mut().enumerate() {
             for i in 0..ch.line.len() {
                 let meas = ch.ln_meas[i].re.exp();
                 let hm = h[c][ch.line[i]].norm();
                 if hm.is_finite() && hm > 0.0 {
                     let m = hm.clamp(meas / REWEIGHT_CLAMP, meas * REWEIGHT_CLAMP);
+                    let old = ch.weight[i];
                     ch.set_error(i, m);
+                    scale[row] = ch.weight[i] / old;
+                    scale[row + 1] = scale[row];
                 }
+                row += 2;
             }
         }
-        Ok(())
+        Ok(scale)
     }
 
     /// The cluster of every residual row: rows of lines [`CLUSTER_LINES`] apart or less, on any
