@@ -222,6 +222,18 @@ fn lateral_nonparametric_modes_include_the_sub_hz_mode() {
         "{:?}",
         s["warnings"]
     );
+    // The fitted parameters themselves, in fit.params (the mck model has no links): within 4σ
+    // and ±1 % of the truth's stiffness.scale = 0.92 and damping.scale = 1.5.
+    let params = s["fit"]["params"].as_array().unwrap();
+    for name in ["stiffness.scale", "damping.scale"] {
+        let p = params.iter().find(|p| p["name"] == name).unwrap();
+        let want = t["params"][name].as_float().unwrap();
+        let (v, sd) = (num(&p["value"]), num(&p["std"]));
+        assert!(
+            rel(v, want) <= 0.01 && (v - want).abs() <= 4.0 * sd,
+            "{name}: {v} ± {sd}, truth {want}"
+        );
+    }
     for (m, tm) in s["modes"]
         .as_array()
         .unwrap()

@@ -167,6 +167,30 @@ pub struct FitSummary {
     pub cost: f64,
     /// RMS of the unweighted complex-log residuals.
     pub rms_log_residual: f64,
+    /// Every free parameter of the fit (an extension of the contract: absent in older files).
+    #[serde(default)]
+    pub params: Vec<FitParamResult>,
+}
+
+/// One free parameter of the fit, in the model's units (`wire1.stiffness` in N/m,
+/// `stiffness.scale` of an `mck` model as a factor of its matrix). `null` where the data do not
+/// determine it or the fit is not usable.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FitParamResult {
+    /// The parameter name (`stiffness.shared` for a shared correction).
+    pub name: String,
+    /// The nominal (design) value.
+    pub nominal: f64,
+    /// The fitted value.
+    pub value: Option<f64>,
+    /// Its standard deviation.
+    pub std: Option<f64>,
+    /// value / nominal.
+    pub factor: Option<f64>,
+    /// Standard deviation of `factor`.
+    pub factor_std: Option<f64>,
+    /// The fit ended on a bound of this parameter.
+    pub at_bound: bool,
 }
 
 /// A quality problem: a machine-readable code and a message that says what to do.

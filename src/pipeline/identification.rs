@@ -418,6 +418,23 @@ fn fill_fit(
         iterations: f.iterations as u32,
         cost: f.cost,
         rms_log_residual: f.rms_log_residual,
+        params: f
+            .params
+            .iter()
+            .map(|p| {
+                let known = usable && p.is_identified();
+                let keep = |v: f64| (known && v.is_finite()).then_some(v);
+                reports::FitParamResult {
+                    name: p.name.clone(),
+                    nominal: p.nominal,
+                    value: keep(p.value),
+                    std: keep(p.std),
+                    factor: keep(p.factor),
+                    factor_std: keep(p.factor_std),
+                    at_bound: p.at_bound,
+                }
+            })
+            .collect(),
     });
     for w in &f.warnings {
         out.warnings.push(warn(w.code(), format!("model fit: {w}")));

@@ -339,6 +339,7 @@ pub fn three_mass() -> Sample {
         iterations: 14,
         cost: 1.2e3,
         rms_log_residual: 0.021,
+        ..Default::default()
     });
     s.warnings = vec![
         WarningEntry {
