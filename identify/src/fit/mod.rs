@@ -34,21 +34,26 @@
 //! ratios with ζ_m ≈ φᵀBφ/(2ω_m) + φᵀK_lossφ/(2ω_m²). Only then is the full FRF fit run.
 //!
 //! # Weights
-//! The first fit weighs each line by 1/ε with the measured ε. ε is not independent of the
-//! estimate: a line whose noise happens to raise |H_meas| gets a smaller ε, and thousands of
-//! lines weighted that way bias the fit by about one standard deviation. The absolute error
-//! ε·|H_meas| is independent of the estimate (the output power not coherent with the input, over
-//! the input power), so the fit is then repeated with w = |H_model|/(ε·|H_meas|), the model taken
-//! at the previous optimum, until no parameter moves by more than 1 % of its standard deviation
-//! (at most [`REWEIGHT_PASSES`] passes).
+//! Each line's error is split into an output-noise part, absolute (the output power not coherent
+//! with the input, over the input power: (1 − q)·(ε·|H_meas|)²), and an input-noise part, relative
+//! (q·ε²), with q the line's input share ([`FitChannel::input_share`]; q = 0 when not known).
+//! Both are smooth in frequency and are averaged over neighbouring lines of the same recording
+//! (each line's estimate has only 2(M − 1) degrees of freedom). The weight is w = 1/ε_model with
+//! ε_model² = out/|H|² + in. The first fit takes |H| = |H_meas|; the measured magnitude is not
+//! independent of its own noise, and thousands of lines weighted by it bias the fit by about one
+//! standard deviation. The fit is therefore repeated with |H| = |H_model| at the previous
+//! optimum (clamped to a factor 3 of |H_meas|) until the Gauss–Newton step under the new weights
+//! moves no parameter by more than 1 % of its standard deviation (at most [`REWEIGHT_PASSES`]
+//! passes).
 //!
 //! # Uncertainties and diagnostics
-//! The covariance of x is the cluster-robust sandwich A⁻¹BA⁻¹ (CR3, `diagnostics::covariance_robust`)
-//! with A = JᵀJ, J the weighted Jacobian at the optimum, and B built from the residuals of
-//! clusters of adjacent lines, all channels of a line in one cluster: noise on the input is common
-//! to every channel's FRF at a line, which s²(JᵀJ)⁻¹ would count as independent. The variances are
-//! never below s²(JᵀJ)⁻¹ with s² = max(1, reduced χ²), reduced χ² = Σr²/(m − n) (m residuals,
-//! n parameters). Standard deviations of values and factors follow by the delta method
+//! With input shares known (period-locked runs) the covariance of x is A⁻¹(JᵀΣJ)A⁻¹·s² with
+//! A = JᵀJ, J the weighted Jacobian at the optimum, Σ the correlation of the weighted residuals
+//! (√(q_a q_b) between two channels of one line from the same recording: the input's noise enters
+//! both; `diagnostics::covariance_correlated`) and s² = max(1, reduced χ²), reduced χ² =
+//! Σr²/(m − n) (m residuals, n parameters). Otherwise it is the cluster-robust sandwich (CR3,
+//! `diagnostics::covariance_robust`, clusters of adjacent lines with all their channels), never
+//! below s²(JᵀJ)⁻¹. Standard deviations of values and factors follow by the delta method
 //! (σ_value = value·σ_x). Directions that the data do not determine (eigenvalues of the scaled
 //! JᵀJ below 1e-12 of the largest) give an infinite standard deviation. Problems are returned as
 //! [`FitWarning`] values.

@@ -335,16 +335,11 @@ impl Problem {
         Ok((r, jac))
     }
 
-    /// Re-derives the random-error weights from the model at `x`: w = |H_model|/(ε·|H_meas|).
-    ///
-    /// ε·|H_meas| is the absolute random error of H1, the output power not coherent with the
-    /// input over the input power, which is statistically independent of the H1 estimate (the
-    /// residual of a regression is independent of its coefficient). ε alone is not: lines whose
-    /// noise happens to raise |H_meas| get a smaller ε, and weights built from it pull the fit
-    /// towards them, a bias of the order of ε² per line that thousands of lines make comparable
-    /// to the standard deviation. The model magnitude is clamped to a factor
-    /// [`REWEIGHT_CLAMP`] of the measured one, so that a line the model misses entirely (a
-    /// noise-floor line, an unmodelled peak) keeps a weight of the order of its own.
+    /// Re-derives the random-error weights with the model magnitude at `x`: ε² = out_var/|H|² +
+    /// in_var (module documentation, "Weights"). The measured magnitude is not independent of
+    /// its own noise; the model's is. It is clamped to a factor [`REWEIGHT_CLAMP`] of the measured
+    /// one, so that a line the model misses entirely (a noise-floor line, an unmodelled peak)
+    /// keeps a weight of the order of its own.
     ///
     /// Returns the factor new/old weight of every residual row: at the same x the residuals and
     /// the Jacobian under the new weights are the old ones with their rows scaled by it.
