@@ -438,10 +438,8 @@ fn contribution(
         h: b.h[i - 1] * (1.0 - t) + b.h[i] * t,
         rel_err: b.rel_err[i - 1].max(b.rel_err[i]),
         coherence: b.coherence[i - 1] * (1.0 - t) + b.coherence[i] * t,
-        input_share: match (b.input_share.get(i - 1), b.input_share.get(i)) {
-            (Some(a), Some(c)) => a.max(*c),
-            _ => f64::NAN,
-        },
+        // Interpolations only enter the mismatch test, never the stitched curve.
+        input_share: f64::NAN,
         bias: window_bias + r2,
         exact: false,
     })

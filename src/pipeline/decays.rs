@@ -192,13 +192,10 @@ fn separate(
     };
     let r = own.start_sample.min(n);
     let lead = ((LEAD_IN_TRANSITIONS / filter.transition_hz) * fs).ceil() as usize;
-    let w = 2.0 * std::f64::consts::PI * own.f_hz;
-    let sigma = own.zeta * w / (1.0 - own.zeta * own.zeta).max(1e-12).sqrt();
     let mut z: Vec<f64> = (0..lead)
         .map(|k| {
-            let t = -((lead - k) as f64) / fs;
             let fade = 0.5 - 0.5 * (std::f64::consts::PI * k as f64 / lead as f64).cos();
-            fade * own.amplitude * (-sigma * t).exp() * (w * t + own.phase_rad).cos()
+            fade * own.at(-((lead - k) as f64) / fs)
         })
         .collect();
     z.extend_from_slice(&y[r..]);

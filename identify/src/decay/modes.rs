@@ -55,20 +55,26 @@ pub struct DecayComponent {
 }
 
 impl DecayComponent {
-    /// The component sampled at `fs_hz` over `n` samples (zero before the release).
-    pub fn samples(&self, n: usize, fs_hz: f64) -> Vec<f64> {
+    /// The fitted damped sine at `t_s` seconds after the release (its continuation before the
+    /// release for a negative `t_s`); 0 when the fit failed.
+    pub fn at(&self, t_s: f64) -> f64 {
         if !self.zeta.is_finite() {
-            return vec![0.0; n];
+            return 0.0;
         }
         let w = 2.0 * std::f64::consts::PI * self.f_hz;
         let sigma = self.zeta * w / (1.0 - self.zeta * self.zeta).max(1e-12).sqrt();
+        self.amplitude * (-sigma * t_s).exp() * (w * t_s + self.phase_rad).cos()
+    }
+
+    /// The component sampled at `fs_hz` over `n` samples (zero before the release).
+    pub fn samples(&self, n: usize, fs_hz: f64) -> Vec<f64> {
         (0..n)
             .map(|i| {
                 if i < self.start_sample {
-                    return 0.0;
+                    0.0
+                } else {
+                    self.at((i - self.start_sample) as f64 / fs_hz)
                 }
-                let t = (i - self.start_sample) as f64 / fs_hz;
-                self.amplitude * (-sigma * t).exp() * (w * t + self.phase_rad).cos()
             })
             .collect()
     }

@@ -65,16 +65,8 @@ pub(crate) fn covariance(j: &DMatrix<f64>, s2: f64) -> DMatrix<f64> {
             cov[(r, c)] *= scale[r] * scale[c] * s2;
         }
     }
-    for i in 0..n {
-        if undetermined[i] {
-            for k in 0..n {
-                cov[(i, k)] = f64::NAN;
-                cov[(k, i)] = f64::NAN;
-            }
-            cov[(i, i)] = f64::INFINITY;
-        }
-    }
-    cov
+    let determined: Vec<bool> = undetermined.iter().map(|u| !u).collect();
+    undetermined_to_infinity(cov, &determined)
 }
 
 /// `cov` with each variance raised to at least `floor`'s, correlations kept: D·cov·D with
@@ -101,7 +93,7 @@ fn floor_variances(mut cov: DMatrix<f64>, floor: &DMatrix<f64>) -> DMatrix<f64> 
 
 /// (JᵀJ)⁻¹ with the rows and columns of undetermined parameters ([`covariance`]) set to 0, and
 /// which parameters are determined.
-fn determined_inverse(j: &DMatrix<f64>) -> (DMatrix<f64>, Vec<bool>) {
+pub(crate) fn determined_inverse(j: &DMatrix<f64>) -> (DMatrix<f64>, Vec<bool>) {
     let n = j.ncols();
     let a_inv = covariance(j, 1.0);
     let determined: Vec<bool> = (0..n).map(|i| a_inv[(i, i)].is_finite()).collect();

@@ -193,8 +193,9 @@ pub enum FitParams {
 /// How lines are weighted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Weighting {
-    /// w = 1/ε with ε the random error ([`FitChannel::rel_err`]), then model-based weights
-    /// (module documentation, "Weights"), and the cluster-robust covariance.
+    /// w = 1/ε with ε the random error ([`FitChannel::rel_err`]) split into its output- and
+    /// input-noise parts and taken at the model (module documentation, "Weights"); the
+    /// covariance accounts for the input's noise shared by the channels.
     #[default]
     RandomError,
     /// Every line weighs 1 (the reported standard deviations then rely on the reduced χ² alone).
@@ -542,16 +543,12 @@ fn rescale(outcome: &mut Outcome, scale: &nalgebra::DVector<f64>) {
     outcome.cost = 0.5 * outcome.r.norm_squared();
 }
 
-/// Whether the optimum in `outcome` holds under its weights: the Gauss–Newton step from it
-/// moves no parameter by more than 1 % of its standard deviation.
+/// Whether the optimum in `outcome` holds under its weights: the Gauss–Newton step from it moves
+/// no determined parameter by more than 1 % of its standard deviation.
 fn settled(outcome: &Outcome) -> bool {
-    let (r, j) = (&outcome.r, &outcome.jacobian);
-    let Some(chol) = j.tr_mul(j).cholesky() else {
-        return false;
-    };
-    let step = chol.solve(&(-j.tr_mul(r)));
-    let var = diagnostics::covariance(j, 1.0).diagonal();
-    (0..step.len()).all(|i| !var[i].is_finite() || step[i].abs() <= 0.01 * var[i].sqrt())
+    let (a_inv, determined) = diagnostics::determined_inverse(&outcome.jacobian);
+    let step = -(&a_inv * outcome.jacobian.tr_mul(&outcome.r));
+    (0..step.len()).all(|i| !determined[i] || step[i].abs() <= 0.01 * a_inv[(i, i)].sqrt())
 }
 
 /// Fits `model` to `data` (see the module documentation), starting from `measured` modes when

@@ -201,7 +201,7 @@ impl Problem {
         for (i, &j) in lines.iter().enumerate() {
             eval_index[j] = i;
         }
-        let channels: Vec<Channel> = data
+        let mut channels: Vec<Channel> = data
             .outputs
             .iter()
             .zip(&keep)
@@ -227,7 +227,6 @@ impl Problem {
                     .collect(),
             })
             .collect();
-        let mut channels: Vec<Channel> = channels;
         if cfg.weighting == Weighting::RandomError {
             for (ch, (data_ch, k)) in channels.iter_mut().zip(data.outputs.iter().zip(&keep)) {
                 noise_model(ch, data_ch, k);
