@@ -64,6 +64,13 @@ fn three_mass_recovers_the_truth() {
         let z = num(&got["zeta_fit"]);
         let zt = link["damping_ratio"].as_float().unwrap();
         assert!(((z - zt) / zt).abs() <= 0.05, "{name}: ζ {z}, truth {zt}");
+        // With the violin coupling in the refit, ζ is the link's own, not its effective damping
+        // (which is 1.5–4.5σ above it on this fixture): within 3σ of the truth.
+        let zsd = num(&got["zeta_fit_std"]);
+        assert!(
+            (z - zt).abs() <= 3.0 * zsd,
+            "{name}: ζ {z} ± {zsd}, truth {zt}"
+        );
         // The attachment stiffness closes 1/k_fit = 1/k_pred + 1/k_a.
         let (kp, kf, ka) = (
             num(&got["k_pred_n_per_m"]),
@@ -162,6 +169,26 @@ fn three_mass_first_violin_mode_of_every_wire_is_found() {
         firsts, 3,
         "every wire has a first violin mode in the 5–2000 Hz band"
     );
+    // The refit with violin coupling gives every matched mode its coupling, frequency and
+    // damping with standard deviations; the truth within 4σ.
+    for v in violin.iter().filter(|v| v["link"].is_string()) {
+        let (link, order) = (v["link"].as_str().unwrap(), v["order"].as_i64().unwrap());
+        let tv = truth_violin
+            .iter()
+            .find(|t| t["link"].as_str() == Some(link) && t["order"].as_integer() == Some(order))
+            .unwrap_or_else(|| panic!("{link} order {order} is not in the truth"));
+        for (key, std, tkey) in [
+            ("coupling", "coupling_std", "coupling"),
+            ("zeta_meas", "zeta_meas_std", "damping_ratio"),
+            ("f_meas_hz", "f_meas_std_hz", "f_hz"),
+        ] {
+            let (got, sd, want) = (num(&v[key]), num(&v[std]), tv[tkey].as_float().unwrap());
+            assert!(
+                (got - want).abs() <= 4.0 * sd,
+                "{link} order {order} {key}: {got} ± {sd}, truth {want}"
+            );
+        }
+    }
     // Nothing is reported where the truth has no resonance: every peak, matched or not, lies
     // within 1 % of a truth violin mode or chain mode.
     let resonances: Vec<f64> = truth_violin
@@ -367,15 +394,12 @@ fn one_sigma_coverage(spec: &str) -> (f64, f64) {
 
 /// The reported 1σ is calibrated (issue #5): over 50 seeds of the three-mass spec (its FRF runs
 /// only), simulate → run, the truth lies within 1σ of the fitted value in 60–80 % of the cases
-/// (68 % for a Gaussian estimate with a correct error).
+/// (68 % for a Gaussian estimate with a correct error), for the corrections and for the damping
+/// ratios. The truth's wires couple their violin modes into their stiffness; the damping ratios
+/// are the links' own because the refit holds that coupling (without it, the fitted ζ is the
+/// effective damping, 1.6–3.4σ above; bench/fit/calibrate.py prints the pulls).
 ///
-/// - The corrections, on the spec as it is.
-/// - The damping ratios, on the spec without its violin coupling. With it, the chain's fitted ζ
-///   of a wire is its effective damping at the chain modes: below a violin mode ωₙ the coupling
-///   k·ε·2iζₙωₙω/(ωₙ² − ω² + 2iζₙωₙω) is a viscous loss, which raises ζ by about
-///   εζₙ·ω_link/ωₙ (+0.02 to +0.06 % of ζ here, 1.6–3.4σ; bench/fit/calibrate.py prints both).
-///
-/// Slow (100 simulations): `cargo test --release --test run -- --ignored calibrated --nocapture`.
+/// Slow (50 simulations): `cargo test --release --test run -- --ignored calibrated --nocapture`.
 #[test]
 #[ignore]
 fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
@@ -383,21 +407,8 @@ fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
     let cut = spec
         .find("[[run]]\nname = \"sweep\"")
         .expect("the spec's FRF runs come first");
-    let spec = &spec[..cut];
-    let (corrections, zeta_with_violin) = one_sigma_coverage(spec);
-    let a = spec
-        .find("[truth.violin]")
-        .expect("the spec has violin coupling");
-    let b = spec
-        .find("[sensor]")
-        .expect("the spec has a [sensor] table");
-    let no_violin = format!("{}{}", &spec[..a], &spec[b..]);
-    let (corrections_no_violin, zeta) = one_sigma_coverage(&no_violin);
-    println!(
-        "truth within 1σ: corrections {corrections:.3} (without violin coupling \
-         {corrections_no_violin:.3}), ζ without violin coupling {zeta:.3} (with it \
-         {zeta_with_violin:.3}, against the intrinsic ζ)"
-    );
+    let (corrections, zeta) = one_sigma_coverage(&spec[..cut]);
+    println!("truth within 1σ: corrections {corrections:.3}, ζ {zeta:.3}");
     assert!(
         (0.6..=0.8).contains(&corrections),
         "corrections: {corrections}"

@@ -7,13 +7,12 @@ counts how often the reported 1σ of each stiffness correction and damping ratio
 - the truth of the spec (truth.toml), and
 - the noise-free answer: the same spec simulated at 150 dB SNR and analysed by the same pipeline.
 
-The two differ by what the chain model cannot describe. The truth couples every wire's violin
-modes into its stiffness, k(ω) = k·(1 + ε Σₙ 2iζₙωₙω / (ωₙ² − ω² + 2iζₙωₙω)) (PHYSICS.md §2).
-Below ωₙ that term is an extra loss i·ω·(2kεζₙ/ωₙ), a viscous damper, so the chain's fitted
-damping ratio of a link is its effective damping at the chain modes: the intrinsic ζ plus about
-εζₙ·ω_link/ωₙ per violin mode (+0.05 to +0.08 % of ζ on this fixture, ≈ 3σ). The noise-free
-answer is what the estimator converges to; the 1σ is a statement about noise and is judged
-against it. A calibrated Gaussian estimate gives 68 %; the acceptance band is 60–80 %.
+The two differ by what the model cannot describe. The truth couples every wire's violin modes
+into its stiffness, k(ω) = k·(1 + ε Σₙ 2iζₙωₙω / (ωₙ² − ω² + 2iζₙωₙω)) (PHYSICS.md §2). Below
+ωₙ that term is an extra loss i·ω·(2kεζₙ/ωₙ), a viscous damper, which a chain without violin
+coupling would count in its damping ratios; `ident run` refits with the detected violin modes'
+coupling in the model, so the damping ratios are judged against the truth's. A calibrated
+Gaussian estimate gives 68 %; the acceptance band is 60–80 %.
 
     cargo build --release
     python3 bench/fit/calibrate.py [--ident target/release/ident] [--seeds 50]

@@ -32,7 +32,7 @@ use crate::mck::{DynamicSystem, Input, Mck};
 use crate::model::Model;
 use crate::modes::undamped_modes;
 use crate::params::{Parameterized, unknown_parameter};
-use crate::violin::{ViolinCoupling, ViolinMode};
+use crate::violin::{ViolinCoupling, ViolinMode, ViolinParam};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
@@ -674,6 +674,20 @@ impl ChainModel {
             .map_or(Complex64::new(1.0, 0.0), |v| v.factor(omega));
         let iw = Complex64::new(0.0, omega);
         let hyst = self.def.damping == DampingKind::Hysteretic;
+        // A violin parameter of this link moves only the factor v: the derivative is the port's
+        // with v replaced by dv/dp and the viscous term (independent of v) dropped.
+        let dv = match wrt {
+            Some(ParamId::ViolinCoupling(j)) if j == i => Some(ViolinParam::Coupling),
+            Some(ParamId::ViolinFrequency(j, n)) if j == i => Some(ViolinParam::Frequency(n)),
+            Some(ParamId::ViolinDamping(j, n)) if j == i => Some(ViolinParam::Damping(n)),
+            _ => None,
+        }
+        .map(|p| {
+            l.violin
+                .as_ref()
+                .expect("parsed")
+                .factor_derivative(omega, p)
+        });
         if let Some((rho_a, len)) = l.wave {
             let eta = if hyst { l.damping } else { 2.0 * l.damping };
             let loss = Complex64::new(1.0, eta);
@@ -681,6 +695,7 @@ impl ChainModel {
             let (d, o, dd, dod) = rod_two_port(s, rho_a, len, omega);
             let ds = match wrt {
                 None => return (d, o),
+                _ if dv.is_some() => l.k * len * loss * dv.expect("checked"),
                 Some(ParamId::Stiffness(j)) if j == i => len * loss * v,
                 Some(ParamId::Damping(j)) if j == i => {
                     l.k * len * v * Complex64::new(0.0, if hyst { 1.0 } else { 2.0 })
@@ -690,6 +705,14 @@ impl ChainModel {
             return (dd * ds, dod * ds);
         }
         let kstar = match wrt {
+            _ if dv.is_some() => {
+                let dv = dv.expect("checked");
+                if hyst {
+                    l.k * dv * Complex64::new(1.0, l.damping)
+                } else {
+                    l.k * dv
+                }
+            }
             None => {
                 if hyst {
                     l.k * v * Complex64::new(1.0, l.damping)
@@ -724,16 +747,7 @@ impl ChainModel {
     /// Z and r at ω, or their derivatives with respect to `wrt` (`None` when the derivative is
     /// not available analytically).
     fn assemble(&self, omega: f64, wrt: Option<ParamId>) -> Option<DynamicSystem> {
-        if matches!(
-            wrt,
-            Some(
-                ParamId::Sky(_)
-                    | ParamId::Shunt(_)
-                    | ParamId::ViolinCoupling(_)
-                    | ParamId::ViolinFrequency(..)
-                    | ParamId::ViolinDamping(..)
-            )
-        ) {
+        if matches!(wrt, Some(ParamId::Sky(_) | ParamId::Shunt(_))) {
             return None;
         }
         let n = self.inertia.len();
@@ -1217,7 +1231,16 @@ mod tests {
         for name in names {
             let analytic = model.frf_derivative(f, name).unwrap();
             let p = model.get(name).unwrap();
-            let h = if p != 0.0 { 1e-5 * p.abs() } else { 1e-7 };
+            // A violin frequency moves a peak of relative half-width ~1e-3: a smaller step keeps
+            // the truncation error below the tolerance. The other violin parameters move the FRF
+            // only near the peaks, where it is small: a larger step keeps the roundoff of the
+            // large FRF at low frequencies below it (truncation ~(1e-3)²/6 relative).
+            let rel = match name {
+                n if n.starts_with("violin.") && n.ends_with(".frequency") => 1e-6,
+                n if n.starts_with("violin.") => 1e-3,
+                _ => 1e-5,
+            };
+            let h = if p != 0.0 { rel * p.abs() } else { 1e-7 };
             let plus = model.with_params(&[(name, p + h)]).unwrap().frf(f).unwrap();
             let minus = model.with_params(&[(name, p - h)]).unwrap().frf(f).unwrap();
             let scale = analytic
@@ -1241,7 +1264,7 @@ mod tests {
 
     #[test]
     fn analytic_derivatives_match_central_differences() {
-        let f = [8.0, 19.0, 45.0, 63.0, 120.0, 900.0];
+        let f = [8.0, 19.0, 45.0, 63.0, 120.0, 470.3, 900.0, 940.0, 1801.0];
         for kind in [DampingKind::Viscous, DampingKind::Hysteretic] {
             let mut def = three_mass(kind);
             def.control = Some(PdControl {
@@ -1257,14 +1280,32 @@ mod tests {
                 omega2_rad_s: 80.0,
             });
             def.links[1].continuous = true;
-            let model = ChainModel::new(def).unwrap();
-            // Every analytic parameter: masses, stiffnesses, damping, control.
+            let mut model = ChainModel::new(def).unwrap();
+            // Violin coupling on a lumped link and on the continuous one, with a line on a peak.
+            for (link, f1) in [("wire1", 900.0), ("wire2", 470.0)] {
+                let violin = ViolinCoupling {
+                    coupling: 0.03,
+                    modes: vec![
+                        ViolinMode {
+                            frequency_hz: f1,
+                            damping_ratio: 1.5e-3,
+                        },
+                        ViolinMode {
+                            frequency_hz: 2.0 * f1,
+                            damping_ratio: 2e-3,
+                        },
+                    ],
+                };
+                model.set_violin(link, violin).unwrap();
+            }
+            // Every analytic parameter: masses, stiffnesses, damping, control, violin.
             let names: Vec<String> = model
                 .param_names()
                 .into_iter()
                 .filter(|n| !n.starts_with("skyhook"))
                 .collect();
             assert!(names.contains(&"wire2.stiffness".to_string()));
+            assert!(names.contains(&"violin.wire2.2.damping_ratio".to_string()));
             for n in &names {
                 assert!(
                     model.dynamic_system_derivative(100.0, n).unwrap().is_some(),

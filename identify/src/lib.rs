@@ -64,6 +64,7 @@ mod simulate;
 mod testutil;
 mod violin;
 mod violin_match;
+mod violin_model;
 
 pub use chain::{
     Body, BodyShape, ChainDef, ChainModel, DampingKind, Link, LinkPrediction, PdControl,
@@ -110,7 +111,8 @@ pub use simulate::{
     Decay, DecayConfig, Measured, Release, Sensor, SteadyState, decay_time_s, free_decay, measure,
     steady_state,
 };
-pub use violin::{ViolinCoupling, ViolinMode};
+pub use violin::{ViolinCoupling, ViolinMode, ViolinParam};
 pub use violin_match::{
     UnexplainedPeak, ViolinConfig, ViolinMatch, ViolinReport, detection_threshold, match_violin,
 };
+pub use violin_model::{ViolinModelConfig, WireViolin, violin_couplings};

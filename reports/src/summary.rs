@@ -154,6 +154,20 @@ pub struct ViolinResult {
     pub f_meas_hz: Option<f64>,
     /// Measured damping ratio.
     pub zeta_meas: Option<f64>,
+    /// Standard deviation of `f_meas_hz` when the fit refined it, Hz (extension; absent in
+    /// older files).
+    #[serde(default)]
+    pub f_meas_std_hz: Option<f64>,
+    /// Standard deviation of `zeta_meas` when the fit refined it (extension).
+    #[serde(default)]
+    pub zeta_meas_std: Option<f64>,
+    /// The wire's fitted coupling ε of its violin modes into its axial stiffness (PHYSICS.md §2;
+    /// extension; shared by the wire's orders).
+    #[serde(default)]
+    pub coupling: Option<f64>,
+    /// Standard deviation of `coupling` (extension).
+    #[serde(default)]
+    pub coupling_std: Option<f64>,
 }
 
 /// Diagnostics of the model fit.

@@ -5,6 +5,13 @@
 //! - **Fit lines.** The stitched lines inside the analysis range, less a ±[`VIOLIN_GUARD`]
 //!   window around every predicted violin frequency: a violin peak is a narrow resonance of the
 //!   wire that the chain model lacks, and it would bias the chain's corrections.
+//! - **Refit with violin coupling.** When violin modes are matched, the chain is fitted again
+//!   with their coupling in the model ([`ViolinRefit`]; [`identify::violin_couplings`] has the
+//!   rules), on the lines around the modes it holds as well. The refit's values replace the
+//!   first fit's when it converges (its damping ratios are the links' own: the first fit's
+//!   include the violin modes' loss below their frequencies), and the violin entries take its
+//!   frequencies, damping ratios and couplings with their standard deviations. When it fails, a
+//!   `violin-refit-failed` warning says so and the first fit stands.
 //! - **Nulls.** A fitted value is reported only when the fit converged and the parameter is
 //!   identified ([`identify::FittedParam::is_identified`]: finite, off its bounds, with a standard
 //!   deviation below 20 % of the value); otherwise it is `null` and the warnings say why. A large
@@ -18,7 +25,7 @@
 //!   segment ([`identify::estimate_poles_segmented`]); each model mode takes the nearest
 //!   unclaimed pole within [`MODE_MATCH`] of its fitted frequency, else of its predicted one.
 
-use identify::{ChainModel, Model};
+use identify::{ChainModel, Model, Parameterized};
 use ingest::Experiment;
 
 use crate::model;
@@ -189,27 +196,7 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
                 .all(|&fv| ((grid[k] - fv) / fv).abs() > VIOLIN_GUARD)
         })
         .collect();
-    let data = identify::FitData {
-        f_hz: fit_lines.iter().map(|&k| grid[k]).collect(),
-        outputs: outputs
-            .iter()
-            .enumerate()
-            .map(|(i, o)| {
-                let st = &spectra.stitched[i];
-                identify::FitChannel {
-                    output_index: o.output,
-                    h: fit_lines
-                        .iter()
-                        .map(|&k| st.h[k] / o.factor(grid[k]))
-                        .collect(),
-                    rel_err: fit_lines.iter().map(|&k| st.rel_err[k]).collect(),
-                    coherence: fit_lines.iter().map(|&k| st.coherence[k]).collect(),
-                    input_share: fit_lines.iter().map(|&k| st.input_share[k]).collect(),
-                    source: fit_lines.iter().map(|&k| st.dominant_band[k]).collect(),
-                }
-            })
-            .collect(),
-    };
+    let data = fit_data(spectra, &outputs, &fit_lines);
     let mut measured_modes: Vec<identify::MeasuredMode> = poles
         .iter()
         .filter(|p| {
@@ -261,16 +248,47 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     let supported = fit
         .as_ref()
         .is_none_or(|f| supported_by_data(f, &data, spectra.range_hz, &mut out.warnings));
+    let mut fit = fit;
+    let mut violin = None;
+    if let Some(f) = &fit
+        && f.converged
+        && supported
+        && !link_pred.is_empty()
+    {
+        match detect_violin(spectra, &outputs, f.model.as_ref(), &link_pred) {
+            Ok(report) => violin = Some(report),
+            Err(e) => out
+                .warnings
+                .push(warn("violin-failed", format!("violin modes: {e}"))),
+        }
+    }
+    if let (Some(first), Some(report), Some(chain)) = (&fit, &violin, &chain) {
+        let refit = ViolinRefit {
+            chain,
+            first,
+            report,
+            link_pred: &link_pred,
+            lines: &lines,
+            measured: &measured_modes,
+            cfg: &cfg,
+        };
+        match refit.run(spectra, &outputs) {
+            Ok(Some(f)) => fit = Some(f),
+            Ok(None) => {}
+            Err(e) => out.warnings.push(warn(
+                "violin-refit-failed",
+                format!(
+                    "the refit with violin coupling failed ({e}); the values are those of the \
+                     chain without it, whose damping ratios include the violin modes' loss"
+                ),
+            )),
+        }
+    }
     if let Some(f) = &fit {
         fill_fit(&mut out, f, nominal.as_ref(), supported);
-        if f.converged && supported && !link_pred.is_empty() {
-            match detect_violin(spectra, &outputs, f.model.as_ref(), &link_pred) {
-                Ok(report) => fill_violin(&mut out, &report),
-                Err(e) => out
-                    .warnings
-                    .push(warn("violin-failed", format!("violin modes: {e}"))),
-            }
-        }
+    }
+    if let Some(report) = &violin {
+        fill_violin(&mut out, report, fit.as_ref());
     }
     // Measured modes next to the model modes.
     let mut claimed = vec![false; poles.len()];
@@ -302,6 +320,131 @@ pub fn identify(exp: &Experiment, measured: Option<&Spectra>) -> anyhow::Result<
     out.fitted = fit.map(|f| f.model);
     out.nominal = Some(nominal);
     Ok(out)
+}
+
+/// The stitched FRFs at `lines` (indices into the stitched grid), in the model's quantity.
+fn fit_data(
+    spectra: &Spectra,
+    outputs: &[model::ChannelOutput],
+    lines: &[usize],
+) -> identify::FitData {
+    let grid = &spectra.stitched[0].f_hz;
+    identify::FitData {
+        f_hz: lines.iter().map(|&k| grid[k]).collect(),
+        outputs: outputs
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let st = &spectra.stitched[i];
+                identify::FitChannel {
+                    output_index: o.output,
+                    h: lines.iter().map(|&k| st.h[k] / o.factor(grid[k])).collect(),
+                    rel_err: lines.iter().map(|&k| st.rel_err[k]).collect(),
+                    coherence: lines.iter().map(|&k| st.coherence[k]).collect(),
+                    input_share: lines.iter().map(|&k| st.input_share[k]).collect(),
+                    source: lines.iter().map(|&k| st.dominant_band[k]).collect(),
+                }
+            })
+            .collect(),
+    }
+}
+
+/// The refit of the chain with violin coupling for the violin modes found
+/// ([`identify::violin_couplings`] has the rules).
+///
+/// Its lines are the analysis range less the ±[`VIOLIN_GUARD`] windows of the predicted violin
+/// orders the model does not hold (wires with no detected violin mode, orders above the band)
+/// and of the orders it holds without having seen them (too weak to carry information on their
+/// peaks, kept for their loss below). Its result replaces the first fit when it converges; its
+/// damping ratios are then the links' own, not their effective damping.
+struct ViolinRefit<'a> {
+    chain: &'a ChainModel,
+    first: &'a identify::FitResult,
+    report: &'a identify::ViolinReport,
+    link_pred: &'a [identify::LinkPrediction],
+    /// The analysis range's lines (indices into the stitched grid).
+    lines: &'a [usize],
+    measured: &'a [identify::MeasuredMode],
+    cfg: &'a identify::FitConfig,
+}
+
+impl ViolinRefit<'_> {
+    /// The refit, or `None` when no violin mode was matched or it did not converge.
+    fn run(
+        &self,
+        spectra: &Spectra,
+        outputs: &[model::ChannelOutput],
+    ) -> anyhow::Result<Option<identify::FitResult>> {
+        if self.report.matches.is_empty() {
+            return Ok(None);
+        }
+        // The chain at the first fit's values, for the coupling scan.
+        let mut fitted = self.chain.clone();
+        for p in &self.first.params {
+            for t in &p.targets {
+                fitted.set(t, self.first.model.get(t)?)?;
+            }
+        }
+        let grid = &spectra.stitched[0].f_hz;
+        let all = fit_data(spectra, outputs, self.lines);
+        let cfg = identify::ViolinModelConfig {
+            band_hi_hz: spectra.range_hz.1,
+            ..Default::default()
+        };
+        let wires = identify::violin_couplings(&fitted, self.report, self.link_pred, &all, &cfg)?;
+        if wires.is_empty() {
+            return Ok(None);
+        }
+        let mut model = self.chain.clone();
+        let mut extra = Vec::new();
+        for w in &wires {
+            model.set_violin(&w.link, w.coupling.clone())?;
+            extra.extend(w.free_params());
+        }
+        let held: Vec<f64> = wires
+            .iter()
+            .flat_map(|w| {
+                w.coupling
+                    .modes
+                    .iter()
+                    .zip(&w.detected)
+                    .filter(|(_, d)| **d)
+                    .map(|(m, _)| m.frequency_hz)
+            })
+            .collect();
+        let guarded: Vec<f64> = self
+            .link_pred
+            .iter()
+            .flat_map(|l| {
+                let wire = wires.iter().find(|w| w.link == l.name);
+                l.violin_hz
+                    .iter()
+                    .enumerate()
+                    .filter_map(move |(n, &f)| match wire {
+                        Some(w) if w.detected.get(n) == Some(&true) => None,
+                        Some(w) if n < w.detected.len() => Some(w.coupling.modes[n].frequency_hz),
+                        _ => Some(f),
+                    })
+            })
+            .collect();
+        let refit_lines: Vec<usize> = self
+            .lines
+            .iter()
+            .copied()
+            .filter(|&k| {
+                let f = grid[k];
+                held.iter().any(|&c| ((f - c) / c).abs() <= VIOLIN_GUARD)
+                    || guarded.iter().all(|&c| ((f - c) / c).abs() > VIOLIN_GUARD)
+            })
+            .collect();
+        let data = fit_data(spectra, outputs, &refit_lines);
+        let cfg = identify::FitConfig {
+            extra,
+            ..self.cfg.clone()
+        };
+        let f = identify::fit_model(&model, &data, self.measured, &cfg)?;
+        Ok(f.converged.then_some(f))
+    }
 }
 
 /// Lines around a fitted mode over which its coherence is judged, at the least: a fit on noise
@@ -580,8 +723,19 @@ fn dominant_band(st: &dsp::Stitched, f_hz: f64) -> Option<usize> {
     st.dominant_band.get(best).copied()
 }
 
-/// Violin matches, then the peaks no wire explains (with `link` and `order` null).
-fn fill_violin(out: &mut Identification, r: &identify::ViolinReport) {
+/// Violin matches, then the peaks no wire explains (with `link` and `order` null). A match's
+/// frequency and damping are the refit's ([`ViolinRefit`]) when `fit` holds them identified,
+/// with their standard deviations and the wire's coupling; otherwise the detection's.
+fn fill_violin(
+    out: &mut Identification,
+    r: &identify::ViolinReport,
+    fit: Option<&identify::FitResult>,
+) {
+    let fitted = |name: String| {
+        fit.and_then(|f| f.param(&name))
+            .filter(|p| p.is_identified())
+            .map(|p| (p.value, p.std))
+    };
     // One entry per (link, order): the most significant peak attributed to it.
     let mut best: Vec<&identify::ViolinMatch> = Vec::new();
     for m in &r.matches {
@@ -596,12 +750,19 @@ fn fill_violin(out: &mut Identification, r: &identify::ViolinReport) {
     }
     best.sort_by(|a, b| a.f_meas_hz.total_cmp(&b.f_meas_hz));
     for m in best {
+        let f = fitted(format!("violin.{}.{}.frequency", m.link, m.order));
+        let z = fitted(format!("violin.{}.{}.damping_ratio", m.link, m.order));
+        let eps = fitted(format!("violin.{}.coupling", m.link));
         out.violin.push(reports::ViolinResult {
             link: Some(m.link.clone()),
             order: Some(m.order as u32),
             f_pred_hz: Some(m.f_pred_hz),
-            f_meas_hz: Some(m.f_meas_hz),
-            zeta_meas: m.zeta_meas,
+            f_meas_hz: Some(f.map_or(m.f_meas_hz, |v| v.0)),
+            zeta_meas: z.map(|v| v.0).or(m.zeta_meas),
+            f_meas_std_hz: f.map(|v| v.1),
+            zeta_meas_std: z.map(|v| v.1),
+            coupling: eps.map(|v| v.0),
+            coupling_std: eps.map(|v| v.1),
         });
     }
     let mut strong: Vec<&identify::UnexplainedPeak> = r.unexplained.iter().collect();
@@ -615,6 +776,7 @@ fn fill_violin(out: &mut Identification, r: &identify::ViolinReport) {
             f_pred_hz: None,
             f_meas_hz: Some(p.f_hz),
             zeta_meas: p.zeta,
+            ..Default::default()
         });
         out.warnings.push(warn(
             "unexplained-peak",

@@ -360,21 +360,88 @@ impl Evaluator {
         Ok(Some((h, dh)))
     }
 
+    /// Line by line from `Model::dynamic_system`: one LU per line, reused by every direction
+    /// whose targets have analytic dZ/dp and dr/dp; the other directions go through
+    /// `Model::frf_derivative` (central differences).
     fn generic(&self, model: &dyn Model, dirs: &[Direction<'_>]) -> Result<Evaluation> {
-        let all = model.frf(&self.f_hz)?;
-        let h: Vec<Vec<Complex64>> = self.positions.iter().map(|&p| all[p].clone()).collect();
-        let mut dh = Vec::with_capacity(dirs.len());
+        let zero = Complex64::new(0.0, 0.0);
+        let nl = self.f_hz.len();
+        let outputs = model.outputs();
+        let dofs: Vec<usize> = self.positions.iter().map(|&p| outputs[p]).collect();
+        let nc = dofs.len();
+        let mut h = vec![vec![zero; nl]; nc];
+        let mut dh = vec![vec![vec![zero; nl]; nc]; dirs.len()];
+        let Some(&f0) = self.f_hz.first() else {
+            return Ok((h, dh));
+        };
+        let mut analytic = Vec::with_capacity(dirs.len());
         for d in dirs {
-            let mut acc = vec![vec![Complex64::new(0.0, 0.0); self.f_hz.len()]; h.len()];
+            let mut all = true;
+            for t in d.targets {
+                all &= model.dynamic_system_derivative(2.0 * PI * f0, t)?.is_some();
+            }
+            analytic.push(all);
+        }
+        let n = model.dynamic_system(2.0 * PI * f0)?.rhs.len();
+        let mut lu = SmallLu::new(n);
+        let mut x = vec![zero; n];
+        let mut dz = vec![zero; n * n];
+        let mut dr = vec![zero; n];
+        for (line, &f) in self.f_hz.iter().enumerate() {
+            let omega = 2.0 * PI * f;
+            let sys = model.dynamic_system(omega)?;
+            for (i, xi) in x.iter_mut().enumerate() {
+                for j in 0..n {
+                    lu.a[i * n + j] = sys.z[(i, j)];
+                }
+                *xi = sys.rhs[i];
+            }
+            if !lu.factor() {
+                return Err(Error::Singular { f_hz: f });
+            }
+            lu.solve(&mut x);
+            if x.iter().any(|v| !v.is_finite()) {
+                return Err(Error::Singular { f_hz: f });
+            }
+            for (c, &dof) in dofs.iter().enumerate() {
+                h[c][line] = x[dof];
+            }
+            for (k, d) in dirs.iter().enumerate().filter(|(k, _)| analytic[*k]) {
+                dz.fill(zero);
+                dr.fill(zero);
+                for (t, &slope) in d.targets.iter().zip(&d.slopes) {
+                    let ds = model
+                        .dynamic_system_derivative(omega, t)?
+                        .ok_or(Error::Singular { f_hz: f })?;
+                    for i in 0..n {
+                        for j in 0..n {
+                            dz[i * n + j] += ds.z[(i, j)] * slope;
+                        }
+                        dr[i] += ds.rhs[i] * slope;
+                    }
+                }
+                for i in 0..n {
+                    let mut s = dr[i];
+                    for j in 0..n {
+                        s -= dz[i * n + j] * x[j];
+                    }
+                    dr[i] = s;
+                }
+                lu.solve(&mut dr);
+                for (c, &dof) in dofs.iter().enumerate() {
+                    dh[k][c][line] = dr[dof];
+                }
+            }
+        }
+        for (k, d) in dirs.iter().enumerate().filter(|(k, _)| !analytic[*k]) {
             for (t, &s) in d.targets.iter().zip(&d.slopes) {
                 let dt = model.frf_derivative(&self.f_hz, t)?;
                 for (c, &p) in self.positions.iter().enumerate() {
-                    for (a, b) in acc[c].iter_mut().zip(&dt[p]) {
+                    for (a, b) in dh[k][c].iter_mut().zip(&dt[p]) {
                         *a += b * s;
                     }
                 }
             }
-            dh.push(acc);
         }
         Ok((h, dh))
     }
@@ -452,5 +519,28 @@ mod tests {
         let (h, _) = ev.evaluate(&v, &dirs).unwrap();
         let direct = v.frf(&f).unwrap();
         assert!(max_rel(&h, &[direct[1].clone(), direct[0].clone()]) < 1e-12);
+        // The line-by-line path: analytic violin derivatives, one LU per line for all
+        // directions, against `Model::frf_derivative` target by target.
+        let vt = [
+            "violin.w1.coupling".to_string(),
+            "violin.w1.1.frequency".to_string(),
+            "w1.stiffness".to_string(),
+        ];
+        let vdirs: Vec<Direction> = (0..3)
+            .map(|k| Direction {
+                targets: &vt[k..k + 1],
+                slopes: vec![1.5],
+            })
+            .collect();
+        let (_, dh) = ev.evaluate(&v, &vdirs).unwrap();
+        for (k, t) in vt.iter().enumerate() {
+            let d = v.frf_derivative(&f, t).unwrap();
+            let want: Vec<Vec<Complex64>> = [&d[1], &d[0]]
+                .iter()
+                .map(|c| c.iter().map(|z| z * 1.5).collect())
+                .collect();
+            let e = max_rel(&dh[k], &want);
+            assert!(e < 1e-9, "{t}: {e:e}");
+        }
     }
 }

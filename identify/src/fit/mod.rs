@@ -248,6 +248,11 @@ pub struct FitConfig {
     pub coherence_min: f64,
     /// Start from the measured modes (frequency-based model updating) before the FRF fit.
     pub modal_start: bool,
+    /// Model parameters freed in addition to those of [`FitConfig::params`], each as a factor
+    /// of its nominal value (an absolute bound for damping ratios), e.g. the violin couplings
+    /// `violin.wire1.coupling`, `violin.wire1.1.frequency` of a model that holds them. Names
+    /// already selected are not freed twice.
+    pub extra: Vec<String>,
 }
 
 impl Default for FitConfig {
@@ -263,6 +268,7 @@ impl Default for FitConfig {
             weighting: Weighting::RandomError,
             coherence_min: 0.0,
             modal_start: true,
+            extra: Vec::new(),
         }
     }
 }

@@ -185,6 +185,13 @@ pub(crate) fn select(model: &dyn Model, cfg: &FitConfig) -> FitResultOf<Vec<Free
             }
         }
     }
+    for name in &cfg.extra {
+        let taken =
+            stiff.iter().any(|(n, t, _)| n == name || t.contains(name)) || damp.contains(name);
+        if !taken {
+            damp.push(name.clone());
+        }
+    }
     let mut out = Vec::new();
     let is_damping_name = |n: &str| {
         n.ends_with(".damping_ratio") || n.ends_with(".loss_factor") || n == "damping.scale"

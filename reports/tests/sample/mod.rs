@@ -328,6 +328,7 @@ pub fn three_mass() -> Sample {
             f_pred_hz: Some(fp),
             f_meas_hz: Some(fm),
             zeta_meas: Some(z),
+            ..Default::default()
         });
     }
     s.violin.push(ViolinResult {

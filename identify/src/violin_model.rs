@@ -1,0 +1,438 @@
+//! Violin coupling for the violin modes found in measured FRFs, so that a refit of the chain
+//! can describe them (PHYSICS.md §2, "Coupling into the vertical FRFs").
+//!
+//! A chain fitted without violin coupling reports each link's *effective* damping: below a violin
+//! mode the coupling term ε·2iζₙωₙω/(ωₙ² − ω² + 2iζₙωₙω) ≈ iω·(2εζₙ/ωₙ) is a viscous loss of
+//! the wire, which the link's damping ratio absorbs (on the three-mass fixture, +0.02 to +0.06 %
+//! of ζ: several standard deviations). With the coupling in the model the damping ratio is the
+//! link's own.
+//!
+//! # Rules
+//! - **Wires.** Every link with at least one matched violin mode ([`ViolinReport::matches`]) gets
+//!   a coupling; the other links keep none.
+//! - **Orders.** Orders 1…N of its predicted series ([`LinkPrediction::violin_hz`]), with N the
+//!   highest order that is detected or predicted at or below
+//!   [`ViolinModelConfig::band_hi_hz`]. A detected order starts at its measured frequency and
+//!   damping and both are freed. An order that was not detected (its peak below the noise) still
+//!   loses energy below its frequency: it is kept at the predicted frequency scaled by the wire's
+//!   measured/predicted ratio, with the mean measured damping of the wire (of all wires when the
+//!   wire has none; [`ViolinModelConfig::default_damping`] when nothing was measured), both fixed.
+//!   Orders above the band and above every detected order are left out; their loss,
+//!   ∝ εζₙ/ωₙ each, is not modelled.
+//! - **Coupling start.** One ε per wire (shared by its orders), started at the value of a scan
+//!   over a geometric grid in [`ViolinModelConfig::coupling_range`] that minimises the weighted
+//!   complex-log misfit of the fitted chain on the lines within
+//!   [`ViolinModelConfig::window_rel`] of the wire's detected orders. The refit frees it.
+
+use crate::chain::{ChainModel, LinkPrediction};
+use crate::fit::{FitData, FitResultOf};
+use crate::model::Model;
+use crate::violin::{ViolinCoupling, ViolinMode};
+use crate::violin_match::ViolinReport;
+
+/// Settings of [`violin_couplings`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViolinModelConfig {
+    /// Highest analysed frequency, Hz: undetected orders above it are left out.
+    pub band_hi_hz: f64,
+    /// ζₙ of an undetected order when no violin damping was measured at all.
+    pub default_damping: f64,
+    /// Range of the coupling scan (ε).
+    pub coupling_range: (f64, f64),
+    /// Points of the coupling scan (geometric).
+    pub coupling_points: usize,
+    /// Relative half-width of the window around a detected order used by the scan.
+    pub window_rel: f64,
+    /// χ² by which the FRFs with and without an undetected order must differ (module docs,
+    /// "Orders") for the data to decide whether it is there.
+    pub decisive_chi2: f64,
+}
+
+impl Default for ViolinModelConfig {
+    fn default() -> Self {
+        Self {
+            band_hi_hz: f64::INFINITY,
+            default_damping: 1e-3,
+            coupling_range: (1e-4, 0.5),
+            coupling_points: 36,
+            window_rel: 0.03,
+            decisive_chi2: 16.0,
+        }
+    }
+}
+
+/// The violin coupling of one wire for a refit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WireViolin {
+    /// The link.
+    pub link: String,
+    /// Its coupling: modes are orders 1, 2, … in turn.
+    pub coupling: ViolinCoupling,
+    /// Whether each order was detected (and is freed by [`WireViolin::free_params`]).
+    pub detected: Vec<bool>,
+}
+
+impl WireViolin {
+    /// Model parameters a refit frees: the coupling, and the frequency and damping ratio of every
+    /// detected order.
+    pub fn free_params(&self) -> Vec<String> {
+        let mut out = vec![format!("violin.{}.coupling", self.link)];
+        for (n, _) in self.detected.iter().enumerate().filter(|(_, d)| **d) {
+            out.push(format!("violin.{}.{}.frequency", self.link, n + 1));
+            out.push(format!("violin.{}.{}.damping_ratio", self.link, n + 1));
+        }
+        out
+    }
+
+    /// The frequencies of the orders that were not detected, Hz.
+    pub fn undetected_hz(&self) -> Vec<f64> {
+        self.coupling
+            .modes
+            .iter()
+            .zip(&self.detected)
+            .filter(|(_, d)| !**d)
+            .map(|(m, _)| m.frequency_hz)
+            .collect()
+    }
+}
+
+/// Violin couplings for the matched violin modes of `report` (module docs, "Rules"), with each
+/// wire's coupling started by a scan against `data` (in the model's quantity) on `fitted`, the
+/// chain fitted without violin coupling.
+pub fn violin_couplings(
+    fitted: &ChainModel,
+    report: &ViolinReport,
+    link_pred: &[LinkPrediction],
+    data: &FitData,
+    cfg: &ViolinModelConfig,
+) -> FitResultOf<Vec<WireViolin>> {
+    let measured: Vec<f64> = report.matches.iter().filter_map(|m| m.zeta_meas).collect();
+    let all_zeta = mean(&measured).unwrap_or(cfg.default_damping);
+    let mut out = Vec::new();
+    for pred in link_pred {
+        // The most significant match per order.
+        let mut best: Vec<Option<&crate::violin_match::ViolinMatch>> =
+            vec![None; pred.violin_hz.len()];
+        for m in report.matches.iter().filter(|m| m.link == pred.name) {
+            if let Some(slot) = best.get_mut(m.order.wrapping_sub(1))
+                && slot.is_none_or(|b| b.significance < m.significance)
+            {
+                *slot = Some(m);
+            }
+        }
+        let Some(last_detected) = best.iter().rposition(Option::is_some) else {
+            continue;
+        };
+        let in_band = pred
+            .violin_hz
+            .iter()
+            .rposition(|&f| f <= cfg.band_hi_hz)
+            .unwrap_or(0);
+        let orders = last_detected.max(in_band) + 1;
+        let detected: Vec<&crate::violin_match::ViolinMatch> =
+            best.iter().flatten().copied().collect();
+        let ratio = detected
+            .iter()
+            .map(|m| m.f_meas_hz / m.f_pred_hz)
+            .sum::<f64>()
+            / detected.len() as f64;
+        let wire_zeta: Vec<f64> = detected.iter().filter_map(|m| m.zeta_meas).collect();
+        let zeta = mean(&wire_zeta).unwrap_or(all_zeta);
+        let modes = (0..orders)
+            .map(|n| match best[n] {
+                Some(m) => ViolinMode {
+                    frequency_hz: m.f_meas_hz,
+                    damping_ratio: m.zeta_meas.unwrap_or(zeta),
+                },
+                None => ViolinMode {
+                    frequency_hz: pred.violin_hz[n] * ratio,
+                    damping_ratio: zeta,
+                },
+            })
+            .collect();
+        let mut wire = WireViolin {
+            link: pred.name.clone(),
+            coupling: ViolinCoupling {
+                coupling: cfg.coupling_range.0,
+                modes,
+            },
+            detected: best[..orders].iter().map(Option::is_some).collect(),
+        };
+        wire.coupling.coupling = scan_coupling(fitted, &wire, data, cfg)?;
+        // A trailing undetected order is dropped when the data can tell (D ≥ decisive) and
+        // prefer its absence (Δ > 0).
+        while wire.detected.last() == Some(&false) {
+            let n = wire.detected.len() - 1;
+            let (d, delta) = order_evidence(fitted, &wire, n, data, cfg)?;
+            if d < cfg.decisive_chi2 || delta <= 0.0 {
+                break;
+            }
+            wire.detected.pop();
+            wire.coupling.modes.pop();
+        }
+        out.push(wire);
+    }
+    Ok(out)
+}
+
+fn mean(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// The ε of the grid with the smallest weighted complex-log misfit near the wire's detected
+/// orders.
+fn scan_coupling(
+    fitted: &ChainModel,
+    wire: &WireViolin,
+    data: &FitData,
+    cfg: &ViolinModelConfig,
+) -> FitResultOf<f64> {
+    let centres: Vec<f64> = wire
+        .coupling
+        .modes
+        .iter()
+        .zip(&wire.detected)
+        .filter(|(_, d)| **d)
+        .map(|(m, _)| m.frequency_hz)
+        .collect();
+    let lines: Vec<usize> = (0..data.f_hz.len())
+        .filter(|&k| {
+            centres
+                .iter()
+                .any(|&c| ((data.f_hz[k] - c) / c).abs() <= cfg.window_rel)
+        })
+        .collect();
+    let (lo, hi) = cfg.coupling_range;
+    if lines.is_empty() {
+        return Ok(lo);
+    }
+    let f: Vec<f64> = lines.iter().map(|&k| data.f_hz[k]).collect();
+    let points = cfg.coupling_points.max(2);
+    let mut best = (f64::INFINITY, lo);
+    for i in 0..points {
+        let eps = lo * (hi / lo).powf(i as f64 / (points - 1) as f64);
+        let mut model = fitted.clone();
+        model.set_violin(
+            &wire.link,
+            ViolinCoupling {
+                coupling: eps,
+                modes: wire.coupling.modes.clone(),
+            },
+        )?;
+        let h = model.frf(&f)?;
+        let mut cost = 0.0;
+        for ch in data.outputs.iter().filter(|c| c.output_index < h.len()) {
+            for (j, &k) in lines.iter().enumerate() {
+                let e = ch.rel_err[k];
+                let (hm, hd) = (h[ch.output_index][j], ch.h[k]);
+                if e.is_finite() && e > 0.0 && hm.norm() > 0.0 && hd.norm() > 0.0 {
+                    cost += ((hm / hd).ln() / e).norm_sqr();
+                }
+            }
+        }
+        if cost < best.0 {
+            best = (cost, eps);
+        }
+    }
+    Ok(best.1)
+}
+
+/// What the data say about order `n` (0-based) of `wire`, on the lines within its window:
+/// (D, Δ) with D = Σ|ln(H_with/H_without)|²/ε² over channels and lines, the χ² by which the
+/// fitted chain with the wire's coupling and the same without that order differ, and
+/// Δ = χ²_with − χ²_without of the measured FRF.
+fn order_evidence(
+    fitted: &ChainModel,
+    wire: &WireViolin,
+    n: usize,
+    data: &FitData,
+    cfg: &ViolinModelConfig,
+) -> FitResultOf<(f64, f64)> {
+    let c = wire.coupling.modes[n].frequency_hz;
+    let lines: Vec<usize> = (0..data.f_hz.len())
+        .filter(|&k| ((data.f_hz[k] - c) / c).abs() <= cfg.window_rel)
+        .collect();
+    if lines.is_empty() {
+        return Ok((0.0, 0.0));
+    }
+    let f: Vec<f64> = lines.iter().map(|&k| data.f_hz[k]).collect();
+    let frf = |modes: Vec<ViolinMode>| -> FitResultOf<Vec<Vec<num_complex::Complex64>>> {
+        let mut m = fitted.clone();
+        m.set_violin(
+            &wire.link,
+            ViolinCoupling {
+                coupling: wire.coupling.coupling,
+                modes,
+            },
+        )?;
+        Ok(m.frf(&f)?)
+    };
+    let with = frf(wire.coupling.modes.clone())?;
+    let mut less = wire.coupling.modes.clone();
+    less.remove(n);
+    let without = frf(less)?;
+    let (mut d, mut delta) = (0.0, 0.0);
+    for ch in data.outputs.iter().filter(|c| c.output_index < with.len()) {
+        for (j, &k) in lines.iter().enumerate() {
+            let e = ch.rel_err[k];
+            let (a, b, m) = (
+                with[ch.output_index][j],
+                without[ch.output_index][j],
+                ch.h[k],
+            );
+            if e.is_finite() && e > 0.0 && a.norm() > 0.0 && b.norm() > 0.0 && m.norm() > 0.0 {
+                d += (a / b).ln().norm_sqr() / (e * e);
+                delta += ((a / m).ln().norm_sqr() - (b / m).ln().norm_sqr()) / (e * e);
+            }
+        }
+    }
+    Ok((d, delta))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::synth::{
+        Noise, TRUTH_FACTORS, TRUTH_ZETA, stitched_lines, synthesize, three_mass,
+    };
+    use crate::fit::{FitChannel, FitConfig, FitResult, MeasuredMode, fit_model};
+    use crate::modes::damped_modes;
+    use crate::params::Parameterized;
+    use crate::violin_match::{ViolinConfig, match_violin};
+
+    /// Coupling and damping of the truth's violin modes (orders 1 and 2 of every wire).
+    const COUPLING: f64 = 0.15;
+    const VIOLIN_ZETA: f64 = 2e-3;
+    /// Relative half-width of the windows left out of the first fit.
+    const GUARD: f64 = 0.03;
+
+    fn subset(data: &FitData, keep: impl Fn(f64) -> bool) -> FitData {
+        let idx: Vec<usize> = (0..data.f_hz.len())
+            .filter(|&k| keep(data.f_hz[k]))
+            .collect();
+        let pick = |v: &[f64]| idx.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+        FitData {
+            f_hz: pick(&data.f_hz),
+            outputs: data
+                .outputs
+                .iter()
+                .map(|c| FitChannel {
+                    output_index: c.output_index,
+                    h: idx.iter().map(|&k| c.h[k]).collect(),
+                    rel_err: pick(&c.rel_err),
+                    coherence: pick(&c.coherence),
+                    ..Default::default()
+                })
+                .collect(),
+        }
+    }
+
+    fn zeta_pulls(fit: &FitResult) -> Vec<f64> {
+        ["wire1", "wires2", "wire3"]
+            .iter()
+            .zip(TRUTH_ZETA)
+            .map(|(l, t)| {
+                let p = fit.param(&format!("{l}.damping_ratio")).unwrap();
+                (p.value - t) / p.std
+            })
+            .collect()
+    }
+
+    /// The truth's wires carry violin orders 1 and 2; the model predicts three per wire. The
+    /// chain fitted without coupling reports effective damping ratios, biased by many σ; the
+    /// couplings of [`violin_couplings`] keep the two orders of every wire, drop wires2's third
+    /// (1438 Hz, inside the band, whose predicted peak the data would show), and the refit with
+    /// them recovers the truth's own damping ratios and couplings.
+    #[test]
+    fn refit_with_couplings_recovers_the_intrinsic_damping() {
+        let truth = three_mass(TRUTH_FACTORS, TRUTH_ZETA)
+            .with_predicted_violin(2, COUPLING, VIOLIN_ZETA)
+            .unwrap();
+        let nominal = three_mass([1.0; 3], [0.01; 3]);
+        let pred = nominal.link_predictions(3).unwrap();
+        // A low noise floor, so that every violin peak stands out (the cylinder's response at
+        // 754 Hz is ~1e-6 of the static one).
+        let noise = Noise {
+            floor: 1e-9,
+            ..Noise::snr40()
+        };
+        let data = synthesize(&truth, &stitched_lines(), noise, 11);
+        let violin_hz: Vec<f64> = pred.iter().flat_map(|l| l.violin_hz.clone()).collect();
+        let measured: Vec<MeasuredMode> = damped_modes(&truth.mck().unwrap())
+            .unwrap()
+            .iter()
+            .filter(|m| m.f_hz > 0.0)
+            .map(|m| MeasuredMode {
+                f_hz: m.f_hz,
+                zeta: Some(m.zeta),
+            })
+            .collect();
+        let outside = subset(&data, |f| {
+            violin_hz.iter().all(|&v| ((f - v) / v).abs() > GUARD)
+        });
+        let first = fit_model(&nominal, &outside, &measured, &FitConfig::default()).unwrap();
+        // The violin loss makes each ζ of the first fit effective: it is off by more than 4σ
+        // somewhere (else this test could not fail).
+        assert!(
+            zeta_pulls(&first).iter().any(|p| p.abs() > 4.0),
+            "{:?}",
+            zeta_pulls(&first)
+        );
+        let report =
+            match_violin(first.model.as_ref(), &data, &pred, &ViolinConfig::default()).unwrap();
+        let mut fitted = nominal.clone();
+        for p in &first.params {
+            for t in &p.targets {
+                fitted.set(t, first.model.get(t).unwrap()).unwrap();
+            }
+        }
+        let cfg = ViolinModelConfig {
+            band_hi_hz: 2000.0,
+            ..Default::default()
+        };
+        let wires = violin_couplings(&fitted, &report, &pred, &data, &cfg).unwrap();
+        assert_eq!(wires.len(), 3, "{wires:#?}");
+        let mut model = nominal.clone();
+        let mut extra = Vec::new();
+        for w in &wires {
+            assert_eq!(w.coupling.modes.len(), 2, "{} orders: {w:#?}", w.link);
+            // The scan's grid steps by a factor 1.33; the start is within a step or two.
+            let eps = w.coupling.coupling;
+            assert!(
+                eps > COUPLING / 2.0 && eps < COUPLING * 2.0,
+                "{}: ε {eps}",
+                w.link
+            );
+            model.set_violin(&w.link, w.coupling.clone()).unwrap();
+            extra.extend(w.free_params());
+        }
+        let cfg = FitConfig {
+            extra,
+            ..Default::default()
+        };
+        let held: Vec<f64> = wires
+            .iter()
+            .flat_map(|w| w.coupling.modes.iter().map(|m| m.frequency_hz))
+            .collect();
+        let refit_data = subset(&data, |f| {
+            held.iter().any(|&c| ((f - c) / c).abs() <= GUARD)
+                || violin_hz.iter().all(|&v| ((f - v) / v).abs() > GUARD)
+        });
+        let refit = fit_model(&model, &refit_data, &measured, &cfg).unwrap();
+        assert!(refit.converged);
+        // 4σ: three Gaussian pulls stay inside with probability 0.9998.
+        for (l, p) in ["wire1", "wires2", "wire3"].iter().zip(zeta_pulls(&refit)) {
+            assert!(p.abs() < 4.0, "{l}: ζ pull {p}");
+        }
+        for w in &wires {
+            let p = refit.param(&format!("violin.{}.coupling", w.link)).unwrap();
+            assert!(
+                (p.value - COUPLING).abs() < 4.0 * p.std,
+                "{}: ε {} ± {}",
+                w.link,
+                p.value,
+                p.std
+            );
+        }
+    }
+}
