@@ -195,6 +195,25 @@ fn link_and_mode_tables_show_the_summary_numbers() {
 }
 
 #[test]
+fn fitted_parameter_table_shows_every_parameter() {
+    let out = three_mass();
+    let (s, html) = (summary(out), html(out));
+    let params = s["fit"]["params"].as_array().unwrap();
+    assert!(!params.is_empty(), "the three-mass fit frees parameters");
+    for p in params {
+        let name = p["name"].as_str().unwrap();
+        let cells = row(&html, "fit", name);
+        assert_eq!(cells.len(), 5, "{name}: {cells:?}");
+        assert_shows(&cells[1], &p["nominal"], &format!("{name} nominal"));
+        let (f, f_std) = split_pm(&cells[3]);
+        assert_shows(f, &p["factor"], &format!("{name} factor"));
+        assert_shows(f_std, &p["factor_std"], &format!("{name} factor σ"));
+        let at_bound = p["at_bound"].as_bool().unwrap();
+        assert_eq!(cells[4] == "at bound", at_bound, "{name}: {cells:?}");
+    }
+}
+
+#[test]
 fn decay_table_shows_every_decay() {
     let out = three_mass();
     let (s, html) = (summary(out), html(out));

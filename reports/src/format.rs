@@ -44,6 +44,23 @@ pub(crate) fn opt(x: Option<f64>, digits: usize) -> String {
 /// values outside the fixed-notation range fall back to `digits` significant digits. The deviation
 /// is left out when missing, and the whole is "—" when the value is missing.
 pub(crate) fn pm(value: Option<f64>, std: Option<f64>, digits: usize) -> String {
+    pm_with(value, std, digits, |lead| if lead < 2.0 { 2 } else { 1 })
+}
+
+/// `value ± std` with the deviation always to two significant digits (0.7000 ± 0.0023), as the
+/// text summary of `ident run` prints it; otherwise as [`pm`].
+pub(crate) fn pm2(value: Option<f64>, std: Option<f64>, digits: usize) -> String {
+    pm_with(value, std, digits, |_| 2)
+}
+
+/// [`pm`] with the significant digits of the deviation chosen by `std_digits` from the deviation's
+/// leading digit (1 ≤ lead < 10).
+fn pm_with(
+    value: Option<f64>,
+    std: Option<f64>,
+    digits: usize,
+    std_digits: fn(f64) -> i32,
+) -> String {
     match (
         value.filter(|v| v.is_finite()),
         std.filter(|s| s.is_finite() && *s > 0.0),
@@ -53,8 +70,7 @@ pub(crate) fn pm(value: Option<f64>, std: Option<f64>, digits: usize) -> String 
         (Some(v), Some(s)) => {
             let exp = s.log10().floor() as i32;
             let lead = s / 10f64.powi(exp);
-            let std_digits = if lead < 2.0 { 2 } else { 1 };
-            let decimals = std_digits - 1 - exp;
+            let decimals = std_digits(lead) - 1 - exp;
             if (0..=9).contains(&decimals) && v.abs() < 1e5 && s < 1e5 {
                 let d = decimals as usize;
                 let value = minus(&format!("{v:.d$}"));
@@ -65,7 +81,7 @@ pub(crate) fn pm(value: Option<f64>, std: Option<f64>, digits: usize) -> String 
                 let scale = 10f64.powi(e);
                 format!(
                     "({}) × 10{}",
-                    pm(Some(v / scale), Some(s / scale), digits),
+                    pm_with(Some(v / scale), Some(s / scale), digits, std_digits),
                     superscript(e)
                 )
             } else {
@@ -161,6 +177,16 @@ mod tests {
         assert_eq!(pm(Some(5.35e5), Some(2.0e3), 4), "(5.35 ± 0.02) × 10⁵");
         assert_eq!(rel_diff_percent(Some(1.0), None), MISSING);
         assert_eq!(rel_diff_percent(Some(1.0), Some(0.0)), MISSING);
+    }
+
+    #[test]
+    fn two_digit_deviations() {
+        assert_eq!(pm2(Some(0.7), Some(0.002), 3), "0.7000 ± 0.0020");
+        assert_eq!(pm2(Some(0.0104), Some(0.0012), 3), "0.0104 ± 0.0012");
+        assert_eq!(pm2(Some(-1.3), Some(0.46), 3), "−1.30 ± 0.46");
+        assert_eq!(pm2(Some(5.35e5), Some(2.0e3), 4), "(5.350 ± 0.020) × 10⁵");
+        assert_eq!(pm2(Some(0.7), None, 3), "0.700");
+        assert_eq!(pm2(None, Some(0.1), 3), MISSING);
     }
 
     #[test]

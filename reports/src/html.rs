@@ -6,11 +6,11 @@
 use minijinja::Environment;
 use serde::Serialize;
 
-use crate::format::{MISSING, opt, pm, rel_diff_percent, sig};
+use crate::format::{MISSING, opt, pm, pm2, rel_diff_percent, sig};
 use crate::plots::{self, PlotError};
 use crate::report_data::{ChannelPlot, DecayPlot, ReportData};
 use crate::verdict::{MODEL_TOLERANCE, Verdict};
-use crate::{Error, Exporter, LinkResult};
+use crate::{Error, Exporter, FitParamResult, LinkResult};
 
 const FILE: &str = "report.html";
 
@@ -120,6 +120,7 @@ struct View {
     decay_plots: Vec<DecayPlotView>,
     violin: Vec<ViolinView>,
     fit: Option<FitView>,
+    params: Vec<FitParamView>,
     predicted_colour: String,
     fitted_colour: String,
     violin_colour: String,
@@ -227,6 +228,29 @@ struct FitView {
     rms: String,
 }
 
+#[derive(Serialize)]
+struct FitParamView {
+    name: String,
+    nominal: String,
+    value: String,
+    factor: String,
+    at_bound: &'static str,
+    class: &'static str,
+}
+
+/// One row of the fitted-parameter table: nominal, value ± σ and factor ± σ with σ to two
+/// significant digits, and "at bound" (marked) where the fit ended on a bound.
+fn fit_param_view(p: &FitParamResult) -> FitParamView {
+    FitParamView {
+        name: p.name.clone(),
+        nominal: sig(p.nominal, K_DIGITS),
+        value: pm2(p.value, p.std, K_DIGITS),
+        factor: pm2(p.factor, p.factor_std, C_DIGITS),
+        at_bound: if p.at_bound { "at bound" } else { "" },
+        class: if p.at_bound { "text bad" } else { "text" },
+    }
+}
+
 /// Significant digits: frequencies 4, damping ratios 3, stiffnesses 4, corrections 3.
 const F_DIGITS: usize = 4;
 const ZETA_DIGITS: usize = 3;
@@ -331,6 +355,12 @@ impl View {
             cost: sig(f.cost, 4),
             rms: sig(f.rms_log_residual, 3),
         });
+        let params = s
+            .fit
+            .iter()
+            .flat_map(|f| &f.params)
+            .map(fit_param_view)
+            .collect();
         Ok(View {
             version: d.version.clone(),
             experiment: s.experiment.clone(),
@@ -348,6 +378,7 @@ impl View {
             decay_plots,
             violin,
             fit,
+            params,
             predicted_colour: plots::css(plots::PREDICTED),
             fitted_colour: plots::css(plots::FITTED),
             violin_colour: plots::css(plots::VIOLIN),

@@ -134,3 +134,83 @@ fn names_are_escaped() {
     assert!(html.contains("a &lt;b&gt; &amp; c"));
     assert!(!html.contains("<script>"));
 }
+
+/// Fitted parameters of any model kind: a stiffness in N/m, a determined factor, one at a bound
+/// and one the data do not determine.
+fn fit_params() -> Vec<reports::FitParamResult> {
+    vec![
+        reports::FitParamResult {
+            name: "wire1.stiffness".into(),
+            nominal: 5.35e5,
+            value: Some(3.745e5),
+            std: Some(1.07e3),
+            factor: Some(0.7),
+            factor_std: Some(0.002),
+            at_bound: false,
+        },
+        reports::FitParamResult {
+            name: "stiffness.scale".into(),
+            nominal: 1.0,
+            value: Some(0.953),
+            std: Some(0.0046),
+            factor: Some(0.953),
+            factor_std: Some(0.0046),
+            at_bound: false,
+        },
+        reports::FitParamResult {
+            name: "damping.scale".into(),
+            nominal: 1.0,
+            value: Some(10.0),
+            std: None,
+            factor: Some(10.0),
+            factor_std: None,
+            at_bound: true,
+        },
+        reports::FitParamResult {
+            name: "violin.wire1.1.<frequency> & co".into(),
+            nominal: 899.6,
+            value: None,
+            std: None,
+            factor: None,
+            factor_std: None,
+            at_bound: false,
+        },
+    ]
+}
+
+#[test]
+fn fitted_parameters_are_tabulated_with_two_digit_deviations() {
+    let mut s = sample::three_mass();
+    s.data
+        .summary
+        .fit
+        .as_mut()
+        .expect("the sample has a fit")
+        .params = fit_params();
+    let html = String::from_utf8(HtmlReport::new(&s.data).serialize().unwrap()).unwrap();
+    assert!(html.contains("<h3 id=\"fit-params\">Fitted parameters</h3>"));
+    for needle in [
+        // value ± σ and factor ± σ, σ to two significant digits
+        "<tr><td>wire1.stiffness</td><td>5.350 × 10⁵</td><td>(3.745 ± 0.011) × 10⁵</td>\
+         <td>0.7000 ± 0.0020</td><td class=\"text\"></td></tr>",
+        "<tr><td>stiffness.scale</td><td>1.000</td><td>0.9530 ± 0.0046</td>\
+         <td>0.9530 ± 0.0046</td><td class=\"text\"></td></tr>",
+        // a parameter at a bound is marked
+        "<tr><td>damping.scale</td><td>1.000</td><td>10.00</td><td>10.0</td>\
+         <td class=\"text bad\">at bound</td></tr>",
+        // undetermined: dashes; the name is escaped
+        "<tr><td>violin.wire1.1.&lt;frequency&gt; &amp; co</td><td>899.6</td>\
+         <td>—</td><td>—</td><td class=\"text\"></td></tr>",
+    ] {
+        assert!(html.contains(needle), "report lacks {needle:?}");
+    }
+    assert!(!html.contains("<frequency>"));
+}
+
+#[test]
+fn no_parameter_table_without_parameters() {
+    let (s, html) = render();
+    assert!(s.data.summary.fit.as_ref().unwrap().params.is_empty());
+    assert!(html.contains("id=\"fit\""));
+    assert!(!html.contains("Fitted parameters"));
+}
