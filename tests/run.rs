@@ -292,6 +292,64 @@ fn free_decays_give_the_damping_of_the_mode_they_ring_in() {
         checked >= 3,
         "at least three decays must have a confident ζ"
     );
+    coarse_sampling_is_warned_for_reported_decays_only(&s);
+}
+
+/// Every `coarse-sampling` warning names a reported decay of its run and channel, and every
+/// reported decay with fewer than 8 samples per period (the 142.6 Hz mode at 1024 Hz) has one.
+fn coarse_sampling_is_warned_for_reported_decays_only(s: &Value) {
+    let decays = s["decays"].as_array().unwrap();
+    // (run, channel, f_hz) of every warning: "run `R`, channel `C`: … of the F Hz mode; …".
+    let warned: Vec<(String, String, f64)> = s["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|w| w["code"] == "coarse-sampling")
+        .map(|w| {
+            let m = w["message"].as_str().unwrap();
+            let field = |after: &str| m.split(after).nth(1).unwrap().split('`').next().unwrap();
+            let f = m
+                .split(" of the ")
+                .nth(1)
+                .and_then(|r| r.split(" Hz mode").next())
+                .and_then(|f| f.parse::<f64>().ok())
+                .unwrap_or_else(|| panic!("no frequency in {m:?}"));
+            (field("run `").into(), field("channel `").into(), f)
+        })
+        .collect();
+    for (run, channel, f) in &warned {
+        assert!(
+            decays.iter().any(|d| d["run"] == run.as_str()
+                && d["channel"] == channel.as_str()
+                && (num(&d["f_hz"]) - f).abs() < 1e-3),
+            "coarse-sampling warning of {run}/{channel} at {f} Hz, which is no reported decay"
+        );
+    }
+    let mut coarse = 0;
+    for d in decays {
+        let rate = s["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["name"] == d["run"])
+            .map(|r| num(&r["sample_rate_hz"]))
+            .unwrap();
+        let f = num(&d["f_hz"]);
+        if rate < 8.0 * f {
+            coarse += 1;
+            assert!(
+                warned.iter().any(|(r, c, wf)| d["run"] == r.as_str()
+                    && d["channel"] == c.as_str()
+                    && (wf - f).abs() < 1e-3),
+                "{} / {} at {f} Hz has {:.1} samples per period and no warning",
+                d["run"],
+                d["channel"],
+                rate / f
+            );
+        }
+    }
+    assert!(coarse > 0, "the 142.6 Hz mode is sampled coarsely");
+    assert_eq!(warned.len(), coarse);
 }
 
 #[test]

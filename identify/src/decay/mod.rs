@@ -332,10 +332,45 @@ fn warn(ws: &mut Vec<DecayWarning>, code: &str, message: String) {
     });
 }
 
+/// Samples per period below which the cycle peaks are too coarsely sampled for the parabolic
+/// peak interpolation of the log decrement (a `coarse-sampling` warning).
+pub const MIN_SAMPLES_PER_PERIOD: f64 = 8.0;
+
 /// Analyses one band-passed free decay sampled at `fs_hz`; `envelope`, when given, is its Hilbert
 /// envelope (one value per sample). See the module documentation for the methods, the usable
 /// span and the selection rule.
+///
+/// A `coarse-sampling` warning (first among the warnings) is about the frequency the analysis
+/// reports, [`DecayAnalysis::f_hz`], when it has fewer than [`MIN_SAMPLES_PER_PERIOD`] samples
+/// per period: the strongest peak of the windowed spectrum, which only seeds the analysis, may be
+/// noise or another component (a Hann window weighs a short decay near its start at almost
+/// nothing), and is not warned about.
 pub fn analyse_decay(
+    signal: &[f64],
+    fs_hz: f64,
+    envelope: Option<&[f64]>,
+    cfg: &DecayAnalysisConfig,
+) -> Result<DecayAnalysis, DecayError> {
+    let mut out = analyse(signal, fs_hz, envelope, cfg)?;
+    let f = out.f_hz;
+    if f.is_finite() && f > 0.0 && fs_hz < MIN_SAMPLES_PER_PERIOD * f {
+        out.warnings.insert(
+            0,
+            DecayWarning {
+                code: "coarse-sampling".into(),
+                message: format!(
+                    "{fs_hz} Hz sampling gives {:.1} samples per period of the {f:.4} Hz mode; \
+                     peak interpolation needs about {MIN_SAMPLES_PER_PERIOD}",
+                    fs_hz / f
+                ),
+            },
+        );
+    }
+    Ok(out)
+}
+
+/// [`analyse_decay`] without the sampling check.
+fn analyse(
     signal: &[f64],
     fs_hz: f64,
     envelope: Option<&[f64]>,
@@ -383,17 +418,7 @@ pub fn analyse_decay(
     let f0 = *hilbert::strongest_peaks(signal, fs_hz, 1)
         .first()
         .ok_or(DecayError::NoOscillation)?;
-    let mut warnings = Vec::new();
-    if fs_hz < 8.0 * f0 {
-        warn(
-            &mut warnings,
-            "coarse-sampling",
-            format!(
-                "{fs_hz} Hz sampling gives {:.1} samples per period of the {f0:.4} Hz mode; peak interpolation needs about 8",
-                fs_hz / f0
-            ),
-        );
-    }
+    let warnings = Vec::new();
     let period = fs_hz / f0;
     let edge = (cfg.edge_cycles * period).ceil() as usize;
     let smooth = moving_average(&env, (0.5 * period).round() as usize);

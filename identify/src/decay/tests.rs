@@ -486,3 +486,55 @@ fn fitted_envelope_is_the_decay_envelope() {
         b.best.is_none() && b.envelope_amplitude.is_none() && b.fitted_envelope(0, fs).is_none()
     );
 }
+
+fn coarse_sampling(a: &DecayAnalysis) -> Vec<&DecayWarning> {
+    a.warnings
+        .iter()
+        .filter(|w| w.code == "coarse-sampling")
+        .collect()
+}
+
+#[test]
+fn coarse_sampling_is_warned_for_the_reported_mode() {
+    // The three-mass third mode: 142.6 Hz at 1024 Hz sampling, 7.2 samples per period.
+    let (f_n, zeta, fs) = (142.6, 0.005, 1024.0);
+    let x = decay(f_n, zeta, fs, duration(f_n, zeta), 0.0, 0.01, 41);
+    let a = analyse_decay(&x, fs, None, &DecayAnalysisConfig::default()).unwrap();
+    assert!((a.f_hz - f_n).abs() < 0.1, "f = {}", a.f_hz);
+    let w = coarse_sampling(&a);
+    assert_eq!(w.len(), 1, "{:?}", a.warnings);
+    assert!(
+        w[0].message.contains("7.2 samples per period of the 142.")
+            && w[0].message.contains("1024 Hz sampling"),
+        "{}",
+        w[0].message
+    );
+    // A mode with 10 samples per period is not warned about.
+    let x = decay(102.4, zeta, fs, duration(102.4, zeta), 0.0, 0.01, 42);
+    let a = analyse_decay(&x, fs, None, &DecayAnalysisConfig::default()).unwrap();
+    assert!(coarse_sampling(&a).is_empty(), "{:?}", a.warnings);
+}
+
+#[test]
+fn a_spurious_spectral_peak_gives_no_coarse_sampling_warning() {
+    // A short decay of a 100 Hz mode (time constant 0.08 s) in a 4 s record with a steady
+    // 300 Hz tone 60 dB below the initial amplitude: the Hann window of the peak search weighs
+    // the decay, all near the start, at almost nothing, so the record's strongest spectral peak
+    // is the tone (3.4 samples per period at 1024 Hz). The analysis reports the 100 Hz mode
+    // (10.2 samples per period), and the tone is warned about nowhere.
+    let (f_n, zeta, fs, dur) = (100.0, 0.02, 1024.0, 4.0);
+    let tone = 1e-3;
+    let x: Vec<f64> = decay(f_n, zeta, fs, dur, 0.0, 1e-4, 43)
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v + tone * (2.0 * PI * 300.0 * i as f64 / fs).sin())
+        .collect();
+    let peak = hilbert::strongest_peaks(&x, fs, 1)[0];
+    assert!(
+        (peak - 300.0).abs() < 1.0,
+        "the strongest peak is the tone: {peak}"
+    );
+    let a = analyse_decay(&x, fs, None, &DecayAnalysisConfig::default()).unwrap();
+    assert!((a.f_hz - f_n).abs() < 0.5, "f = {}", a.f_hz);
+    assert!(coarse_sampling(&a).is_empty(), "{:?}", a.warnings);
+}
