@@ -153,7 +153,8 @@ pub struct PredictArgs {
     /// Print one JSON object instead of tables.
     #[arg(long)]
     pub json: bool,
-    /// Frequencies for the attenuation table (or for --optimize-length), Hz.
+    /// Frequencies for the FRF and attenuation table (or for --optimize-length), Hz. The FRFs are
+    /// those of the output channels, in each channel's quantity over the input channel's.
     #[arg(long, value_name = "F_HZ", num_args = 1.., value_parser = positive_f64)]
     pub at: Vec<f64>,
     /// Sweep a named model parameter and list the modes at each value: PARAM=START:STEP:STOP.

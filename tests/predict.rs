@@ -90,6 +90,123 @@ fn attenuation_is_20_log10_of_the_transmissibility() {
     );
 }
 
+/// One 2 kg mass on 8 kN/m with 4 N·s/m, driven by a force: X/F = 1 / (k − mω² + iωc).
+const FORCE_DRIVEN: &str = r#"
+schema = "ident.experiment/1"
+name = "force-driven"
+[model]
+kind = "mck"
+dofs = ["x"]
+mass_matrix = [[2.0]]
+stiffness_matrix = [[8000.0]]
+damping_matrix = [[4.0]]
+[model.input]
+kind = "force"
+dof = "x"
+"#;
+
+const FORCE_CHANNELS: &str = r#"
+[[channel]]
+name = "hammer"
+role = "input"
+quantity = "force"
+unit = "N"
+[[channel]]
+name = "acc"
+role = "output"
+body = "x"
+quantity = "acceleration"
+unit = "m/s^2"
+[[channel]]
+name = "disp"
+role = "output"
+body = "x"
+quantity = "displacement"
+unit = "m"
+"#;
+
+/// The receptance X/F of [`FORCE_DRIVEN`] at `f_hz`, as (re, im).
+fn receptance(f_hz: f64) -> (f64, f64) {
+    let w = 2.0 * std::f64::consts::PI * f_hz;
+    let (re, im) = (8000.0 - 2.0 * w * w, 4.0 * w);
+    let d = re * re + im * im;
+    (re / d, -im / d)
+}
+
+/// `row`'s H as (re, im).
+fn h(row: &Value) -> (f64, f64) {
+    (f(&row["re"]), f(&row["im"]))
+}
+
+fn assert_complex_close(got: (f64, f64), want: (f64, f64), what: &str) {
+    let err = (got.0 - want.0).hypot(got.1 - want.1);
+    // Both sides are one 1×1 solve in f64: agreement to rounding.
+    assert!(
+        err <= 1e-12 * want.0.hypot(want.1),
+        "{what}: got {got:?}, want {want:?}"
+    );
+}
+
+#[test]
+fn predicted_frfs_are_in_the_channels_quantities() {
+    let lines = ["3.0", "10.07", "40.0"];
+    let dir = experiment(&format!("{FORCE_DRIVEN}{FORCE_CHANNELS}"));
+    let v = predict_json(dir.path(), &["--at", lines[0], lines[1], lines[2]]);
+    let rows = v["attenuation"].as_array().unwrap();
+    assert_eq!(rows.len(), 2 * lines.len(), "{rows:?}");
+    for row in rows {
+        let fz = f(&row["f_hz"]);
+        let w = 2.0 * std::f64::consts::PI * fz;
+        let (re, im) = receptance(fz);
+        let (want, quantity, unit) = match row["channel"].as_str().unwrap() {
+            // An accelerometer over a force sensor: −ω²·X/F.
+            "acc" => (
+                (-w * w * re, -w * w * im),
+                "acceleration/force",
+                "(m/s^2)/N",
+            ),
+            "disp" => ((re, im), "displacement/force", "m/N"),
+            other => panic!("unexpected channel {other}"),
+        };
+        assert_complex_close(h(row), want, &format!("{row}"));
+        assert_eq!(row["quantity"], quantity);
+        assert_eq!(row["unit"], unit);
+        assert_eq!(row["basis"], "channel");
+        let db = 20.0 * want.0.hypot(want.1).log10();
+        assert!((f(&row["db"]) - db).abs() < 1e-9, "{row}");
+    }
+
+    // Without channels: the model's receptance, said to be the model's quantity.
+    let dir = experiment(FORCE_DRIVEN);
+    let v = predict_json(dir.path(), &["--at", lines[1]]);
+    let row = &v["attenuation"][0];
+    assert_eq!(row["channel"], "x");
+    assert_complex_close(h(row), receptance(10.07), "model receptance");
+    assert_eq!(row["quantity"], "displacement/force");
+    assert_eq!(row["basis"], "model");
+    assert!(row["unit"].is_null());
+    let out = ident(&["predict", dir.path().to_str().unwrap(), "--at", lines[1]]);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{}", stderr(&out));
+    assert!(
+        stdout(&out).contains("no channels: H in the model's quantity, displacement/force"),
+        "{}",
+        stdout(&out)
+    );
+}
+
+#[test]
+fn predicted_frf_text_states_the_channel_unit() {
+    let dir = experiment(&format!("{FORCE_DRIVEN}{FORCE_CHANNELS}"));
+    let out = ident(&["predict", dir.path().to_str().unwrap(), "--at", "10"]);
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{}", stderr(&out));
+    let text = stdout(&out);
+    let acc = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("acc "))
+        .unwrap_or_else(|| panic!("no acc row:\n{text}"));
+    assert!(acc.ends_with("acceleration/force [(m/s^2)/N]"), "{acc}");
+}
+
 /// A [NASA] seed manifest with the report's inputs (PHYSICS.md §5).
 fn nasa(kind: &str, extra: &str) -> String {
     format!(

@@ -1,5 +1,11 @@
 //! `ident predict DIR`: the nominal model alone — modes, per-link stiffness with violin and
 //! internal-mode frequencies, attenuation, optimum rod lengths and parameter sweeps.
+//!
+//! The FRFs at `--at` (the `attenuation` rows) are those of the output channels, in each channel's
+//! quantity over the input channel's, as `ident run` measures them: the model's X/F or X/X_g
+//! times (iω)^order ([`model::ChannelOutput::factor`]), so an accelerometer over a force sensor
+//! gives −ω²·X/F. A manifest without channels gives every model output in the model's own
+//! quantity (receptance X/F or transmissibility X/X_g), and says so (`"basis": "model"`).
 
 use std::io::Write;
 
@@ -51,7 +57,43 @@ struct LinkOut {
 struct AttenuationOut {
     f_hz: f64,
     channel: String,
+    /// 20·log₁₀|H|.
     db: f64,
+    /// Real part of H, in `unit`.
+    re: f64,
+    /// Imaginary part of H, in `unit`.
+    im: f64,
+    /// What H is a ratio of: `acceleration/force` (the channel's quantity over the input
+    /// channel's), or the model's `displacement/force` or `displacement/base-displacement`.
+    quantity: String,
+    /// The unit of H, e.g. `(m/s^2)/N`; `null` in the model's quantity (the model's own units)
+    /// or without an input channel.
+    unit: Option<String>,
+    /// Whether H is in the channel's quantity or, for a manifest without channels, the model's.
+    basis: FrfBasis,
+}
+
+/// The quantity an FRF of `ident predict` is given in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+enum FrfBasis {
+    /// The output channel's quantity over the input channel's, as measured.
+    Channel,
+    /// The model's: X/F for a force input, X/X_g for a base input (no channels in the manifest).
+    Model,
+}
+
+/// Where one FRF of `ident predict` is read and what it is.
+struct FrfOutput {
+    /// The output channel, or the dof without channels.
+    name: String,
+    /// The row of [`Model::frf`].
+    row: usize,
+    /// The channel it converts to (H = factor · model FRF); `None` in the model's quantity.
+    channel: Option<model::ChannelOutput>,
+    quantity: String,
+    unit: Option<String>,
+    basis: FrfBasis,
 }
 
 #[derive(Debug, Serialize)]
@@ -111,12 +153,21 @@ fn predict(exp: &ingest::Experiment, args: &PredictArgs) -> anyhow::Result<Predi
     let mut attenuation = Vec::new();
     if !args.at.is_empty() && args.optimize_length.is_none() {
         let h = nominal.frf(&args.at)?;
-        for (channel, row) in output_channels(exp, nominal.as_ref())? {
+        for o in frf_outputs(exp, nominal.as_ref(), &mck.input)? {
             for (k, &f) in args.at.iter().enumerate() {
+                let z = match &o.channel {
+                    Some(c) => h[o.row][k] * c.factor(f),
+                    None => h[o.row][k],
+                };
                 attenuation.push(AttenuationOut {
                     f_hz: f,
-                    channel: channel.clone(),
-                    db: 20.0 * h[row][k].norm().log10(),
+                    channel: o.name.clone(),
+                    db: 20.0 * z.norm().log10(),
+                    re: z.re,
+                    im: z.im,
+                    quantity: o.quantity.clone(),
+                    unit: o.unit.clone(),
+                    basis: o.basis,
                 });
             }
         }
@@ -202,25 +253,69 @@ fn mode_out(index: usize, m: &Mode, f_undamped_hz: Option<f64>, dofs: &[String])
     }
 }
 
-/// (channel name, FRF row) for every output channel; for a manifest without channels, every
-/// model output under its dof name.
-fn output_channels(
+/// The FRFs to give: every output channel in its quantity over the input channel's; for a
+/// manifest without channels, every model output under its dof name in the model's quantity.
+fn frf_outputs(
     exp: &ingest::Experiment,
     m: &dyn Model,
-) -> anyhow::Result<Vec<(String, usize)>> {
+    input: &identify::Input,
+) -> anyhow::Result<Vec<FrfOutput>> {
+    // The model's input quantity: what its FRF is per.
+    let model_input = match input {
+        identify::Input::Force { .. } => "force",
+        identify::Input::Base { .. } => "base-displacement",
+    };
     if exp.channels.is_empty() {
         let dofs = m.dof_names();
         return Ok(m
             .outputs()
             .iter()
             .enumerate()
-            .map(|(row, &d)| (dofs[d].clone(), row))
+            .map(|(row, &d)| FrfOutput {
+                name: dofs[d].clone(),
+                row,
+                channel: None,
+                quantity: format!("displacement/{model_input}"),
+                unit: None,
+                basis: FrfBasis::Model,
+            })
             .collect());
     }
+    let input_channel = exp.input_channel();
     Ok(model::channel_outputs(exp, m)?
         .into_iter()
-        .map(|c| (exp.channels[c.channel].name.clone(), c.output))
+        .map(|c| {
+            let ch = &exp.channels[c.channel];
+            let (quantity, unit) = match input_channel {
+                Some(i) => (
+                    format!("{}/{}", ch.quantity, i.quantity),
+                    Some(unit_ratio(ch.unit.as_str(), i.unit.as_str())),
+                ),
+                // Without an input channel the channel's quantity is per the model's input.
+                None => (format!("{}/{model_input}", ch.quantity), None),
+            };
+            FrfOutput {
+                name: ch.name.clone(),
+                row: c.output,
+                channel: Some(c),
+                quantity,
+                unit,
+                basis: FrfBasis::Channel,
+            }
+        })
         .collect())
+}
+
+/// `num/den` with compound units parenthesised: `(m/s^2)/N`.
+fn unit_ratio(num: &str, den: &str) -> String {
+    let wrap = |u: &str| {
+        if u.contains(['/', '*']) {
+            format!("({u})")
+        } else {
+            u.to_string()
+        }
+    };
+    format!("{}/{}", wrap(num), wrap(den))
 }
 
 /// The optimum length of a chain link at `f_hz`: its material, the mass hanging below it and
@@ -323,13 +418,27 @@ fn write_text(out: &mut impl Write, p: &Prediction) -> std::io::Result<()> {
             )?;
         }
     }
-    if !p.attenuation.is_empty() {
-        writeln!(out, "\nattenuation (20·log10|H|)")?;
+    if let Some(first) = p.attenuation.first() {
+        match first.basis {
+            FrfBasis::Channel => writeln!(
+                out,
+                "\nattenuation (20·log10|H|, H in each channel's quantity over the input's)"
+            )?,
+            FrfBasis::Model => writeln!(
+                out,
+                "\nattenuation (20·log10|H|; no channels: H in the model's quantity, {}, model units)",
+                first.quantity
+            )?,
+        }
         for a in &p.attenuation {
+            let what = match &a.unit {
+                Some(u) => format!("{} [{u}]", a.quantity),
+                None => a.quantity.clone(),
+            };
             writeln!(
                 out,
-                "  {:<10}  {:>10.3} Hz  {:>10.2} dB",
-                a.channel, a.f_hz, a.db
+                "  {:<10}  {:>10.3} Hz  {:>10.2} dB  H = {:+.4e} {:+.4e}i  {what}",
+                a.channel, a.f_hz, a.db, a.re, a.im
             )?;
         }
     }
@@ -372,6 +481,13 @@ mod tests {
         };
         let out = mode_out(1, &m, None, &["a".into(), "b".into()]);
         assert_eq!(out.shape, vec![-0.5, 1.0]);
+    }
+
+    #[test]
+    fn compound_units_are_parenthesised() {
+        assert_eq!(unit_ratio("m/s^2", "N"), "(m/s^2)/N");
+        assert_eq!(unit_ratio("m", "N*m"), "m/(N*m)");
+        assert_eq!(unit_ratio("m/s^2", "m/s^2"), "(m/s^2)/(m/s^2)");
     }
 
     #[test]
