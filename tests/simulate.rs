@@ -167,6 +167,48 @@ fn a_spec_gives_a_valid_reproducible_experiment() {
     );
 }
 
+/// Every file of a simulated experiment has the permissions of a newly created file (0666 less
+/// the umask), the recordings too, though they are written to a temporary file and renamed.
+#[cfg(unix)]
+#[test]
+fn simulated_files_are_readable_by_group_and_others() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = write_spec(tmp.path(), SPEC);
+    // The umask is set for the child, so the test does not depend on the caller's.
+    for (umask, want) in [("022", 0o644), ("027", 0o640)] {
+        let out = tmp.path().join(format!("umask-{umask}"));
+        let o = Command::new("sh")
+            .arg("-c")
+            .arg(format!("umask {umask} && exec \"$0\" \"$@\""))
+            .arg(env!("CARGO_BIN_EXE_ident"))
+            .arg("simulate")
+            .arg(&spec)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("sh runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let all = files(&out);
+        for name in ["experiment.toml", "runs/chirp.mcap", "runs/decay.mcap"] {
+            assert!(all.contains_key(Path::new(name)), "{name} missing");
+        }
+        for rel in all.keys() {
+            let mode = std::fs::metadata(out.join(rel))
+                .unwrap()
+                .permissions()
+                .mode()
+                & 0o777;
+            assert_eq!(
+                mode,
+                want,
+                "umask {umask}: {} has mode {mode:o}, want {want:o}",
+                rel.display()
+            );
+        }
+    }
+}
+
 #[test]
 fn bad_specs_exit_2_name_the_key_and_write_nothing() {
     let cases = [

@@ -58,8 +58,16 @@ struct GroupState {
     sequence: u32,
 }
 
+/// The mode a recording is created with on unix, before the process umask: that of
+/// `File::create` (0644 under the usual umask 022). A temporary file would otherwise keep its
+/// private 0600 through the rename.
+#[cfg(unix)]
+const NEW_FILE_MODE: u32 = 0o666;
+
 /// Writes a recording into a temporary file beside `path`, renamed into place by
-/// [`McapWriter::finish`]; dropping the writer unfinished leaves `path` untouched.
+/// [`McapWriter::finish`]; dropping the writer unfinished leaves `path` untouched. The finished
+/// file has the permissions of any newly created file (on unix 0666 less the process umask),
+/// not the owner-only ones of a temporary file.
 pub struct McapWriter {
     path: PathBuf,
     tmp: tempfile::TempPath,
@@ -97,11 +105,16 @@ impl McapWriter {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let tmp = tempfile::Builder::new()
-            .prefix(&format!(".{name}."))
-            .suffix(".tmp")
-            .tempfile_in(&dir)
-            .map_err(io)?;
+        let prefix = format!(".{name}.");
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".tmp");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            // Subject to the umask, as the open(2) of File::create.
+            builder.permissions(std::fs::Permissions::from_mode(NEW_FILE_MODE));
+        }
+        let tmp = builder.tempfile_in(&dir).map_err(io)?;
         let (file, tmp) = tmp.into_parts();
         let writer = mcap::WriteOptions::new()
             .compression(opts.compress.then_some(mcap::Compression::Zstd))
