@@ -217,6 +217,7 @@ struct ViolinView {
     f_meas: String,
     meas_vs_pred: String,
     zeta: String,
+    coupling: String,
 }
 
 #[derive(Serialize)]
@@ -343,9 +344,10 @@ impl View {
                 link: v.link.clone().unwrap_or_else(|| "unexplained".into()),
                 order: v.order.map_or(MISSING.to_string(), |o| o.to_string()),
                 f_pred: opt(v.f_pred_hz, F_DIGITS),
-                f_meas: opt(v.f_meas_hz, F_DIGITS),
+                f_meas: pm2(v.f_meas_hz, v.f_meas_std_hz, F_DIGITS),
                 meas_vs_pred: rel_diff_percent(v.f_meas_hz, v.f_pred_hz),
-                zeta: opt(v.zeta_meas, ZETA_DIGITS),
+                zeta: pm2(v.zeta_meas, v.zeta_meas_std, ZETA_DIGITS),
+                coupling: pm2(v.coupling, v.coupling_std, ZETA_DIGITS),
             })
             .collect();
         let fit = s.fit.as_ref().map(|f| FitView {

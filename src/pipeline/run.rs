@@ -243,9 +243,11 @@ fn print_summary(s: &reports::Summary, out: &std::path::Path) -> std::io::Result
         match (&v.link, v.order) {
             (Some(link), Some(order)) => writeln!(
                 o,
-                "  violin {link} #{order}: predicted {} Hz, measured {} Hz",
+                "  violin {link} #{order}: predicted {} Hz, measured {} Hz, ζ {}, ε {}",
                 opt(v.f_pred_hz, 1),
-                opt(v.f_meas_hz, 2)
+                pm(v.f_meas_hz, v.f_meas_std_hz, 2),
+                pm(v.zeta_meas, v.zeta_meas_std, 5),
+                pm(v.coupling, v.coupling_std, 4),
             )?,
             _ => writeln!(o, "  unexplained peak at {} Hz", opt(v.f_meas_hz, 2))?,
         }
