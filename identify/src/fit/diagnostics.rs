@@ -25,7 +25,7 @@ const RANK_TOLERANCE: f64 = 1e-12;
 /// component in an undetermined direction get infinite variance.
 pub(crate) fn covariance(j: &DMatrix<f64>, s2: f64) -> DMatrix<f64> {
     let n = j.ncols();
-    let a = j.tr_mul(j);
+    let a = super::gram::normal(j);
     let scale = DVector::from_iterator(
         n,
         (0..n).map(|i| {
@@ -131,7 +131,7 @@ pub(crate) fn covariance_correlated(
 ) -> DMatrix<f64> {
     let n = j.ncols();
     let (a_fin, determined) = determined_inverse(j);
-    let mut b = j.tr_mul(j);
+    let mut b = super::gram::normal(j);
     for &(ra, rb, rho) in pairs {
         let (ja, jb) = (j.row(ra), j.row(rb));
         for p in 0..n {
@@ -164,22 +164,36 @@ pub(crate) fn covariance_robust(
 ) -> DMatrix<f64> {
     let n = j.ncols();
     let (a_fin, determined) = determined_inverse(j);
-    let ja = j * &a_fin;
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); n_clusters];
     for (row, &g) in clusters.iter().enumerate() {
         members[g].push(row);
     }
     members.retain(|m| !m.is_empty());
+    // Per cluster J_gᵀ(I − J_g A⁺ J_gᵀ)⁻¹ r_g, by the push-through identity
+    // (I − A_g A⁺)⁻¹ J_gᵀ r_g with A_g = J_gᵀ J_g: an n × n solve instead of a q × q one.
     let mut b = DMatrix::<f64>::zeros(n, n);
+    let mut ag = DMatrix::<f64>::zeros(n, n);
+    let mut jr = DVector::<f64>::zeros(n);
     for rows in &members {
-        let q = rows.len();
-        let jg = DMatrix::from_fn(q, n, |a, k| j[(rows[a], k)]);
-        let jag = DMatrix::from_fn(q, n, |a, k| ja[(rows[a], k)]);
-        let rg = DVector::from_iterator(q, rows.iter().map(|&i| r[i]));
-        let i_minus_h = DMatrix::<f64>::identity(q, q) - &jag * jg.transpose();
-        let adjusted = i_minus_h.lu().solve(&rg).unwrap_or(rg);
-        let sg = jg.tr_mul(&adjusted);
-        b += &sg * sg.transpose();
+        ag.fill(0.0);
+        jr.fill(0.0);
+        for &i in rows {
+            for k in 0..n {
+                let jk = j[(i, k)];
+                jr[k] += jk * r[i];
+                for l in 0..=k {
+                    ag[(k, l)] += jk * j[(i, l)];
+                }
+            }
+        }
+        for k in 0..n {
+            for l in 0..k {
+                ag[(l, k)] = ag[(k, l)];
+            }
+        }
+        let i_minus = DMatrix::<f64>::identity(n, n) - &ag * &a_fin;
+        let sg = i_minus.lu().solve(&jr).unwrap_or_else(|| jr.clone());
+        b.ger(1.0, &sg, &sg, 1.0);
     }
     let g = members.len();
     let small = if g > 1 {
@@ -341,6 +355,39 @@ fn low_coherence(problem: &Problem, modes: &[Mode]) -> Vec<FitWarning> {
 mod tests {
     use super::*;
     use crate::testutil::assert_rel_close;
+
+    /// The push-through form of CR3 against its definition, J_gᵀ(I − H_gg)⁻¹r_g with the q × q
+    /// leverage block H_gg = J_g A⁻¹ J_gᵀ, on a random Jacobian with clusters of 6 rows.
+    #[test]
+    fn cluster_robust_covariance_matches_its_definition() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (m, n) = (60, 4);
+        let j = DMatrix::from_fn(m, n, |_, _| rng.random_range(-1.0..1.0));
+        let r = DVector::from_fn(m, |_, _| rng.random_range(-1.0..1.0));
+        let clusters: Vec<usize> = (0..m).map(|i| (i * 7) % 10).collect();
+        let got = covariance_robust(&j, &r, &clusters, 10);
+        let a_inv = (j.transpose() * &j).try_inverse().unwrap();
+        let mut b = DMatrix::<f64>::zeros(n, n);
+        for g in 0..10 {
+            let rows: Vec<usize> = (0..m).filter(|&i| clusters[i] == g).collect();
+            let jg = DMatrix::from_fn(rows.len(), n, |a, k| j[(rows[a], k)]);
+            let rg = DVector::from_iterator(rows.len(), rows.iter().map(|&i| r[i]));
+            let h = &jg * &a_inv * jg.transpose();
+            let adj = (DMatrix::identity(rows.len(), rows.len()) - h)
+                .lu()
+                .solve(&rg)
+                .unwrap();
+            let sg = jg.transpose() * adj;
+            b += &sg * sg.transpose();
+        }
+        let want = &a_inv * b * &a_inv * (10.0 / 9.0);
+        for k in 0..n {
+            for l in 0..n {
+                assert_rel_close(got[(k, l)], want[(k, l)], 1e-10, &format!("cov[{k}][{l}]"));
+            }
+        }
+    }
 
     /// Linear regression y = a + b t with unit errors: the covariance is (XᵀX)⁻¹.
     #[test]

@@ -29,6 +29,18 @@ pub(crate) struct Evaluator {
     f_hz: Vec<f64>,
     /// Output positions (into `Model::outputs`), one per channel.
     positions: Vec<usize>,
+    /// Buffers of a spent evaluation ([`Evaluator::recycle`]), reused by the next one: an
+    /// evaluation holds megabytes, which freshly allocated cost page faults every time.
+    spare: std::cell::RefCell<Option<Evaluation>>,
+}
+
+/// `v` resized to `len` vectors of `inner` zeros, reusing its allocations.
+fn zeroed(v: &mut Vec<Vec<Complex64>>, len: usize, inner: usize) {
+    v.resize_with(len, Vec::new);
+    for x in v.iter_mut() {
+        x.clear();
+        x.resize(inner, Complex64::new(0.0, 0.0));
+    }
 }
 
 /// Coefficients c0 + ω c1 + ω² c2 of an n×n matrix (row-major) and an n-vector.
@@ -200,22 +212,65 @@ impl SmallLu {
 /// Fewest lines per thread worth spawning for.
 const PARALLEL_MIN_LINES: usize = 2000;
 
+/// The nonzero entries of a direction's dZ/dx and dr/dx as quadratics: a link parameter touches
+/// at most four entries of Z and one of r, so dH/dx = Z⁻¹(dr − dZ·x) needs only the columns of
+/// Z⁻¹ at the rows it touches.
+struct SparseQuadratic {
+    /// (row, column, coefficients) of dZ.
+    z: Vec<(usize, usize, [Complex64; 3])>,
+    /// (row, coefficients) of dr.
+    r: Vec<(usize, [Complex64; 3])>,
+    /// The rows touched, each once.
+    rows: Vec<usize>,
+}
+
+impl SparseQuadratic {
+    fn new(q: &Quadratic) -> Self {
+        let n = q.r[0].len();
+        let zero = Complex64::new(0.0, 0.0);
+        let coef = |c: &[Vec<Complex64>; 3], k: usize| [c[0][k], c[1][k], c[2][k]];
+        let z: Vec<(usize, usize, [Complex64; 3])> = (0..n * n)
+            .map(|k| (k / n, k % n, coef(&q.z, k)))
+            .filter(|(_, _, c)| c.iter().any(|v| *v != zero))
+            .collect();
+        let r: Vec<(usize, [Complex64; 3])> = (0..n)
+            .map(|i| (i, coef(&q.r, i)))
+            .filter(|(_, c)| c.iter().any(|v| *v != zero))
+            .collect();
+        let mut rows: Vec<usize> = z.iter().map(|e| e.0).chain(r.iter().map(|e| e.0)).collect();
+        rows.sort_unstable();
+        rows.dedup();
+        Self { z, r, rows }
+    }
+}
+
+fn at(c: &[Complex64; 3], omega: f64) -> Complex64 {
+    c[0] + c[1] * omega + c[2] * (omega * omega)
+}
+
 /// H and dH/dx at lines `f_hz` from the quadratic coefficients `q` and `dq` (one per direction),
 /// written to `h[c][i]` and `dh[k·channels + c][i]` for line i.
 fn lines(
     q: &Quadratic,
-    dq: &[Quadratic],
+    dq: &[SparseQuadratic],
     dofs: &[usize],
     f_hz: &[f64],
     h: &mut [&mut [Complex64]],
     dh: &mut [&mut [Complex64]],
 ) -> Result<()> {
+    let zero = Complex64::new(0.0, 0.0);
     let n = q.r[0].len();
     let nc = dofs.len();
+    // The rows any direction touches: the columns of Z⁻¹ that are needed.
+    let mut needed: Vec<usize> = dq.iter().flat_map(|d| d.rows.iter().copied()).collect();
+    needed.sort_unstable();
+    needed.dedup();
     let mut lu = SmallLu::new(n);
-    let mut x = vec![Complex64::new(0.0, 0.0); n];
-    let mut dz = vec![Complex64::new(0.0, 0.0); n * n];
-    let mut dr = vec![Complex64::new(0.0, 0.0); n];
+    let mut x = vec![zero; n];
+    // zinv[i·n + c] = (Z⁻¹)[dofs[c], i] for the needed rows i.
+    let mut zinv = vec![zero; n * nc];
+    let mut e = vec![zero; n];
+    let mut v = vec![zero; n];
     for (line, &f) in f_hz.iter().enumerate() {
         let omega = 2.0 * PI * f;
         poly(&q.z, omega, &mut lu.a);
@@ -230,19 +285,30 @@ fn lines(
         for (c, &dof) in dofs.iter().enumerate() {
             h[c][line] = x[dof];
         }
-        for (k, d) in dq.iter().enumerate() {
-            poly(&d.z, omega, &mut dz);
-            poly(&d.r, omega, &mut dr);
-            for i in 0..n {
-                let mut s = dr[i];
-                for j in 0..n {
-                    s -= dz[i * n + j] * x[j];
-                }
-                dr[i] = s;
-            }
-            lu.solve(&mut dr);
+        for &i in &needed {
+            e.fill(zero);
+            e[i] = Complex64::new(1.0, 0.0);
+            lu.solve(&mut e);
             for (c, &dof) in dofs.iter().enumerate() {
-                dh[k * nc + c][line] = dr[dof];
+                zinv[i * nc + c] = e[dof];
+            }
+        }
+        for (k, d) in dq.iter().enumerate() {
+            for &(i, j, ref cz) in &d.z {
+                v[i] -= at(cz, omega) * x[j];
+            }
+            for &(i, ref cr) in &d.r {
+                v[i] += at(cr, omega);
+            }
+            for c in 0..nc {
+                let mut s = zero;
+                for &i in &d.rows {
+                    s += zinv[i * nc + c] * v[i];
+                }
+                dh[k * nc + c][line] = s;
+            }
+            for &i in &d.rows {
+                v[i] = zero;
             }
         }
     }
@@ -252,7 +318,16 @@ fn lines(
 impl Evaluator {
     /// An evaluator at lines `f_hz` of the model outputs at `positions`.
     pub fn new(f_hz: Vec<f64>, positions: Vec<usize>) -> Self {
-        Self { f_hz, positions }
+        Self {
+            f_hz,
+            positions,
+            spare: std::cell::RefCell::new(None),
+        }
+    }
+
+    /// Hands the buffers of an evaluation back for reuse.
+    pub fn recycle(&self, evaluation: Evaluation) {
+        *self.spare.borrow_mut() = Some(evaluation);
     }
 
     /// The lines.
@@ -286,7 +361,7 @@ impl Evaluator {
         };
         let n = q.r[0].len();
         // Per direction: Σ_t slope_t·(dZ_t, dr_t) as quadratics.
-        let mut dq: Vec<Quadratic> = Vec::with_capacity(dirs.len());
+        let mut dq: Vec<SparseQuadratic> = Vec::with_capacity(dirs.len());
         for d in dirs {
             let mut acc = Quadratic {
                 z: std::array::from_fn(|_| vec![Complex64::new(0.0, 0.0); n * n]),
@@ -307,7 +382,7 @@ impl Evaluator {
                     }
                 }
             }
-            dq.push(acc);
+            dq.push(SparseQuadratic::new(&acc));
         }
         let outputs = model.outputs();
         let dofs: Vec<usize> = self.positions.iter().map(|&p| outputs[p]).collect();
@@ -319,9 +394,12 @@ impl Evaluator {
             .min(nl / PARALLEL_MIN_LINES)
             .max(1);
         let chunk = nl.div_ceil(threads);
-        let zero = Complex64::new(0.0, 0.0);
-        let mut h = vec![vec![zero; nl]; dofs.len()];
-        let mut dh = vec![vec![vec![zero; nl]; dofs.len()]; dirs.len()];
+        let (mut h, mut dh) = self.spare.borrow_mut().take().unwrap_or_default();
+        zeroed(&mut h, dofs.len(), nl);
+        dh.resize_with(dirs.len(), Vec::new);
+        for d in &mut dh {
+            zeroed(d, dofs.len(), nl);
+        }
         let mut h_parts: Vec<Vec<&mut [Complex64]>> = (0..threads).map(|_| Vec::new()).collect();
         for hc in &mut h {
             for (t, part) in hc.chunks_mut(chunk).enumerate() {

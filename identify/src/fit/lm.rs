@@ -48,7 +48,7 @@ fn clamp(x: &DVector<f64>, s: &Settings) -> DVector<f64> {
 /// The largest |cos| between r and a column of J, leaving out parameters at a bound whose
 /// gradient points outward.
 fn scaled_gradient(x: &DVector<f64>, r: &DVector<f64>, j: &DMatrix<f64>, s: &Settings) -> f64 {
-    let g = j.tr_mul(r);
+    let g = super::gram::gradient(j, r);
     let rn = r.norm();
     if rn == 0.0 {
         return 0.0;
@@ -138,8 +138,8 @@ pub(crate) fn minimise_from(
     let n = x.len();
     let (mut x, mut r, mut j) = (x, r, j);
     let mut cost = 0.5 * r.norm_squared();
-    let mut a = j.tr_mul(&j);
-    let mut g = j.tr_mul(&r);
+    let mut a = super::gram::normal(&j);
+    let mut g = super::gram::gradient(&j, &r);
     let mut d = DVector::from_iterator(n, (0..n).map(|i| a[(i, i)]));
     let dmax = d.amax().max(f64::MIN_POSITIVE);
     d.apply(|v| *v = v.max(1e-12 * dmax));
@@ -182,8 +182,8 @@ pub(crate) fn minimise_from(
                     r = r2;
                     j = j2;
                     cost = 0.5 * r.norm_squared();
-                    a = j.tr_mul(&j);
-                    g = j.tr_mul(&r);
+                    a = super::gram::normal(&j);
+                    g = super::gram::gradient(&j, &r);
                     for i in 0..n {
                         d[i] = d[i].max(a[(i, i)]);
                     }

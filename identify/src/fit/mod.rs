@@ -65,6 +65,7 @@
 
 mod diagnostics;
 mod eval;
+mod gram;
 mod lm;
 mod params;
 mod problem;
@@ -553,7 +554,7 @@ fn rescale(outcome: &mut Outcome, scale: &nalgebra::DVector<f64>) {
 /// no determined parameter by more than 1 % of its standard deviation.
 fn settled(outcome: &Outcome) -> bool {
     let (a_inv, determined) = diagnostics::determined_inverse(&outcome.jacobian);
-    let step = -(&a_inv * outcome.jacobian.tr_mul(&outcome.r));
+    let step = -(&a_inv * gram::gradient(&outcome.jacobian, &outcome.r));
     (0..step.len()).all(|i| !determined[i] || step[i].abs() <= 0.01 * a_inv[(i, i)].sqrt())
 }
 

@@ -118,9 +118,15 @@ pub(crate) fn wrap(a: f64) -> f64 {
     if w == -PI { PI } else { w }
 }
 
-/// ln z = ln|z| + i·arg z.
+/// ln z = ln|z| + i·arg z, with ln|z| = ½·ln|z|² (no hypot) while |z|² is a normal number.
 pub(crate) fn ln(z: Complex64) -> Complex64 {
-    Complex64::new(z.norm().ln(), z.arg())
+    let n2 = z.norm_sqr();
+    let re = if n2.is_normal() {
+        0.5 * n2.ln()
+    } else {
+        z.norm().ln()
+    };
+    Complex64::new(re, z.arg())
 }
 
 impl Problem {
@@ -307,7 +313,7 @@ impl Problem {
         for (c, ch) in self.channels.iter().enumerate() {
             for (i, &j) in ch.line.iter().enumerate() {
                 let hm = h[c][j];
-                if !(hm.is_finite() && hm.norm() > 0.0) {
+                if !(hm.is_finite() && hm.norm_sqr() > 0.0) {
                     return Err(FitError::Model(crate::error::Error::Singular {
                         f_hz: self.eval.f_hz()[j],
                     }));
@@ -317,8 +323,9 @@ impl Problem {
                 r[row] = w * d.re;
                 r[row + 1] = w * wrap(d.im);
                 if let Some(jm) = jac.as_mut() {
+                    let inv = hm.inv();
                     for k in 0..dh.len() {
-                        let g = dh[k][c][j] / hm;
+                        let g = dh[k][c][j] * inv;
                         if !g.is_finite() {
                             return Err(FitError::Model(crate::error::Error::Singular {
                                 f_hz: self.eval.f_hz()[j],
@@ -331,6 +338,7 @@ impl Problem {
                 row += 2;
             }
         }
+        self.eval.recycle((h, dh));
         Ok((r, jac))
     }
 
