@@ -1,6 +1,8 @@
 //! Physical models and modal analysis for `ident`: elements and materials, chains of masses,
 //! explicit M/B/K models, the \[NASA\] and \[EIB\] seed models, continuous rods and strings, violin
-//! coupling, damping devices, FRFs with parameter derivatives, and modes.
+//! coupling, damping devices, FRFs with parameter derivatives, and modes; and the identification
+//! built on them: the model fit, nonparametric modes, violin matching and the violin couplings of
+//! a refit, free-decay damping, simulation.
 //!
 //! # Conventions
 //! - **Units.** SI inside chains and continuous models (kg, m, N/m, N·s/m; kg·m² and N·m/rad for

@@ -29,6 +29,7 @@ use crate::fit::{FitData, FitResultOf};
 use crate::model::Model;
 use crate::violin::{ViolinCoupling, ViolinMode};
 use crate::violin_match::ViolinReport;
+use num_complex::Complex64;
 
 /// Settings of [`violin_couplings`].
 #[derive(Debug, Clone, PartialEq)]
@@ -179,6 +180,49 @@ fn mean(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
+/// Indices of the lines within `rel` (relative) of any of `centres`.
+fn window_lines(f_hz: &[f64], centres: &[f64], rel: f64) -> Vec<usize> {
+    (0..f_hz.len())
+        .filter(|&k| centres.iter().any(|&c| ((f_hz[k] - c) / c).abs() <= rel))
+        .collect()
+}
+
+/// FRFs of `fitted` with `coupling` on `link`, at `f_hz`.
+fn frf_with(
+    fitted: &ChainModel,
+    link: &str,
+    coupling: ViolinCoupling,
+    f_hz: &[f64],
+) -> FitResultOf<Vec<Vec<Complex64>>> {
+    let mut m = fitted.clone();
+    m.set_violin(link, coupling)?;
+    Ok(m.frf(f_hz)?)
+}
+
+/// Σ|ln(a/b)|²/ε² over the channels of `data` and the lines `lines` (a, b: curves on those lines,
+/// per model output; `None` takes the measured FRF for b).
+fn chi2(
+    data: &FitData,
+    lines: &[usize],
+    a: &[Vec<Complex64>],
+    b: Option<&[Vec<Complex64>]>,
+) -> f64 {
+    let mut sum = 0.0;
+    for ch in data.outputs.iter().filter(|c| c.output_index < a.len()) {
+        for (j, &k) in lines.iter().enumerate() {
+            let e = ch.rel_err[k];
+            let (x, y) = (
+                a[ch.output_index][j],
+                b.map_or(ch.h[k], |b| b[ch.output_index][j]),
+            );
+            if e.is_finite() && e > 0.0 && x.norm_sqr() > 0.0 && y.norm_sqr() > 0.0 {
+                sum += (x / y).ln().norm_sqr() / (e * e);
+            }
+        }
+    }
+    sum
+}
+
 /// The ε of the grid with the smallest weighted complex-log misfit near the wire's detected
 /// orders.
 fn scan_coupling(
@@ -195,13 +239,7 @@ fn scan_coupling(
         .filter(|(_, d)| **d)
         .map(|(m, _)| m.frequency_hz)
         .collect();
-    let lines: Vec<usize> = (0..data.f_hz.len())
-        .filter(|&k| {
-            centres
-                .iter()
-                .any(|&c| ((data.f_hz[k] - c) / c).abs() <= cfg.window_rel)
-        })
-        .collect();
+    let lines = window_lines(&data.f_hz, &centres, cfg.window_rel);
     let (lo, hi) = cfg.coupling_range;
     if lines.is_empty() {
         return Ok(lo);
@@ -210,26 +248,13 @@ fn scan_coupling(
     let points = cfg.coupling_points.max(2);
     let mut best = (f64::INFINITY, lo);
     for i in 0..points {
-        let eps = lo * (hi / lo).powf(i as f64 / (points - 1) as f64);
-        let mut model = fitted.clone();
-        model.set_violin(
-            &wire.link,
-            ViolinCoupling {
-                coupling: eps,
-                modes: wire.coupling.modes.clone(),
-            },
-        )?;
-        let h = model.frf(&f)?;
-        let mut cost = 0.0;
-        for ch in data.outputs.iter().filter(|c| c.output_index < h.len()) {
-            for (j, &k) in lines.iter().enumerate() {
-                let e = ch.rel_err[k];
-                let (hm, hd) = (h[ch.output_index][j], ch.h[k]);
-                if e.is_finite() && e > 0.0 && hm.norm() > 0.0 && hd.norm() > 0.0 {
-                    cost += ((hm / hd).ln() / e).norm_sqr();
-                }
-            }
-        }
+        let coupling = ViolinCoupling {
+            coupling: lo * (hi / lo).powf(i as f64 / (points - 1) as f64),
+            modes: wire.coupling.modes.clone(),
+        };
+        let eps = coupling.coupling;
+        let h = frf_with(fitted, &wire.link, coupling, &f)?;
+        let cost = chi2(data, &lines, &h, None);
         if cost < best.0 {
             best = (cost, eps);
         }
@@ -249,43 +274,17 @@ fn order_evidence(
     cfg: &ViolinModelConfig,
 ) -> FitResultOf<(f64, f64)> {
     let c = wire.coupling.modes[n].frequency_hz;
-    let lines: Vec<usize> = (0..data.f_hz.len())
-        .filter(|&k| ((data.f_hz[k] - c) / c).abs() <= cfg.window_rel)
-        .collect();
+    let lines = window_lines(&data.f_hz, &[c], cfg.window_rel);
     if lines.is_empty() {
         return Ok((0.0, 0.0));
     }
     let f: Vec<f64> = lines.iter().map(|&k| data.f_hz[k]).collect();
-    let frf = |modes: Vec<ViolinMode>| -> FitResultOf<Vec<Vec<num_complex::Complex64>>> {
-        let mut m = fitted.clone();
-        m.set_violin(
-            &wire.link,
-            ViolinCoupling {
-                coupling: wire.coupling.coupling,
-                modes,
-            },
-        )?;
-        Ok(m.frf(&f)?)
-    };
-    let with = frf(wire.coupling.modes.clone())?;
-    let mut less = wire.coupling.modes.clone();
-    less.remove(n);
-    let without = frf(less)?;
-    let (mut d, mut delta) = (0.0, 0.0);
-    for ch in data.outputs.iter().filter(|c| c.output_index < with.len()) {
-        for (j, &k) in lines.iter().enumerate() {
-            let e = ch.rel_err[k];
-            let (a, b, m) = (
-                with[ch.output_index][j],
-                without[ch.output_index][j],
-                ch.h[k],
-            );
-            if e.is_finite() && e > 0.0 && a.norm() > 0.0 && b.norm() > 0.0 && m.norm() > 0.0 {
-                d += (a / b).ln().norm_sqr() / (e * e);
-                delta += ((a / m).ln().norm_sqr() - (b / m).ln().norm_sqr()) / (e * e);
-            }
-        }
-    }
+    let with = frf_with(fitted, &wire.link, wire.coupling.clone(), &f)?;
+    let mut less = wire.coupling.clone();
+    less.modes.remove(n);
+    let without = frf_with(fitted, &wire.link, less, &f)?;
+    let d = chi2(data, &lines, &with, Some(&without));
+    let delta = chi2(data, &lines, &with, None) - chi2(data, &lines, &without, None);
     Ok((d, delta))
 }
 

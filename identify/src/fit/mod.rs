@@ -21,8 +21,17 @@
 //! factor. The Jacobian is analytic: d ln H/dx = (dH/dp)/H · dp/dx, with dH/dp from the model's
 //! dZ/dp and dr/dp (`Model::dynamic_system_derivative`). When a model's Z(ω) and r(ω) are
 //! quadratic polynomials in ω (every lumped chain or M/B/K model), the FRF and its derivatives are
-//! evaluated from the polynomial coefficients with a small in-place complex LU per line, without
-//! allocation; other models go through `Model::frf` and `Model::frf_derivative`.
+//! evaluated from the polynomial coefficients with a small in-place complex LU per line; a
+//! parameter's dZ/dp touches only a few entries, so dH/dp = Z⁻¹(dr − dZ·x) takes only the
+//! columns of Z⁻¹ at the rows it touches. Other models (violin coupling, continuous links) are
+//! evaluated line by line from `Model::dynamic_system` with one LU per line shared by every
+//! parameter whose derivative is analytic, and `Model::frf_derivative` for the others. Buffers
+//! are reused between evaluations; JᵀJ and Jᵀr use faer's matrix-product kernels.
+//!
+//! Parameters beyond the selection ([`FitConfig::extra`]) are freed the same way: `ident run`
+//! refits a chain with the couplings of the violin modes it found
+//! ([`crate::violin_couplings`]), freeing each wire's coupling and each detected mode's frequency
+//! and damping.
 //!
 //! # Start (frequency-based model updating)
 //! The nominal model can be 30–50 % off, enough for lightly damped peaks to pass each other, which
