@@ -85,13 +85,13 @@ impl WireViolin {
         out
     }
 
-    /// The frequencies of the orders that were not detected, Hz.
-    pub fn undetected_hz(&self) -> Vec<f64> {
+    /// The frequencies of the orders that were (`detected = true`) or were not detected, Hz.
+    pub fn orders_hz(&self, detected: bool) -> Vec<f64> {
         self.coupling
             .modes
             .iter()
             .zip(&self.detected)
-            .filter(|(_, d)| !**d)
+            .filter(|(_, d)| **d == detected)
             .map(|(m, _)| m.frequency_hz)
             .collect()
     }
@@ -231,15 +231,7 @@ fn scan_coupling(
     data: &FitData,
     cfg: &ViolinModelConfig,
 ) -> FitResultOf<f64> {
-    let centres: Vec<f64> = wire
-        .coupling
-        .modes
-        .iter()
-        .zip(&wire.detected)
-        .filter(|(_, d)| **d)
-        .map(|(m, _)| m.frequency_hz)
-        .collect();
-    let lines = window_lines(&data.f_hz, &centres, cfg.window_rel);
+    let lines = window_lines(&data.f_hz, &wire.orders_hz(true), cfg.window_rel);
     let (lo, hi) = cfg.coupling_range;
     if lines.is_empty() {
         return Ok(lo);
@@ -294,8 +286,7 @@ mod tests {
     use crate::fit::synth::{
         Noise, TRUTH_FACTORS, TRUTH_ZETA, stitched_lines, synthesize, three_mass,
     };
-    use crate::fit::{FitChannel, FitConfig, FitResult, MeasuredMode, fit_model};
-    use crate::modes::damped_modes;
+    use crate::fit::{FitChannel, FitConfig, FitResult, fit_model};
     use crate::params::Parameterized;
     use crate::violin_match::{ViolinConfig, match_violin};
 
@@ -357,15 +348,7 @@ mod tests {
         };
         let data = synthesize(&truth, &stitched_lines(), noise, 11);
         let violin_hz: Vec<f64> = pred.iter().flat_map(|l| l.violin_hz.clone()).collect();
-        let measured: Vec<MeasuredMode> = damped_modes(&truth.mck().unwrap())
-            .unwrap()
-            .iter()
-            .filter(|m| m.f_hz > 0.0)
-            .map(|m| MeasuredMode {
-                f_hz: m.f_hz,
-                zeta: Some(m.zeta),
-            })
-            .collect();
+        let measured = crate::violin_match::tests::modes_of(&truth);
         let outside = subset(&data, |f| {
             violin_hz.iter().all(|&v| ((f - v) / v).abs() > GUARD)
         });

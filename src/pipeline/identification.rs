@@ -401,17 +401,7 @@ impl ViolinRefit<'_> {
             model.set_violin(&w.link, w.coupling.clone())?;
             extra.extend(w.free_params());
         }
-        let held: Vec<f64> = wires
-            .iter()
-            .flat_map(|w| {
-                w.coupling
-                    .modes
-                    .iter()
-                    .zip(&w.detected)
-                    .filter(|(_, d)| **d)
-                    .map(|(m, _)| m.frequency_hz)
-            })
-            .collect();
+        let held: Vec<f64> = wires.iter().flat_map(|w| w.orders_hz(true)).collect();
         let guarded: Vec<f64> = self
             .link_pred
             .iter()

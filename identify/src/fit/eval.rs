@@ -182,6 +182,19 @@ impl SmallLu {
         true
     }
 
+    /// Factors `self.a` and solves A x = b in place (b holds r on entry, x on return), or the
+    /// line's `Singular` error when A is singular or x is not finite.
+    fn factor_solve(&mut self, b: &mut [Complex64], f_hz: f64) -> Result<()> {
+        if !self.factor() {
+            return Err(Error::Singular { f_hz });
+        }
+        self.solve(b);
+        if b.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Singular { f_hz });
+        }
+        Ok(())
+    }
+
     /// Solves A y = b in place.
     fn solve(&self, b: &mut [Complex64]) {
         let n = self.n;
@@ -275,13 +288,7 @@ fn lines(
         let omega = 2.0 * PI * f;
         poly(&q.z, omega, &mut lu.a);
         poly(&q.r, omega, &mut x);
-        if !lu.factor() {
-            return Err(Error::Singular { f_hz: f });
-        }
-        lu.solve(&mut x);
-        if x.iter().any(|v| !v.is_finite()) {
-            return Err(Error::Singular { f_hz: f });
-        }
+        lu.factor_solve(&mut x, f)?;
         for (c, &dof) in dofs.iter().enumerate() {
             h[c][line] = x[dof];
         }
@@ -474,13 +481,7 @@ impl Evaluator {
                 }
                 *xi = sys.rhs[i];
             }
-            if !lu.factor() {
-                return Err(Error::Singular { f_hz: f });
-            }
-            lu.solve(&mut x);
-            if x.iter().any(|v| !v.is_finite()) {
-                return Err(Error::Singular { f_hz: f });
-            }
+            lu.factor_solve(&mut x, f)?;
             for (c, &dof) in dofs.iter().enumerate() {
                 h[c][line] = x[dof];
             }

@@ -372,6 +372,7 @@ impl Problem {
                 row += 2;
             }
         }
+        self.eval.recycle((h, Vec::new()));
         Ok(scale)
     }
 

@@ -392,4 +392,4 @@ pub fn match_violin(
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

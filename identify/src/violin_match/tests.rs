@@ -14,7 +14,8 @@ const VIOLIN_ZETA: f64 = 2e-3;
 /// An extra narrow peak that no wire predicts.
 const EXTRA_HZ: f64 = 250.0;
 
-fn modes_of(model: &dyn Model) -> Vec<MeasuredMode> {
+/// The measured modes a fit starts from: the damped elastic modes of `model`.
+pub(crate) fn modes_of(model: &dyn Model) -> Vec<MeasuredMode> {
     damped_modes(&model.mck().unwrap())
         .unwrap()
         .iter()
