@@ -185,7 +185,7 @@ impl SpectralPlan {
         let buf = &mut scratch.input;
         if self.config.detrend == Detrend::Constant {
             // Fused mean removal and windowing: one pass fewer over the segment.
-            let mean = buf.iter().sum::<f64>() / buf.len() as f64;
+            let mean = lane_sum(buf) / buf.len() as f64;
             for (v, w) in buf.iter_mut().zip(&self.window) {
                 *v = (*v - mean) * w;
             }
@@ -209,6 +209,25 @@ impl SpectralPlan {
             2.0
         }
     }
+}
+
+/// `Σ x` in eight interleaved partial sums (element `i` into sum `i mod 8`, the tail of fewer
+/// than eight elements into the first ones), combined pairwise: one fixed order, so the same
+/// bits on every run, and vectorised, unlike a plain sum whose order the compiler must keep.
+fn lane_sum(x: &[f64]) -> f64 {
+    let mut lanes = [0.0f64; 8];
+    let chunks = x.chunks_exact(8);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for (l, v) in lanes.iter_mut().zip(c) {
+            *l += v;
+        }
+    }
+    for (l, v) in lanes.iter_mut().zip(tail) {
+        *l += v;
+    }
+    let [a, b, c, d, e, f, g, h] = lanes;
+    ((a + b) + (c + d)) + ((e + f) + (g + h))
 }
 
 /// Removes the mean or the least-squares line from `x` in place.
@@ -249,6 +268,28 @@ mod tests {
     use crate::config::Overlap;
     use crate::testutil::{assert_rel_close, naive_dft, random_signal};
     use crate::window::Window;
+
+    /// The interleaved sum equals an exact (integer-valued) sum for every tail length, and a
+    /// compensated sum of random values to within rounding.
+    #[test]
+    fn lane_sum_is_the_sum_for_every_length() {
+        for n in 0..40 {
+            let ints: Vec<f64> = (0..n).map(|i| (i * i) as f64 - 7.0).collect();
+            let exact: i64 = (0..n as i64).map(|i| i * i - 7).sum();
+            assert_eq!(lane_sum(&ints), exact as f64, "n = {n}");
+        }
+        let x = random_signal(8195, 11);
+        let (mut s, mut c) = (0.0f64, 0.0f64);
+        for v in &x {
+            let y = v - c;
+            let t = s + y;
+            c = (t - s) - y;
+            s = t;
+        }
+        // Rounding error of a sum is bounded by n·ε·Σ|x|; the two orders differ by far less.
+        let abs: f64 = x.iter().map(|v| v.abs()).sum();
+        assert!((lane_sum(&x) - s).abs() <= 1e-13 * abs, "random");
+    }
 
     #[test]
     fn overlap_error_names_the_parameters() {

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use crate::config::{AnalysisConfig, Averaging, Scaling};
 use crate::error::Error;
-use crate::plan::SpectralPlan;
+use crate::plan::{SegmentScratch, SpectralPlan};
 use crate::statistics::median;
 use crate::warning::Warning;
 use crate::window::Window;
@@ -282,8 +282,13 @@ struct MedianStore {
 }
 
 /// Samples per channel that one batch of segments spans at most (at least one segment): bounds
-/// the memory of the batch's spectra.
-const BATCH_SAMPLES: usize = 1 << 16;
+/// the memory of the batch's spectra (for 8192-sample segments and four channels, 4 MiB),
+/// while handing the thread pool enough work at a time that it seldom waits.
+const BATCH_SAMPLES: usize = 1 << 17;
+
+/// Runs of jobs per thread in a batch: more than one, so that a thread that finishes early
+/// takes over part of another's work.
+const TASKS_PER_THREAD: usize = 2;
 
 /// Samples per channel a thread transforms at least at a time, so that short segments are not
 /// handed out one by one.
@@ -315,6 +320,8 @@ pub struct WelchAccumulator {
     batch_segments: usize,
     /// The spectra of one batch, segment-major: `batch[s · (1 + n_outputs) + channel]`.
     batch: Vec<Vec<Complex64>>,
+    /// One scratch buffer per run of jobs of a batch.
+    scratch: Vec<SegmentScratch>,
     sxx: Vec<f64>,
     syy: Vec<Vec<f64>>,
     sxy: Vec<Vec<Complex64>>,
@@ -369,6 +376,7 @@ impl WelchAccumulator {
             total: 0,
             batch_segments,
             batch: Vec::new(),
+            scratch: Vec::new(),
             sxx: vec![0.0; nb],
             syy: vec![vec![0.0; nb]; n_outputs],
             sxy: vec![vec![zero; nb]; n_outputs],
@@ -458,7 +466,9 @@ impl WelchAccumulator {
     }
 
     /// Transforms the segments starting at `starts` (within the carry-over and `block`, which
-    /// starts at `block_start`) of every channel into `self.batch`.
+    /// starts at `block_start`) of every channel into `self.batch`: the jobs (one per segment
+    /// and channel) in a few runs of consecutive jobs, one scratch buffer each, kept from batch
+    /// to batch. Each job is computed alone, so the split does not change a bit.
     fn transform_batch(&mut self, block: &[&[f64]], block_start: u64, starts: &[u64]) {
         let nch = self.n_outputs + 1;
         let jobs = starts.len() * nch;
@@ -467,15 +477,22 @@ impl WelchAccumulator {
                 .resize(jobs, vec![Complex64::new(0.0, 0.0); self.plan.n_bins()]);
         }
         let plan = &self.plan;
-        let (pending, pending_start) = (&self.pending, self.pending_start);
         let min_len = (TASK_SAMPLES / plan.segment_len()).max(1);
+        let per_task = jobs
+            .div_ceil(TASKS_PER_THREAD * rayon::current_num_threads())
+            .max(min_len);
+        let tasks = jobs.div_ceil(per_task);
+        while self.scratch.len() < tasks {
+            self.scratch.push(plan.make_scratch());
+        }
+        let (pending, pending_start) = (&self.pending, self.pending_start);
         self.batch[..jobs]
-            .par_iter_mut()
+            .par_chunks_mut(per_task)
+            .zip(self.scratch[..tasks].par_iter_mut())
             .enumerate()
-            .with_min_len(min_len)
-            .for_each_init(
-                || plan.make_scratch(),
-                |scratch, (job, spectrum)| {
+            .for_each(|(task, (spectra, scratch))| {
+                for (i, spectrum) in spectra.iter_mut().enumerate() {
+                    let job = task * per_task + i;
                     let (segment, channel) = (job / nch, job % nch);
                     load_segment(
                         &mut scratch.input,
@@ -486,8 +503,8 @@ impl WelchAccumulator {
                         starts[segment],
                     );
                     plan.transform_loaded(scratch, spectrum);
-                },
-            );
+                }
+            });
     }
 
     /// Adds the first `count` segments of `self.batch` to the sums, in segment order.

@@ -23,8 +23,9 @@ pub type Frf = Vec<Vec<Complex64>>;
 /// The two perturbed models and the step of a central difference.
 type CentralDifference = (Box<dyn Model>, Box<dyn Model>, f64);
 
-/// A model of any kind: chain, mck, seed model.
-pub trait Model: Parameterized {
+/// A model of any kind: chain, mck, seed model. Models are plain data, shared between the
+/// threads that evaluate a fit's lines (hence `Send + Sync`).
+pub trait Model: Parameterized + Send + Sync {
     /// Names of the degrees of freedom.
     fn dof_names(&self) -> Vec<String>;
 

@@ -18,7 +18,7 @@ impl<'a, T: Serialize> JsonFile<'a, T> {
     }
 }
 
-impl<T: Serialize> Exporter for JsonFile<'_, T> {
+impl<T: Serialize + Sync> Exporter for JsonFile<'_, T> {
     fn file_name(&self) -> &str {
         self.name
     }

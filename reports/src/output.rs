@@ -5,8 +5,8 @@ use crate::{Error, Exporter};
 
 /// An output directory written atomically.
 ///
-/// [`OutputDir::write`] renders every exporter into a staging directory beside the destination
-/// (`.NAME.staging-PID`), then renames it into place. A previous directory at the destination is
+/// [`OutputDir::write`] renders every exporter (side by side, one thread each) into a staging
+/// directory beside the destination (`.NAME.staging-PID`), then renames it into place. A previous directory at the destination is
 /// moved aside first and removed only after the new one is in place. If any exporter fails, the
 /// staging directory is removed and the destination is left exactly as it was.
 #[derive(Debug, Clone)]
@@ -72,9 +72,24 @@ impl OutputDir {
         Ok((parent, name))
     }
 
+    /// Renders the exporters side by side (one thread each), then writes their files in order;
+    /// the first failure in exporter order is returned.
     fn fill(staging: &Path, exporters: &[&dyn Exporter]) -> Result<(), Error> {
-        for exporter in exporters {
-            let bytes = exporter.serialize()?;
+        let rendered: Vec<Result<Vec<u8>, Error>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = exporters
+                .iter()
+                .map(|exporter| scope.spawn(move || exporter.serialize()))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+                })
+                .collect()
+        });
+        for (exporter, bytes) in exporters.iter().zip(rendered) {
+            let bytes = bytes?;
             let path = staging.join(exporter.file_name());
             fs::write(&path, bytes).map_err(|source| Error::Io {
                 path,

@@ -447,17 +447,17 @@ impl Evaluator {
 
     /// Line by line from `Model::dynamic_system`: one LU per line, reused by every direction
     /// whose targets have analytic dZ/dp and dr/dp; the other directions go through
-    /// `Model::frf_derivative` (central differences).
+    /// `Model::frf_derivative` (central differences). The lines are split in blocks evaluated on
+    /// the rayon pool and joined in line order: each line is computed alone, so the result has
+    /// the same bits for any number of threads, and the first failing line's error is returned.
     fn generic(&self, model: &dyn Model, dirs: &[Direction<'_>]) -> Result<Evaluation> {
-        let zero = Complex64::new(0.0, 0.0);
+        use rayon::prelude::*;
         let nl = self.f_hz.len();
         let outputs = model.outputs();
         let dofs: Vec<usize> = self.positions.iter().map(|&p| outputs[p]).collect();
         let nc = dofs.len();
-        let mut h = vec![vec![zero; nl]; nc];
-        let mut dh = vec![vec![vec![zero; nl]; nc]; dirs.len()];
         let Some(&f0) = self.f_hz.first() else {
-            return Ok((h, dh));
+            return Ok((vec![Vec::new(); nc], vec![vec![Vec::new(); nc]; dirs.len()]));
         };
         let mut analytic = Vec::with_capacity(dirs.len());
         for d in dirs {
@@ -468,13 +468,73 @@ impl Evaluator {
             analytic.push(all);
         }
         let n = model.dynamic_system(2.0 * PI * f0)?.rhs.len();
+        let line_block = GenericLines {
+            model,
+            dirs,
+            analytic: &analytic,
+            dofs: &dofs,
+            n,
+        };
+        let blocks: Vec<Result<Evaluation>> = self
+            .f_hz
+            .par_chunks(GENERIC_BLOCK_LINES)
+            .map(|f| line_block.evaluate(f))
+            .collect();
+        let mut h = vec![Vec::with_capacity(nl); nc];
+        let mut dh = vec![vec![Vec::with_capacity(nl); nc]; dirs.len()];
+        for block in blocks {
+            let (bh, bdh) = block?;
+            for (a, b) in h.iter_mut().zip(bh) {
+                a.extend(b);
+            }
+            for (ak, bk) in dh.iter_mut().zip(bdh) {
+                for (a, b) in ak.iter_mut().zip(bk) {
+                    a.extend(b);
+                }
+            }
+        }
+        for (k, d) in dirs.iter().enumerate().filter(|(k, _)| !analytic[*k]) {
+            for (t, &s) in d.targets.iter().zip(&d.slopes) {
+                let dt = model.frf_derivative(&self.f_hz, t)?;
+                for (c, &p) in self.positions.iter().enumerate() {
+                    for (a, b) in dh[k][c].iter_mut().zip(&dt[p]) {
+                        *a += b * s;
+                    }
+                }
+            }
+        }
+        Ok((h, dh))
+    }
+}
+
+/// Lines per block of the line-by-line evaluation: enough work per block to be worth a task.
+const GENERIC_BLOCK_LINES: usize = 64;
+
+/// What the line-by-line evaluation of one block of lines needs.
+struct GenericLines<'a> {
+    model: &'a dyn Model,
+    dirs: &'a [Direction<'a>],
+    /// Whether each direction has analytic dZ/dp and dr/dp.
+    analytic: &'a [bool],
+    dofs: &'a [usize],
+    /// Size of the dynamic system.
+    n: usize,
+}
+
+impl GenericLines<'_> {
+    /// H and dH/dx of the analytic directions at `f_hz` (zero for the other directions).
+    fn evaluate(&self, f_hz: &[f64]) -> Result<Evaluation> {
+        let zero = Complex64::new(0.0, 0.0);
+        let (n, nl, nc) = (self.n, f_hz.len(), self.dofs.len());
+        let mut h = vec![vec![zero; nl]; nc];
+        let mut dh = vec![vec![vec![zero; nl]; nc]; self.dirs.len()];
         let mut lu = SmallLu::new(n);
         let mut x = vec![zero; n];
         let mut dz = vec![zero; n * n];
         let mut dr = vec![zero; n];
-        for (line, &f) in self.f_hz.iter().enumerate() {
+        for (line, &f) in f_hz.iter().enumerate() {
             let omega = 2.0 * PI * f;
-            let sys = model.dynamic_system(omega)?;
+            let sys = self.model.dynamic_system(omega)?;
             for (i, xi) in x.iter_mut().enumerate() {
                 for j in 0..n {
                     lu.a[i * n + j] = sys.z[(i, j)];
@@ -482,14 +542,20 @@ impl Evaluator {
                 *xi = sys.rhs[i];
             }
             lu.factor_solve(&mut x, f)?;
-            for (c, &dof) in dofs.iter().enumerate() {
+            for (c, &dof) in self.dofs.iter().enumerate() {
                 h[c][line] = x[dof];
             }
-            for (k, d) in dirs.iter().enumerate().filter(|(k, _)| analytic[*k]) {
+            for (k, d) in self
+                .dirs
+                .iter()
+                .enumerate()
+                .filter(|(k, _)| self.analytic[*k])
+            {
                 dz.fill(zero);
                 dr.fill(zero);
                 for (t, &slope) in d.targets.iter().zip(&d.slopes) {
-                    let ds = model
+                    let ds = self
+                        .model
                         .dynamic_system_derivative(omega, t)?
                         .ok_or(Error::Singular { f_hz: f })?;
                     for i in 0..n {
@@ -507,18 +573,8 @@ impl Evaluator {
                     dr[i] = s;
                 }
                 lu.solve(&mut dr);
-                for (c, &dof) in dofs.iter().enumerate() {
+                for (c, &dof) in self.dofs.iter().enumerate() {
                     dh[k][c][line] = dr[dof];
-                }
-            }
-        }
-        for (k, d) in dirs.iter().enumerate().filter(|(k, _)| !analytic[*k]) {
-            for (t, &s) in d.targets.iter().zip(&d.slopes) {
-                let dt = model.frf_derivative(&self.f_hz, t)?;
-                for (c, &p) in self.positions.iter().enumerate() {
-                    for (a, b) in dh[k][c].iter_mut().zip(&dt[p]) {
-                        *a += b * s;
-                    }
                 }
             }
         }

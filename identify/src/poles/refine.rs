@@ -80,8 +80,17 @@ fn jacobian(
     (j, e)
 }
 
-/// Column-scaled normal matrix `Sᵀ JᵀJ S` and gradient `Sᵀ Jᵀ e`, with the scales `S`.
-fn normal(j: &DMatrix<f64>, e: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>, Vec<f64>) {
+/// Column-scaled normal matrix `Sᵀ JᵀJ S` and gradient `Sᵀ Jᵀ e`, with the scales `S`, for the
+/// Jacobian [`jacobian`] builds of `no` outputs: the first `n_pole` columns (the poles) fill
+/// every row, and each output's linear coefficients only that output's rows. The normal matrix
+/// is assembled from those blocks (pole–pole summed over the outputs, pole–linear and
+/// linear–linear per output), never multiplying the zeros.
+fn normal(
+    j: &DMatrix<f64>,
+    e: &DVector<f64>,
+    n_pole: usize,
+    no: usize,
+) -> (DMatrix<f64>, DVector<f64>, Vec<f64>) {
     let n = j.ncols();
     let scale: Vec<f64> = (0..n)
         .map(|c| {
@@ -93,8 +102,27 @@ fn normal(j: &DMatrix<f64>, e: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>, Ve
     for (c, &sc) in scale.iter().enumerate() {
         js.column_mut(c).scale_mut(sc);
     }
-    let jtj = js.transpose() * &js;
-    let g = js.transpose() * e;
+    let rows = j.nrows() / no.max(1);
+    let nlin = (n - n_pole) / no.max(1);
+    let mut jtj = DMatrix::<f64>::zeros(n, n);
+    let mut g = DVector::<f64>::zeros(n);
+    for o in 0..no {
+        let (r0, c0) = (o * rows, n_pole + o * nlin);
+        let p = js.view((r0, 0), (rows, n_pole));
+        let a = js.view((r0, c0), (rows, nlin));
+        let eo = e.rows(r0, rows);
+        let mut pp = jtj.view_mut((0, 0), (n_pole, n_pole));
+        pp += p.transpose() * p;
+        let pa = p.transpose() * a;
+        jtj.view_mut((0, c0), (n_pole, nlin)).copy_from(&pa);
+        jtj.view_mut((c0, 0), (nlin, n_pole))
+            .copy_from(&pa.transpose());
+        jtj.view_mut((c0, c0), (nlin, nlin))
+            .copy_from(&(a.transpose() * a));
+        let mut gp = g.rows_mut(0, n_pole);
+        gp += p.transpose() * eo;
+        g.rows_mut(c0, nlin).copy_from(&(a.transpose() * eo));
+    }
     (jtj, g, scale)
 }
 
@@ -112,7 +140,7 @@ pub(crate) fn refine(
     let mut mu = 1e-3;
     for _ in 0..60 {
         let (j, e) = jacobian(data, &l, &st, upper, lower);
-        let (jtj, g, scale) = normal(&j, &e);
+        let (jtj, g, scale) = normal(&j, &e, 2 * np, data.h.len());
         let mut improved = false;
         for _ in 0..12 {
             let mut a = jtj.clone();
@@ -167,7 +195,7 @@ fn finish(
     }
     let np = l.len();
     let (j, e) = jacobian(data, l, st, upper, lower);
-    let (jtj, _, scale) = normal(&j, &e);
+    let (jtj, _, scale) = normal(&j, &e, 2 * np, data.h.len());
     let dof = (j.nrows() as f64 - j.ncols() as f64).max(1.0);
     let s2 = st.cost / dof;
     let inv = jtj.try_inverse()?;
@@ -189,4 +217,37 @@ fn finish(
         lambdas: l.to_vec(),
         std_f_zeta: out,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The blockwise normal equations equal the dense `SᵀJᵀJS` and `SᵀJᵀe` of a Jacobian with
+    /// the layout `jacobian` builds (poles in every row, linear terms in their output's rows).
+    #[test]
+    fn blockwise_normal_matrix_equals_the_dense_product() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (n_pole, no, nlin, rows) = (6, 3, 8, 40);
+        let n = n_pole + no * nlin;
+        let mut j = DMatrix::<f64>::zeros(rows * no, n);
+        for o in 0..no {
+            for r in o * rows..(o + 1) * rows {
+                for c in (0..n_pole).chain(n_pole + o * nlin..n_pole + (o + 1) * nlin) {
+                    j[(r, c)] = rng.random_range(-1.0..1.0) * 10f64.powi(c as i32 % 5);
+                }
+            }
+        }
+        let e = DVector::<f64>::from_fn(rows * no, |_, _| rng.random_range(-1.0..1.0));
+        let (jtj, g, scale) = normal(&j, &e, n_pole, no);
+        let s = DMatrix::from_diagonal(&DVector::from_vec(scale));
+        let js = &j * &s;
+        let dense = js.transpose() * &js;
+        let dense_g = js.transpose() * &e;
+        let tol = 1e-13;
+        assert!((&jtj - &dense).amax() <= tol * dense.amax(), "JᵀJ");
+        assert!((&g - &dense_g).amax() <= tol * dense_g.amax(), "Jᵀe");
+    }
 }
