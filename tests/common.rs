@@ -71,3 +71,21 @@ pub fn entries(dir: &Path) -> Vec<String> {
     v.sort();
     v
 }
+
+/// `ident run DIR --out OUT --quiet` (exit 0, nothing printed), and the `summary.json` written.
+pub fn run_quiet(dir: &str, out: &Path) -> serde_json::Value {
+    let o = ident(&["run", dir, "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    assert!(stdout(&o).is_empty(), "--quiet prints nothing");
+    serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The `[[mode]]` entries `(f_hz, zeta)` of a fixture's or simulation's `truth.toml`.
+pub fn truth_modes(t: &toml::Table) -> Vec<(f64, f64)> {
+    t["mode"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| (m["f_hz"].as_float().unwrap(), m["zeta"].as_float().unwrap()))
+        .collect()
+}

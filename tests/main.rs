@@ -7,6 +7,7 @@ mod bad_input;
 mod cli;
 mod frf;
 mod inspect;
+mod model_free;
 mod predict;
 mod report;
 #[cfg(feature = "rerun")]

@@ -125,15 +125,6 @@ fn assert_null_or_close(what: &str, value: &Value, truth: f64, rel_tol: f64) {
     }
 }
 
-fn truth_modes(t: &toml::Table) -> Vec<(f64, f64)> {
-    t["mode"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| (m["f_hz"].as_float().unwrap(), m["zeta"].as_float().unwrap()))
-        .collect()
-}
-
 /// Every decay entry: a ζ is reported only for a decay that rings in a truth mode, and then
 /// within [`SIGMA_TOL`] of its reported σ; otherwise it is null with a warning.
 fn check_decays(s: &Value, modes: &[(f64, f64)]) {

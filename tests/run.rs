@@ -12,16 +12,7 @@ fn truth() -> toml::Table {
 }
 
 fn run_three_mass(out: &std::path::Path) -> Value {
-    let o = ident(&[
-        "run",
-        "fixtures/three-mass",
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
-    assert!(stdout(&o).is_empty(), "--quiet prints nothing");
-    serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
+    run_quiet("fixtures/three-mass", out)
 }
 
 fn num(v: &Value) -> f64 {
@@ -210,17 +201,7 @@ fn three_mass_first_violin_mode_of_every_wire_is_found() {
 #[test]
 fn lateral_nonparametric_modes_include_the_sub_hz_mode() {
     let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("report");
-    let o = ident(&[
-        "run",
-        "fixtures/lateral",
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
-    let s: Value =
-        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let s = run_quiet("fixtures/lateral", &tmp.path().join("report"));
     let text = std::fs::read_to_string(fixture("lateral/truth.toml")).unwrap();
     let t: toml::Table = text.parse().unwrap();
     let tm = &t["mode"].as_array().unwrap()[0];

@@ -99,8 +99,9 @@ pub use fit::{
 };
 pub use identification::{
     FIT_COHERENCE_MIN, FitParamResult, FitSummary, Identification, IdentificationWarning,
-    LinkResult, MAX_UNEXPLAINED, MODE_COHERENCE_LINES, MODE_MATCH, ModeResult, VIOLIN_FALSE_ALARM,
-    VIOLIN_GUARD, VIOLIN_ORDERS, VIOLIN_SAME_PEAK, ViolinResult, attachment_stiffness, identify,
+    LinkResult, MAX_UNEXPLAINED, MODE_COHERENCE_LINES, MODE_MATCH, MeasuredModeResult, ModeResult,
+    ShapeEntry, VIOLIN_FALSE_ALARM, VIOLIN_GUARD, VIOLIN_ORDERS, VIOLIN_SAME_PEAK, ViolinResult,
+    attachment_stiffness, identify, identify_model_free,
 };
 pub use material::Material;
 pub use mck::{DynamicSystem, Input, Mck, MckModel};
@@ -113,7 +114,7 @@ pub use params::Parameterized;
 pub use poles::{
     ModalEstimate, Peak, PhysicalPole, PolesConfig, PolesError, PolesWarning, ResidueFit,
     SEGMENT_LINES_PER_ORDER, SEGMENT_RATIO, StabilisationOrder, StabilisationPole, estimate_poles,
-    estimate_poles_over, estimate_poles_segmented, fit_residues, peak_pick,
+    estimate_poles_over, estimate_poles_segmented, fit_residues, nearest_segment, peak_pick,
 };
 pub use quantity::{ChannelMap, Quantity};
 pub use roots::{brent_root, golden_section_min};

@@ -128,6 +128,14 @@ pub enum Error {
         #[source]
         source: identify::Error,
     },
+    /// A command that needs the nominal model was given a model-free experiment.
+    #[error("{}: {what} needs a nominal model: add a [model] table (see docs/formats/experiment.md)", file.display())]
+    NoModel {
+        /// The manifest.
+        file: PathBuf,
+        /// What needs the model, e.g. "`ident predict`".
+        what: String,
+    },
     /// Runs are declared but there is not exactly one input channel.
     #[error("{}: channel: expected exactly one channel with role = \"input\", found {found}{}", file.display(), if names.is_empty() { String::new() } else { format!(" ({})", quote_list(names)) })]
     InputChannelCount {

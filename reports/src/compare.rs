@@ -248,7 +248,7 @@ impl Comparison {
                 .map(|e| ComparedExperiment {
                     name: e.name.clone(),
                     experiment: e.summary.experiment.clone(),
-                    verdict: Verdict::from_links(&e.summary.links),
+                    verdict: Verdict::from_summary(&e.summary),
                     n_warnings: e.summary.warnings.len(),
                 })
                 .collect(),

@@ -234,3 +234,22 @@ mod tests {
         assert_eq!(rel_diff_percent(Some(15.3), Some(15.2)), "+0.7 %");
     }
 }
+
+/// A mode shape as `channel magnitude∠phase°` per channel (`disk1 0.471∠0°, disk2 1∠180°`): the
+/// residues normalised to the largest (so magnitudes are at most 1), magnitude to three
+/// decimals, phase in whole degrees in (−180, 180].
+pub(crate) fn shape_text(shape: &[crate::ShapeEntry]) -> String {
+    shape
+        .iter()
+        .map(|e| {
+            let mut phase = e.im.atan2(e.re).to_degrees().round();
+            if phase <= -180.0 {
+                phase += 360.0;
+            }
+            // −0° reads as 0°.
+            phase += 0.0;
+            format!("{} {:.3}∠{phase:.0}°", e.channel, e.re.hypot(e.im))
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}

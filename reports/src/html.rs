@@ -6,7 +6,7 @@
 use minijinja::Environment;
 use serde::Serialize;
 
-use crate::format::{MISSING, opt, pm, pm2, rel_diff_percent, sig};
+use crate::format::{MISSING, opt, pm, pm2, rel_diff_percent, shape_text, sig};
 use crate::plots::{self, PlotError};
 use crate::report_data::{ChannelPlot, DecayPlot, ReportData};
 use crate::verdict::{MODEL_TOLERANCE, Verdict};
@@ -115,6 +115,7 @@ struct View {
     runs: Vec<RunView>,
     links: Vec<LinkView>,
     modes: Vec<ModeView>,
+    measured_modes: Vec<MeasuredModeView>,
     channels: Vec<ChannelView>,
     decays: Vec<DecayRowView>,
     decay_plots: Vec<DecayPlotView>,
@@ -147,6 +148,16 @@ struct LinkView {
     k_attach: String,
     zeta_pred: String,
     zeta_fit: String,
+}
+
+#[derive(Serialize)]
+struct MeasuredModeView {
+    index: usize,
+    f: String,
+    zeta: String,
+    band: String,
+    orders: usize,
+    shape: String,
 }
 
 #[derive(Serialize)]
@@ -268,7 +279,7 @@ pub(crate) fn link_row_cells(l: &LinkResult) -> (String, String) {
 impl View {
     fn new(d: &ReportData) -> Result<Self, Error> {
         let s = &d.summary;
-        let verdict = Verdict::from_links(&s.links);
+        let verdict = Verdict::from_summary(s);
         let runs = d
             .header
             .runs
@@ -314,6 +325,18 @@ impl View {
                 zeta_pred: opt(m.zeta_pred, ZETA_DIGITS),
                 zeta_fit: opt(m.zeta_fit, ZETA_DIGITS),
                 zeta_meas: opt(m.zeta_meas, ZETA_DIGITS),
+            })
+            .collect();
+        let measured_modes = s
+            .measured_modes
+            .iter()
+            .map(|m| MeasuredModeView {
+                index: m.index,
+                f: pm2(Some(m.f_hz), m.f_std_hz, F_DIGITS),
+                zeta: pm2(Some(m.zeta), m.zeta_std, ZETA_DIGITS),
+                band: m.band.clone().unwrap_or_else(|| MISSING.into()),
+                orders: m.stable_orders,
+                shape: shape_text(&m.shape),
             })
             .collect();
         let channels = d
@@ -375,6 +398,7 @@ impl View {
             runs,
             links,
             modes,
+            measured_modes,
             channels,
             decays,
             decay_plots,

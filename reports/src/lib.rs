@@ -99,6 +99,7 @@ pub use json::JsonFile;
 pub use output::OutputDir;
 pub use parquet::{FrfCurve, FrfTable, ParquetFrf, read_frf_parquet};
 pub use summary::{
-    ChannelFrfSummary, DecayResult, FitParamResult, FitSummary, FrfSummary, LinkResult, ModeResult,
-    RunSummary, SCHEMA, Summary, ViolinResult, WarningEntry,
+    ChannelFrfSummary, DecayResult, FitParamResult, FitSummary, FrfSummary, LinkResult,
+    MeasuredModeResult, ModeResult, RunSummary, SCHEMA, ShapeEntry, Summary, ViolinResult,
+    WarningEntry,
 };

@@ -313,7 +313,29 @@ pub fn three_mass() -> Sample {
             } else {
                 None
             },
+            measured: (i < 2).then_some(i + 1),
         });
+        if i < 2 {
+            let f = ff * (1.0 + 0.002 * (i as f64 - 0.5));
+            s.measured_modes.push(crate::MeasuredModeResult {
+                index: i + 1,
+                f_hz: f,
+                f_std_hz: Some(1e-4 * f),
+                zeta: 0.0042 + 0.003 * i as f64,
+                zeta_std: Some(2e-5),
+                band: Some("chirp-low".into()),
+                stable_orders: 12,
+                shape: ["disk1", "disk2", "cylinder"]
+                    .iter()
+                    .enumerate()
+                    .map(|(c, name)| crate::ShapeEntry {
+                        channel: (*name).into(),
+                        re: if c == 2 { 1.0 } else { 0.5 - 0.6 * i as f64 },
+                        im: 0.0,
+                    })
+                    .collect(),
+            });
+        }
     }
     s.decays.push(DecayResult {
         run: "decay-1".into(),

@@ -1,6 +1,9 @@
 use serde::{Deserialize, Serialize};
 
-pub use identify::{DecayResult, FitParamResult, FitSummary, LinkResult, ModeResult, ViolinResult};
+pub use identify::{
+    DecayResult, FitParamResult, FitSummary, LinkResult, MeasuredModeResult, ModeResult,
+    ShapeEntry, ViolinResult,
+};
 
 /// The schema tag of `summary.json`.
 pub const SCHEMA: &str = "ident.summary/1";
@@ -23,6 +26,9 @@ pub struct Summary {
     pub links: Vec<LinkResult>,
     /// Modes: predicted, fitted and measured (nonparametric).
     pub modes: Vec<ModeResult>,
+    /// Every mode the FRFs support, found without the model (`modes[].measured` points here).
+    #[serde(default)]
+    pub measured_modes: Vec<MeasuredModeResult>,
     /// Damping from free decays.
     pub decays: Vec<DecayResult>,
     /// Violin modes found in the FRFs.
@@ -43,6 +49,7 @@ impl Summary {
             frf: Vec::new(),
             links: Vec::new(),
             modes: Vec::new(),
+            measured_modes: Vec::new(),
             decays: Vec::new(),
             violin: Vec::new(),
             fit: None,

@@ -5,7 +5,7 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use crate::format::{plain_fixed as opt, plain_pm as pm};
+use crate::format::{plain_fixed as opt, plain_pm as pm, shape_text};
 use crate::{FrfSummary, Summary};
 
 /// What `ident run` prints: the experiment, a table of links and of modes, the violin modes,
@@ -53,6 +53,24 @@ fn write_run_summary(o: &mut String, s: &Summary, out: &Path) -> std::fmt::Resul
                 opt(m.f_meas_hz, 3),
                 opt(m.zeta_fit, 5),
                 opt(m.zeta_meas, 5)
+            )?;
+        }
+    }
+    if !s.measured_modes.is_empty() {
+        writeln!(
+            o,
+            "  {:<8} {:>20} {:>20} {:<12} shape",
+            "measured", "f Hz ± σ", "ζ ± σ", "band"
+        )?;
+        for m in &s.measured_modes {
+            writeln!(
+                o,
+                "  {:<8} {:>20} {:>20} {:<12} {}",
+                m.index,
+                pm(Some(m.f_hz), m.f_std_hz, 4),
+                pm(Some(m.zeta), m.zeta_std, 5),
+                m.band.as_deref().unwrap_or("—"),
+                shape_text(&m.shape)
             )?;
         }
     }

@@ -22,6 +22,25 @@ pub struct Verdict {
 }
 
 impl Verdict {
+    /// The verdict of a run's summary: on its links ([`Verdict::from_links`]), or, for a
+    /// model-free experiment (no link and no model mode), what the data show without a model.
+    pub fn from_summary(s: &crate::Summary) -> Self {
+        if !(s.links.is_empty() && s.modes.is_empty()) {
+            return Self::from_links(&s.links);
+        }
+        let text = match (s.measured_modes.first(), s.measured_modes.last()) {
+            (Some(lo), Some(hi)) => format!(
+                "No design model (a model-free experiment): {} measured mode{} from {} to {} Hz.",
+                s.measured_modes.len(),
+                if s.measured_modes.len() == 1 { "" } else { "s" },
+                crate::format::sig(lo.f_hz, 4),
+                crate::format::sig(hi.f_hz, 4),
+            ),
+            _ => "No design model (a model-free experiment), and no measured mode.".into(),
+        };
+        Verdict { holds: None, text }
+    }
+
     /// The verdict on `links`: each link with a `correction` is compared with [`MODEL_TOLERANCE`];
     /// links without one are ignored (and named when nothing was fitted at all).
     ///
@@ -140,5 +159,27 @@ mod tests {
         let v = Verdict::from_links(&[link("wire1", None, None)]);
         assert_eq!(v.holds, None);
         assert!(v.text.contains("not tested"));
+    }
+
+    #[test]
+    fn a_model_free_summary_says_what_the_data_show() {
+        let mut s = crate::Summary::new("free");
+        let v = Verdict::from_summary(&s);
+        assert_eq!(v.holds, None);
+        assert!(v.text.contains("no measured mode"), "{}", v.text);
+        for (i, f) in [3.51, 9.2].into_iter().enumerate() {
+            s.measured_modes.push(crate::MeasuredModeResult {
+                index: i + 1,
+                f_hz: f,
+                ..Default::default()
+            });
+        }
+        assert_eq!(
+            Verdict::from_summary(&s).text,
+            "No design model (a model-free experiment): 2 measured modes from 3.510 to 9.200 Hz."
+        );
+        // With links, the verdict is the links' one.
+        s.links.push(link("wire1", Some(0.7), Some(0.002)));
+        assert_eq!(Verdict::from_summary(&s), Verdict::from_links(&s.links));
     }
 }

@@ -10,11 +10,14 @@ use crate::failure::Usage;
 pub fn run(args: &CheckArgs) -> anyhow::Result<()> {
     let exp = super::load(&args.dir)?;
     let mut out = std::io::stdout().lock();
+    let model = exp.model.as_ref().map_or_else(
+        || "no model (model-free)".to_string(),
+        |m| format!("model `{}`", m.kind()),
+    );
     writeln!(
         out,
-        "{}: manifest ok: model `{}`, {} channels, {} runs",
+        "{}: manifest ok: {model}, {} channels, {} runs",
         exp.manifest().display(),
-        exp.model.kind(),
         exp.channels.len(),
         exp.runs.len()
     )?;

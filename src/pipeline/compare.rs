@@ -55,7 +55,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     if !args.quiet {
         for (e, s) in data.experiments.iter().zip(&sources) {
-            let verdict = reports::Verdict::from_links(&e.summary.links);
+            let verdict = reports::Verdict::from_summary(&e.summary);
             let from = match s {
                 Source::File(p) => p.display().to_string(),
                 Source::Analysed => "analysed now".to_string(),

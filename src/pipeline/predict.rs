@@ -32,7 +32,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
 }
 
 fn predict(exp: &ingest::Experiment, args: &PredictArgs) -> anyhow::Result<reports::Prediction> {
-    let built = exp.build_model()?;
+    let built = exp.require_model("`ident predict`")?;
     let nominal = built.model();
     let dofs = nominal.dof_names();
     let mck = nominal.mck()?;
@@ -123,7 +123,11 @@ fn predict(exp: &ingest::Experiment, args: &PredictArgs) -> anyhow::Result<repor
     }
     Ok(reports::Prediction {
         experiment: exp.name.clone(),
-        model: exp.model.kind().to_string(),
+        model: exp
+            .model
+            .as_ref()
+            .map(|m| m.kind().to_string())
+            .unwrap_or_default(),
         modes,
         links,
         attenuation,

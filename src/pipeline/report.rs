@@ -26,8 +26,8 @@ pub struct RunResults<'a> {
     pub exp: &'a Experiment,
     /// The spectral stage, when the experiment has FRF runs.
     pub spectra: Option<&'a Spectra>,
-    /// The nominal model and where the output channels read it.
-    pub nominal: &'a dyn identify::Model,
+    /// The nominal model; `None` for a model-free experiment.
+    pub nominal: Option<&'a dyn identify::Model>,
     /// The fitted model, when the fit ran.
     pub fitted: Option<&'a dyn identify::Model>,
     /// Where every output channel reads the models.
@@ -128,14 +128,18 @@ fn channel_plots(
     let keep = m.grid.analysis_lines();
     let grid = m.grid.f_hz();
     let f_hz: Vec<f64> = keep.iter().map(|&k| grid[k]).collect();
-    let predicted = model_curves(r.nominal, r.maps, &f_hz)?;
-    let fitted = match r.fitted {
-        Some(model) => model_curves(model, r.maps, &f_hz)?
-            .into_iter()
-            .map(Some)
-            .collect(),
-        None => vec![None; m.outputs.len()],
+    // One curve per output channel of a model, or none.
+    let curves = |model: Option<&dyn identify::Model>| -> anyhow::Result<Vec<_>> {
+        Ok(match model {
+            Some(model) => model_curves(model, r.maps, &f_hz)?
+                .into_iter()
+                .map(Some)
+                .collect(),
+            None => vec![None; m.outputs.len()],
+        })
     };
+    let predicted = curves(r.nominal)?;
+    let fitted = curves(r.fitted)?;
     let mut plots = Vec::new();
     for (((channel, st), predicted), fitted) in
         m.outputs.iter().zip(&m.stitched).zip(predicted).zip(fitted)
@@ -151,7 +155,7 @@ fn channel_plots(
                 bands: m.stitched_runs.clone(),
                 band_of_line: keep.iter().map(|&k| st.dominant_band[k]).collect(),
             },
-            predicted: Some(predicted),
+            predicted,
             fitted,
             modes_pred_hz: mode_hz(|m| m.f_pred_hz),
             modes_fit_hz: mode_hz(|m| m.f_fit_hz),

@@ -31,7 +31,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let data = report::report_data(&report::RunResults {
         exp: &exp,
         spectra: analysis.spectra.as_ref(),
-        nominal: analysis.nominal.model(),
+        nominal: analysis.nominal.as_ref().map(identify::BuiltModel::model),
         fitted: analysis.ident.fitted.as_deref(),
         maps: &analysis.maps,
         decays: &analysis.decays,
@@ -88,9 +88,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
 
 /// Everything `ident run` computes for one experiment, before anything is written.
 pub struct Analysis {
-    /// The nominal model, built once.
-    pub nominal: identify::BuiltModel,
-    /// Where every output channel reads the model.
+    /// The nominal model, built once; `None` for a model-free experiment.
+    pub nominal: Option<identify::BuiltModel>,
+    /// Where every output channel reads the model (none without a model).
     pub maps: Vec<identify::ChannelMap>,
     /// The spectral stage, when the experiment has FRF runs.
     pub spectra: Option<Spectra>,
@@ -126,7 +126,10 @@ pub fn analyse(
         .into());
     }
     let nominal = exp.build_model()?;
-    let maps = exp.channel_maps(nominal.model())?;
+    let maps = match &nominal {
+        Some(n) => exp.channel_maps(n.model())?,
+        None => Vec::new(),
+    };
     // The free decays depend on nothing else: they run beside the spectral and model stages.
     let (front, decays) = std::thread::scope(|scope| {
         let decays = scope.spawn(|| -> anyhow::Result<Decays> {
@@ -147,14 +150,19 @@ pub fn analyse(
             } else {
                 None
             };
-            progress.stage(format!("{}: predictions, modes and model fit", exp.name));
-            let ident = identify::identify(
-                &nominal,
-                &maps,
-                spectra.as_ref().map(|s| &s.measured),
-                &exp.analysis.fit,
-            )
-            .with_context(|| format!("{}: the model stage failed", exp.manifest().display()))?;
+            let measured = spectra.as_ref().map(|s| &s.measured);
+            let ident = match &nominal {
+                Some(nominal) => {
+                    progress.stage(format!("{}: predictions, modes and model fit", exp.name));
+                    identify::identify(nominal, &maps, measured, &exp.analysis.fit).with_context(
+                        || format!("{}: the model stage failed", exp.manifest().display()),
+                    )?
+                }
+                None => {
+                    progress.stage(format!("{}: measured modes", exp.name));
+                    identify::identify_model_free(measured)
+                }
+            };
             progress.done();
             Ok((spectra, ident))
         })();
@@ -201,6 +209,7 @@ fn summary(
     }
     s.links = ident.links.clone();
     s.modes = ident.modes.clone();
+    s.measured_modes = ident.measured_modes.clone();
     s.violin = ident.violin.clone();
     s.fit = ident.fit.clone();
     s.warnings.extend(

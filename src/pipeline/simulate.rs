@@ -90,8 +90,8 @@ fn write_all(
     std::fs::create_dir_all(staging.join("runs"))
         .with_context(|| format!("creating {}", staging.display()))?;
     let file = spec.file.display();
-    let truth = Truth::build(&spec.experiment.model, &spec.truth)
-        .with_context(|| format!("{file}: [truth]"))?;
+    let truth =
+        Truth::build(&spec.model, &spec.truth).with_context(|| format!("{file}: [truth]"))?;
     let input = spec
         .experiment
         .input_channel()

@@ -9,7 +9,7 @@ pub const MODE_MATCH: f64 = 0.1;
 
 /// Gives every mode of `modes` the nearest unclaimed pole within [`MODE_MATCH`] of its fitted
 /// frequency, else of its predicted one (a fit that went astray must not hide a measured mode),
-/// in mode order.
+/// in mode order; `measured` is the pole's 1-based position in `poles` (the measured modes).
 pub(crate) fn match_measured_modes(modes: &mut [ModeResult], poles: &[PhysicalPole]) {
     let mut claimed = vec![false; poles.len()];
     for m in modes.iter_mut() {
@@ -33,6 +33,7 @@ pub(crate) fn match_measured_modes(modes: &mut [ModeResult], poles: &[PhysicalPo
             claimed[j] = true;
             m.f_meas_hz = Some(p.f_hz);
             m.zeta_meas = Some(p.zeta);
+            m.measured = Some(j + 1);
         }
     }
 }

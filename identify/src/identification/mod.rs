@@ -38,7 +38,10 @@ mod violin_search;
 mod warning;
 
 pub use matching::MODE_MATCH;
-pub use results::{FitParamResult, FitSummary, LinkResult, ModeResult, ViolinResult};
+pub use results::{
+    FitParamResult, FitSummary, LinkResult, MeasuredModeResult, ModeResult, ShapeEntry,
+    ViolinResult,
+};
 pub use support::MODE_COHERENCE_LINES;
 pub use violin_search::{MAX_UNEXPLAINED, VIOLIN_FALSE_ALARM, VIOLIN_SAME_PEAK};
 pub use warning::IdentificationWarning;
@@ -68,6 +71,8 @@ pub const FIT_COHERENCE_MIN: f64 = 0.5;
 /// What the model stage found, as summary entries.
 #[derive(Default)]
 pub struct Identification {
+    /// Every mode the FRFs support, found without the model.
+    pub measured_modes: Vec<MeasuredModeResult>,
     /// Per link.
     pub links: Vec<LinkResult>,
     /// Per model mode.
@@ -131,7 +136,8 @@ pub fn identify(
     let range_hz = measured.grid.range_hz();
     let grid = measured.grid.f_hz();
     let lines = measured.grid.analysis_lines();
-    let poles = nonparametric_poles(measured, &lines, &mut out.warnings);
+    let bands = PoleBands::of(measured);
+    let poles = nonparametric_poles(measured, &lines, &bands, &mut out.warnings);
     // The fit, on every output channel at once, without the violin windows.
     let violin_pred: Vec<f64> = link_pred
         .iter()
@@ -224,9 +230,91 @@ pub fn identify(
     }
     if supported {
         matching::match_measured_modes(&mut out.modes, &poles);
+        out.measured_modes = measured_mode_results(&measured.outputs, &poles, &bands);
     }
     out.fitted = fit.map(|f| f.model);
     Ok(out)
+}
+
+/// The model stage of a model-free experiment: the measured modes of the FRFs, when there are
+/// any (no links, no model modes, no fit).
+pub fn identify_model_free(measured: Option<&Measurement>) -> Identification {
+    let mut out = Identification::default();
+    if let Some(measured) = measured {
+        let lines = measured.grid.analysis_lines();
+        let bands = PoleBands::of(measured);
+        let poles = nonparametric_poles(measured, &lines, &bands, &mut out.warnings);
+        out.measured_modes = measured_mode_results(&measured.outputs, &poles, &bands);
+    }
+    out
+}
+
+/// The frequency segments the poles are estimated over: the band of every run the stitched FRF
+/// is made of, cut to the analysis range, with the run's name.
+struct PoleBands {
+    names: Vec<String>,
+    segments: Vec<(f64, f64)>,
+}
+
+impl PoleBands {
+    fn of(measured: &Measurement) -> PoleBands {
+        let range_hz = measured.grid.range_hz();
+        let (names, segments) = measured
+            .stitched_bands()
+            .map(|(_, r)| {
+                (
+                    r.name.clone(),
+                    (r.band_hz.0.max(range_hz.0), r.band_hz.1.min(range_hz.1)),
+                )
+            })
+            .filter(|(_, s)| s.1 > s.0)
+            .unzip();
+        PoleBands { names, segments }
+    }
+}
+
+/// The measured modes: every pole in order of frequency, with the band it was estimated in and
+/// its residues (one per name of `outputs`) normalised to the largest as the shape.
+fn measured_mode_results(
+    outputs: &[String],
+    poles: &[PhysicalPole],
+    bands: &PoleBands,
+) -> Vec<MeasuredModeResult> {
+    poles
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let largest = p
+                .residues
+                .iter()
+                .copied()
+                .max_by(|a, b| a.norm().total_cmp(&b.norm()))
+                .filter(|r| r.norm() > 0.0 && r.is_finite());
+            let shape = outputs
+                .iter()
+                .zip(&p.residues)
+                .map(|(channel, r)| {
+                    let v = largest.map_or(*r, |l| r / l);
+                    ShapeEntry {
+                        channel: channel.clone(),
+                        re: v.re,
+                        im: v.im,
+                    }
+                })
+                .collect();
+            MeasuredModeResult {
+                index: i + 1,
+                f_hz: p.f_hz,
+                f_std_hz: p.f_std,
+                zeta: p.zeta,
+                zeta_std: p.zeta_std,
+                band: crate::poles::nearest_segment(&bands.segments, p.f_hz)
+                    .map(|j| bands.names[j].clone()),
+                stable_orders: p.stable_orders,
+                shape,
+            }
+        })
+        .collect()
 }
 
 /// The poles of the nonparametric estimate over the analysis lines, one estimate per band the
@@ -235,6 +323,7 @@ pub fn identify(
 fn nonparametric_poles(
     measured: &Measurement,
     lines: &[usize],
+    bands: &PoleBands,
     warnings: &mut Vec<IdentificationWarning>,
 ) -> Vec<PhysicalPole> {
     let grid = measured.grid.f_hz();
@@ -261,12 +350,7 @@ fn nonparametric_poles(
         band_hz: Some(range_hz),
         ..Default::default()
     };
-    let segments: Vec<(f64, f64)> = measured
-        .stitched_bands()
-        .map(|(_, r)| (r.band_hz.0.max(range_hz.0), r.band_hz.1.min(range_hz.1)))
-        .filter(|s| s.1 > s.0)
-        .collect();
-    match estimate_poles_over(&f_all, &hs, Some(&ws), &cfg, &segments) {
+    match estimate_poles_over(&f_all, &hs, Some(&ws), &cfg, &bands.segments) {
         Ok(est) => {
             warnings.extend(est.warnings.into_iter().map(IdentificationWarning::Poles));
             est.poles
@@ -346,6 +430,56 @@ fn fill_fit(out: &mut Identification, f: &FitResult, nominal: &dyn Model, suppor
 #[cfg(test)]
 mod tests {
     use super::*;
+    use num_complex::Complex64;
+
+    #[test]
+    fn measured_modes_are_normalised_to_the_largest_residue_and_named_by_band() {
+        let pole = |f_hz: f64, residues: Vec<Complex64>| PhysicalPole {
+            f_hz,
+            zeta: 0.01,
+            f_std: Some(1e-3),
+            zeta_std: None,
+            lambda: Complex64::new(-0.1, 2.0 * std::f64::consts::PI * f_hz),
+            stable_orders: 7,
+            stable_fraction: 0.5,
+            residues,
+        };
+        let bands = PoleBands {
+            names: vec!["low".into(), "high".into()],
+            segments: vec![(5.0, 400.0), (300.0, 2000.0)],
+        };
+        let outputs = ["a".to_string(), "b".to_string()];
+        let poles = [
+            pole(
+                15.0,
+                vec![Complex64::new(0.0, 2.0), Complex64::new(0.0, -4.0)],
+            ),
+            pole(
+                900.0,
+                vec![Complex64::new(3.0, 0.0), Complex64::new(1.5, 1.5)],
+            ),
+            pole(
+                3000.0,
+                vec![Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0)],
+            ),
+        ];
+        let m = measured_mode_results(&outputs, &poles, &bands);
+        assert_eq!(m.len(), 3);
+        assert_eq!((m[0].index, m[0].band.as_deref()), (1, Some("low")));
+        assert_eq!(m[1].band.as_deref(), Some("high"));
+        assert_eq!(m[2].band, None, "outside every band");
+        // Residues j2 and −j4: normalised by the largest, b is 1 and a is −0.5.
+        assert_eq!((m[0].shape[1].re, m[0].shape[1].im), (1.0, 0.0));
+        assert_eq!((m[0].shape[0].re, m[0].shape[0].im), (-0.5, 0.0));
+        assert_eq!(m[1].shape[0].re, 1.0);
+        assert_eq!((m[1].shape[1].re, m[1].shape[1].im), (0.5, 0.5));
+        // No residue to normalise by: the residues as they are.
+        assert_eq!(m[2].shape[0].re, 0.0);
+        assert_eq!(
+            (m[0].f_std_hz, m[0].zeta_std, m[0].stable_orders),
+            (Some(1e-3), None, 7)
+        );
+    }
 
     #[test]
     fn a_softer_link_implies_a_series_attachment() {

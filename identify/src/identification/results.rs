@@ -48,6 +48,43 @@ pub struct ModeResult {
     pub f_meas_hz: Option<f64>,
     /// Damping ratio measured from the FRFs without a physical model.
     pub zeta_meas: Option<f64>,
+    /// The 1-based `index` of the measured mode (`measured_modes`) it is paired with.
+    #[serde(default)]
+    pub measured: Option<usize>,
+}
+
+/// A mode found in the FRFs with no model and no prior frequencies (a pole of the
+/// nonparametric estimate).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct MeasuredModeResult {
+    /// 1-based, in order of frequency.
+    pub index: usize,
+    /// Damped natural frequency, Hz.
+    pub f_hz: f64,
+    /// One standard deviation of `f_hz`.
+    pub f_std_hz: Option<f64>,
+    /// Damping ratio.
+    pub zeta: f64,
+    /// One standard deviation of `zeta`.
+    pub zeta_std: Option<f64>,
+    /// The run (band) whose FRFs it was estimated from.
+    pub band: Option<String>,
+    /// Model orders of the estimate in which the pole was stable.
+    pub stable_orders: usize,
+    /// The mode shape: the pole's residue in every output channel, normalised to the largest
+    /// (which is then 1 + 0i).
+    pub shape: Vec<ShapeEntry>,
+}
+
+/// One output channel's entry of a mode shape.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ShapeEntry {
+    /// The output channel.
+    pub channel: String,
+    /// Real part of the normalised residue.
+    pub re: f64,
+    /// Imaginary part of the normalised residue.
+    pub im: f64,
 }
 
 /// A violin mode (or an unexplained peak) found in the FRFs.

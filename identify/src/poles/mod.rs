@@ -603,6 +603,18 @@ pub fn estimate_poles_segmented(
     estimate_poles_over(f_hz, frfs, weights, cfg, &segments)
 }
 
+/// The segment of `segments` that [`estimate_poles_over`] keeps a pole at `f_hz` from: among
+/// those that contain it, the one whose logarithmic centre `√(a·b)` is nearest.
+pub fn nearest_segment(segments: &[(f64, f64)], f_hz: f64) -> Option<usize> {
+    let distance = |s: &(f64, f64)| (f_hz / (s.0 * s.1).sqrt()).ln().abs();
+    segments
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| f_hz >= s.0 && f_hz <= s.1)
+        .min_by(|x, y| distance(x.1).total_cmp(&distance(y.1)))
+        .map(|(j, _)| j)
+}
+
 /// [`estimate_poles_segmented`] on each of the given frequency `segments` (for example the bands
 /// of the runs a stitched FRF is made of), merged: a pole is kept from the segment whose
 /// logarithmic centre `√(a·b)` is nearest to it. Segments with too few lines are skipped; an
@@ -620,7 +632,6 @@ pub fn estimate_poles_over(
         .iter()
         .map(|s| s.1)
         .fold(f64::NEG_INFINITY, f64::max);
-    let centre = |s: &(f64, f64)| (s.0 * s.1).sqrt();
     let mut out: Option<ModalEstimate> = None;
     let mut first_err = None;
     // The segments are estimated in parallel and merged in their order, so the result does not
@@ -646,23 +657,10 @@ pub fn estimate_poles_over(
                 continue;
             }
         };
-        let nearest = |f: f64| {
-            segments
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| f >= s.0 && f <= s.1)
-                .min_by(|x, y| {
-                    (f / centre(x.1))
-                        .ln()
-                        .abs()
-                        .total_cmp(&(f / centre(y.1)).ln().abs())
-                })
-                .map(|(j, _)| j)
-        };
         let kept: Vec<PhysicalPole> = est
             .poles
             .into_iter()
-            .filter(|p| nearest(p.f_hz) == Some(i))
+            .filter(|p| nearest_segment(segments, p.f_hz) == Some(i))
             .collect();
         match &mut out {
             None => {

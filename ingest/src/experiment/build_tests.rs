@@ -31,7 +31,7 @@ const ONE_MASS: &str = "[model]\nkind = \"chain\"\n\
 #[test]
 fn one_mass_grail_chain_is_at_63_6_hz() {
     let exp = parse(ONE_MASS);
-    let built = exp.build_model().unwrap();
+    let built = exp.build_model().unwrap().unwrap();
     let model = built.model();
     let modes = undamped_modes(&model.mck().unwrap()).unwrap();
     assert_eq!(modes.len(), 1);
@@ -69,7 +69,7 @@ fn three_mass_chain_keeps_counts_and_names() {
          [[model.link]]\nname = \"wire3\"\nelement = \"wire\"\nmaterial = \"steel\"\ndiameter_m = 0.0007\nlength_m = 0.151\ndamping_ratio = 0.01\n\
          [model.control]\nbody = \"disk1\"\ngain_n_per_m = 1000\n",
     );
-    let built = exp.build_model().unwrap();
+    let built = exp.build_model().unwrap().unwrap();
     let model = built.model();
     assert_eq!(model.dof_names(), vec!["disk1", "disk2", "cylinder"]);
     let mck = model.mck().unwrap();
@@ -97,7 +97,7 @@ fn nasa_seed_gives_its_published_frequencies() {
          wheel_inertia_lb_in2 = 338\nlength_in = 88.625\noffset_in = 3\nk_x_lb_per_in = 0.756\n\
          k_theta_lb_in_per_rad = 194.5\ncart_weight_lb = 2\n",
     );
-    let built = exp.build_model().unwrap();
+    let built = exp.build_model().unwrap().unwrap();
     let model = built.model();
     let mut f: Vec<f64> = undamped_modes(&model.mck().unwrap())
         .unwrap()
@@ -122,7 +122,7 @@ fn zero_spring_rate_seed_is_tuned_and_maps_its_dof_by_name() {
          damping_ratio = 0.02\n\
          [[channel]]\nname = \"load\"\nrole = \"output\"\nbody = \"x\"\nquantity = \"displacement\"\nunit = \"m\"\n",
     );
-    let built = exp.build_model().unwrap();
+    let built = exp.build_model().unwrap().unwrap();
     let model = built.model();
     let modes = damped_modes(&model.mck().unwrap()).unwrap();
     assert_rel_close(
@@ -148,7 +148,7 @@ fn every_seed_kind_builds() {
     let expected: [&[f64]; 4] = [&[0.4299, 1.3686], &[0.2677, 0.9666], &[], &[]];
     for (case, want) in cases.iter().zip(expected) {
         let exp = parse(&format!("[model]\n{case}"));
-        let built = exp.build_model().unwrap();
+        let built = exp.build_model().unwrap().unwrap();
         let model = built.model();
         let mut f: Vec<f64> = undamped_modes(&model.mck().unwrap())
             .unwrap()
@@ -156,8 +156,16 @@ fn every_seed_kind_builds() {
             .map(|m| m.f_hz)
             .collect();
         f.sort_by(f64::total_cmp);
-        assert_eq!(f.len(), exp.model.dof_names().len(), "{case}");
-        assert_eq!(model.dof_names(), exp.model.dof_names(), "{case}");
+        assert_eq!(
+            f.len(),
+            exp.model.as_ref().unwrap().dof_names().len(),
+            "{case}"
+        );
+        assert_eq!(
+            model.dof_names(),
+            exp.model.as_ref().unwrap().dof_names(),
+            "{case}"
+        );
         for (got, printed) in f.iter().zip(want) {
             assert!(
                 (got - printed).abs() <= 0.5e-4 * 1.001,
@@ -167,7 +175,7 @@ fn every_seed_kind_builds() {
     }
     // The cart pendulum with c_v = 0: the zero-g lateral mode near 0.27 Hz ([NASA]).
     let exp = parse(&format!("[model]\n{}", cases[2]));
-    let f = undamped_modes(&exp.build_model().unwrap().model().mck().unwrap()).unwrap();
+    let f = undamped_modes(&exp.build_model().unwrap().unwrap().model().mck().unwrap()).unwrap();
     assert!(f.iter().any(|m| (m.f_hz - 0.27).abs() < 0.01), "{f:?}");
 }
 
@@ -182,7 +190,7 @@ fn mck_manifest_reproduces_its_matrices_and_input() {
          [[channel]]\nname = \"base\"\nrole = \"input\"\nquantity = \"displacement\"\nunit = \"m\"\n\
          [[channel]]\nname = \"top\"\nrole = \"output\"\nbody = \"b\"\nquantity = \"displacement\"\nunit = \"m\"\n",
     );
-    let built = exp.build_model().unwrap();
+    let built = exp.build_model().unwrap().unwrap();
     let model = built.model();
     let mck = model.mck().unwrap();
     assert_eq!(mck.m, DMatrix::from_row_slice(2, 2, &[2.0, 0.0, 0.0, 1.0]));
@@ -216,7 +224,14 @@ fn mck_manifest_reproduces_its_matrices_and_input() {
          stiffness_matrix = [[1.0, 0.0], [0.0, 1.0]]\n[model.input]\nkind = \"force\"\ndof = \"b\"\n",
     );
     assert_eq!(
-        force.build_model().unwrap().model().mck().unwrap().input,
+        force
+            .build_model()
+            .unwrap()
+            .unwrap()
+            .model()
+            .mck()
+            .unwrap()
+            .input,
         Input::Force { dof: 1 }
     );
 }
@@ -228,7 +243,7 @@ fn hysteretic_chain_uses_loss_factors() {
          [[model.body]]\nname = \"m\"\nmass_kg = 2.0\n\
          [[model.link]]\nname = \"k\"\nelement = \"spring\"\nstiffness_n_per_m = 800.0\nloss_factor = 0.05\n",
     );
-    let mck = exp.build_model().unwrap().model().mck().unwrap();
+    let mck = exp.build_model().unwrap().unwrap().model().mck().unwrap();
     assert_rel_close(mck.k_loss.as_ref().unwrap()[(0, 0)], 40.0, 1e-12, "η k");
     assert_eq!(mck.b[(0, 0)], 0.0);
 }
@@ -248,7 +263,7 @@ fn old_seed_dof_names_are_read_as_the_new_ones_with_a_warning() {
         w.contains("channel[0].body") && w.contains("`x_cart`") && w.contains("`x_1`"),
         "{w}"
     );
-    let built = exp.build_model().unwrap();
+    let built = exp.build_model().unwrap().unwrap();
     assert_eq!(exp.channel_maps(built.model()).unwrap()[0].dof, 0);
 }
 

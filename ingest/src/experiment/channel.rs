@@ -95,7 +95,8 @@ pub struct ChannelSpec {
     pub unit: Unit,
     /// Recorded value per unit (e.g. V per m/s²), > 0; default 1.
     pub sensitivity: f64,
-    /// The model body or dof it sits on (required for outputs), by its current name.
+    /// The model body or dof it sits on (required for outputs when there is a model, absent
+    /// without one), by its current name.
     pub body: Option<String>,
 }
 
@@ -103,12 +104,13 @@ const CHANNEL_KEYS: &[&str] = &["name", "role", "quantity", "unit", "sensitivity
 
 /// Every `[[channel]]`; a body given by an older dof name is read as the new one, with a
 /// warning.
+/// Without a model (a model-free experiment), no channel names a body.
 pub(crate) fn parse_channels(
     t: Tbl<'_>,
-    model: &ModelDef,
+    model: Option<&ModelDef>,
     warnings: &mut Vec<Warning>,
 ) -> Result<Vec<ChannelSpec>> {
-    let bodies = model.dof_names();
+    let bodies = model.map(ModelDef::dof_names).unwrap_or_default();
     let mut channels = Vec::new();
     let mut seen = BTreeMap::new();
     for c in t.array_of_tables("channel")? {
@@ -133,32 +135,47 @@ pub(crate) fn parse_channels(
         }
         let sensitivity = c.opt_f64("sensitivity", Rule::Positive)?.unwrap_or(1.0);
         let mut body = c.opt_str("body")?;
-        if let Some(b) = &body
-            && !bodies.contains(b)
-            && let Some(new) = model.renamed_dof(b)
-        {
-            warnings.push(Warning::RenamedDof {
-                file: c.file.to_path_buf(),
-                path: c.key_path("body"),
-                old: b.clone(),
-                new: new.to_string(),
-            });
-            body = Some(new.to_string());
-        }
-        match (&body, role) {
-            (None, ChannelRole::Output) => {
-                return Err(c.missing(
-                    "body",
-                    Some("output channels name the model body they sit on".into()),
-                ));
+        match model {
+            None => {
+                if let Some(b) = &body {
+                    return Err(c.invalid(
+                        "body",
+                        "no body: the experiment has no [model] (add one, or remove the body)",
+                        format!("{b:?}"),
+                    ));
+                }
             }
-            (Some(b), ChannelRole::Output) => resolve(c, "body", b, "model body or dof", &bodies)?,
-            (Some(b), ChannelRole::Input) if b != "base" => {
-                let mut known = bodies.clone();
-                known.insert(0, "base".into());
-                resolve(c, "body", b, "model body or dof", &known)?
+            Some(model) => {
+                if let Some(b) = &body
+                    && !bodies.contains(b)
+                    && let Some(new) = model.renamed_dof(b)
+                {
+                    warnings.push(Warning::RenamedDof {
+                        file: c.file.to_path_buf(),
+                        path: c.key_path("body"),
+                        old: b.clone(),
+                        new: new.to_string(),
+                    });
+                    body = Some(new.to_string());
+                }
+                match (&body, role) {
+                    (None, ChannelRole::Output) => {
+                        return Err(c.missing(
+                            "body",
+                            Some("output channels name the model body they sit on".into()),
+                        ));
+                    }
+                    (Some(b), ChannelRole::Output) => {
+                        resolve(c, "body", b, "model body or dof", &bodies)?
+                    }
+                    (Some(b), ChannelRole::Input) if b != "base" => {
+                        let mut known = bodies.clone();
+                        known.insert(0, "base".into());
+                        resolve(c, "body", b, "model body or dof", &known)?
+                    }
+                    _ => {}
+                }
             }
-            _ => {}
         }
         channels.push(ChannelSpec {
             name,

@@ -42,8 +42,9 @@ pub struct Experiment {
     pub description: String,
     /// The experiment directory (run files are relative to it).
     pub dir: PathBuf,
-    /// The nominal model.
-    pub model: ModelDef,
+    /// The nominal model; `None` for a model-free experiment (no `[model]`: a structure no
+    /// lumped model describes, whose channels name no body).
+    pub model: Option<ModelDef>,
     /// Channels (empty for prediction-only experiments).
     pub channels: Vec<ChannelSpec>,
     /// Runs (empty for prediction-only experiments).
@@ -104,12 +105,12 @@ impl Experiment {
         let name = t.req_name("name")?;
         let description = t.opt_str("description")?.unwrap_or_default();
         let materials = material::parse_materials(t)?;
-        let model_t = t
-            .opt_table("model")?
-            .ok_or_else(|| t.missing("model", None))?;
-        let model = model::parse_model(model_t.view(), &materials)?;
+        let model = match t.opt_table("model")? {
+            Some(m) => Some(model::parse_model(m.view(), &materials)?),
+            None => None,
+        };
         let mut warnings = Vec::new();
-        let channels = channel::parse_channels(t, &model, &mut warnings)?;
+        let channels = channel::parse_channels(t, model.as_ref(), &mut warnings)?;
         let runs = run::parse_runs(t, &dir)?;
         let inputs: Vec<String> = channels
             .iter()
@@ -162,12 +163,27 @@ impl Experiment {
         self.runs.iter().find(|r| r.name == name)
     }
 
-    /// The nominal model, built once for a command; an error names the manifest.
-    pub fn build_model(&self) -> Result<BuiltModel> {
-        self.model.build().map_err(|source| Error::Model {
+    /// The nominal model, built once for a command; `None` for a model-free experiment. An
+    /// error names the manifest.
+    pub fn build_model(&self) -> Result<Option<BuiltModel>> {
+        self.model
+            .as_ref()
+            .map(|m| {
+                m.build().map_err(|source| Error::Model {
+                    file: self.manifest(),
+                    path: "model".into(),
+                    source,
+                })
+            })
+            .transpose()
+    }
+
+    /// The nominal model built, or [`Error::NoModel`] naming the manifest and what needs it
+    /// (`what`, e.g. "`ident predict`") for a model-free experiment.
+    pub fn require_model(&self, what: &str) -> Result<BuiltModel> {
+        self.build_model()?.ok_or_else(|| Error::NoModel {
             file: self.manifest(),
-            path: "model".into(),
-            source,
+            what: what.to_string(),
         })
     }
 

@@ -53,7 +53,7 @@ fn full_chain_manifest_parses_with_defaults() {
     let e = parse(&text).unwrap();
     assert_eq!(e.name, "t");
     assert_eq!(e.dir, Path::new("exp"));
-    let ModelDef::Chain(c) = &e.model else {
+    let Some(ModelDef::Chain(c)) = &e.model else {
         panic!("chain expected")
     };
     assert_eq!(c.direction, Direction::Shear);
@@ -189,7 +189,7 @@ fn positivity_and_finiteness_name_the_path() {
     );
     // Integers are accepted for floats.
     let e = parse(&chain("", "mass_kg = 3", WIRE)).unwrap();
-    let ModelDef::Chain(c) = e.model else {
+    let Some(ModelDef::Chain(c)) = e.model else {
         panic!()
     };
     assert_eq!(c.bodies[0].mass_kg, Some(3.0));
@@ -281,7 +281,7 @@ fn damping_key_must_match_model() {
         &format!("{WIRE}\nloss_factor = 0.1"),
     ))
     .unwrap();
-    let ModelDef::Chain(c) = e.model else {
+    let Some(ModelDef::Chain(c)) = e.model else {
         panic!()
     };
     assert_eq!(c.links[0].loss_factor, Some(0.1));
@@ -367,7 +367,9 @@ fn mck_model_and_its_checks() {
         "[model.input]\nkind = \"base\"\nstiffness = [1, 0]\n",
     ))
     .unwrap();
-    let ModelDef::Mck(m) = &e.model else { panic!() };
+    let Some(ModelDef::Mck(m)) = &e.model else {
+        panic!()
+    };
     assert_eq!(m.m[(1, 1)], 2.0);
     assert_eq!(
         m.input,
@@ -376,7 +378,7 @@ fn mck_model_and_its_checks() {
             identify::DVector::from_vec(vec![0.0, 0.0])
         )
     );
-    assert_eq!(e.model.dof_names(), vec!["a", "b"]);
+    assert_eq!(e.model.as_ref().unwrap().dof_names(), vec!["a", "b"]);
     let (_, msg) = err(&mck("[[1, 0], [0]]", ""));
     assert!(
         msg.contains(
@@ -417,7 +419,7 @@ fn seed_models_fill_defaults_and_check_keys() {
          k_theta_lb_in_per_rad = 194.5\ncart_weight_lb = 2\n"
     );
     let e = parse(&nasa).unwrap();
-    let ModelDef::Seed(s) = &e.model else {
+    let Some(ModelDef::Seed(s)) = &e.model else {
         panic!()
     };
     assert_eq!(s.kind, SeedKind::NasaLateral3Dof);
@@ -425,7 +427,10 @@ fn seed_models_fill_defaults_and_check_keys() {
     assert_eq!(s.get("h_in"), Some(0.0));
     assert_eq!(s.get("control_gain_lb_per_in"), Some(0.0));
     assert_eq!(s.get("suspended_weight_lb"), Some(99.48));
-    assert_eq!(e.model.dof_names(), vec!["x_c", "phi", "theta"]);
+    assert_eq!(
+        e.model.as_ref().unwrap().dof_names(),
+        vec!["x_c", "phi", "theta"]
+    );
     let (e, _) = err(&nasa.replace("cart_weight_lb = 2\n", ""));
     assert!(matches!(e, Error::MissingKey { ref path, .. } if path == "model.cart_weight_lb"));
     let (_, msg) = err(&nasa.replace("nasa-lateral-3dof", "nasa-lateral-2dof"));
@@ -437,7 +442,7 @@ fn seed_models_fill_defaults_and_check_keys() {
     let (e, _) = err(&zsr);
     assert!(matches!(e, Error::MissingKey { ref path, .. } if path == "model.preload_lb"));
     let e = parse(&format!("{zsr}target_frequency_hz = 0.105\n")).unwrap();
-    let ModelDef::Seed(s) = &e.model else {
+    let Some(ModelDef::Seed(s)) = &e.model else {
         panic!()
     };
     assert_eq!(s.get("target_frequency_hz"), Some(0.105));
@@ -449,7 +454,7 @@ fn seed_models_fill_defaults_and_check_keys() {
          top_mass_kg = 10\nleg_mass_kg = 1\ninertia_kg_m2 = 0.02\n"
     );
     let e = parse(&ip).unwrap();
-    let ModelDef::Seed(s) = &e.model else {
+    let Some(ModelDef::Seed(s)) = &e.model else {
         panic!()
     };
     assert_eq!(s.get("g_m_per_s2"), Some(9.81));
@@ -457,7 +462,7 @@ fn seed_models_fill_defaults_and_check_keys() {
         "{HEAD}[model]\nkind = \"cart-pendulum\"\nsuspended_weight_lb = 100\ncart_weight_lb = 2\nlength_in = 88.6\nk_lb_per_in = 0.756\n"
     );
     let e = parse(&cart).unwrap();
-    let ModelDef::Seed(s) = &e.model else {
+    let Some(ModelDef::Seed(s)) = &e.model else {
         panic!()
     };
     assert_eq!(s.get("cart_damping_lb_s_per_in"), Some(0.0));
@@ -610,4 +615,27 @@ fn analysis_rules() {
 fn invalid_toml_names_the_file() {
     let (e, msg) = err("schema = ");
     assert!(matches!(e, Error::Toml { .. }), "{msg}");
+}
+
+/// A model-free manifest: no `[model]`, channels without `body`; a body without a model, and a
+/// command that needs the model, are errors that say so.
+#[test]
+fn a_manifest_without_a_model_is_model_free() {
+    let channels = "[[channel]]\nname = \"f\"\nrole = \"input\"\nquantity = \"force\"\nunit = \"N\"\n\
+                    [[channel]]\nname = \"a1\"\nrole = \"output\"\nquantity = \"acceleration\"\nunit = \"m/s^2\"\n";
+    let e = parse(&format!("{HEAD}{channels}")).unwrap();
+    assert_eq!(e.model, None);
+    assert_eq!(e.channels.len(), 2);
+    assert!(e.channels.iter().all(|c| c.body.is_none()));
+    assert!(e.build_model().unwrap().is_none());
+    let msg = e.require_model("`ident predict`").unwrap_err().to_string();
+    assert!(
+        msg.starts_with(ORIGIN) && msg.contains("`ident predict` needs a nominal model"),
+        "{msg}"
+    );
+    let (_, msg) = err(&format!("{HEAD}{channels}body = \"m1\"\n"));
+    assert!(
+        msg.contains("channel[1].body") && msg.contains("no [model]"),
+        "{msg}"
+    );
 }

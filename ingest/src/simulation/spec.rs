@@ -24,6 +24,8 @@ pub struct SimulationSpec {
     pub seed: u64,
     /// The nominal experiment (`[experiment]`, validated as a manifest without runs).
     pub experiment: Experiment,
+    /// Its nominal model (`[experiment.model]`, which a simulation requires).
+    pub model: ModelDef,
     /// `[experiment]` as written, for the generated `experiment.toml`.
     pub experiment_table: Table,
     /// How the truth differs from the nominal model.
@@ -139,11 +141,17 @@ impl SimulationSpec {
             message: e.to_string(),
         })?;
         let experiment = Experiment::from_str(&exp_text, file)?;
-        let nominal = experiment.build_model()?;
+        let (Some(model), Some(nominal)) = (experiment.model.clone(), experiment.build_model()?)
+        else {
+            return Err(top.missing(
+                "experiment.model",
+                Some("a simulation needs the nominal model of the structure it simulates".into()),
+            ));
+        };
         let sources = channel_sources(top, &experiment, nominal.model())?;
         let truth = match top.opt_table("truth")? {
             None => TruthSpec::default(),
-            Some(t) => parse_truth(t.view(), &experiment.model, nominal.model())?,
+            Some(t) => parse_truth(t.view(), &model, nominal.model())?,
         };
         let sensor = match top.opt_table("sensor")? {
             None => Sensor::default(),
@@ -152,7 +160,7 @@ impl SimulationSpec {
         let mut runs: Vec<SimulatedRun> = Vec::new();
         for (i, r) in top.array_of_tables("run")?.iter().enumerate() {
             let r = r.view();
-            let run = parse_run(r, seed, i, &experiment)?;
+            let run = parse_run(r, seed, i, &model)?;
             if runs.iter().any(|x| x.name == run.name) {
                 return Err(r.invalid(
                     "name",
@@ -169,6 +177,7 @@ impl SimulationSpec {
             file: file.to_path_buf(),
             seed,
             experiment,
+            model,
             experiment_table,
             truth,
             sensor,
@@ -395,7 +404,7 @@ fn parse_sensor(t: Tbl<'_>) -> Result<Sensor> {
     })
 }
 
-fn parse_run(t: Tbl<'_>, seed: u64, index: usize, exp: &Experiment) -> Result<SimulatedRun> {
+fn parse_run(t: Tbl<'_>, seed: u64, index: usize, model: &ModelDef) -> Result<SimulatedRun> {
     let name = t.req_name("name")?;
     if !name
         .chars()
@@ -530,7 +539,7 @@ fn parse_run(t: Tbl<'_>, seed: u64, index: usize, exp: &Experiment) -> Result<Si
                 (None, Some(d)) => Hold::Displacement(d),
             };
             let body = t.req_str("body")?;
-            let dofs = exp.model.dof_names();
+            let dofs = model.dof_names();
             let dof = dofs
                 .iter()
                 .position(|d| *d == body)

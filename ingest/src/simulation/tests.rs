@@ -132,7 +132,7 @@ fn the_files_describe_the_runs_and_the_truth() {
     assert!(manifest.contains("period_s = 2.0"), "{manifest}");
     assert!(manifest.contains("kind = \"free-decay\""), "{manifest}");
     // The manifest is a valid experiment (its runs' files aside).
-    let truth = Truth::build(&spec.experiment.model, &spec.truth).unwrap();
+    let truth = Truth::build(&spec.model, &spec.truth).unwrap();
     assert!((truth.links[0].k_true_n_per_m / truth.links[0].k_nominal_n_per_m - 0.7).abs() < 1e-12);
     assert_eq!(truth.violin.len(), 1);
     let text = spec.truth_text(&truth).unwrap();
@@ -187,6 +187,17 @@ fn errors_name_the_spec_and_the_key() {
         &["sensor", "unknown key `snr`", "snr_db"],
     );
     refused(&runs(""), &["run", "at least one [[run]]"]);
+    // A model-free experiment cannot be simulated: the truth is a model.
+    let start = EXPERIMENT.find("[experiment.model]").unwrap();
+    let end = EXPERIMENT.find("[[experiment.channel]]").unwrap();
+    let free =
+        format!("{}{}", &EXPERIMENT[..start], &EXPERIMENT[end..]).replace("body = \"disk1\"\n", "");
+    refused(
+        &format!(
+            "{free}[[run]]\nname = \"n\"\nkind = \"noise\"\nsample_rate_hz = 1000.0\nband_hz = [1.0, 60.0]\nduration_s = 1.0\n"
+        ),
+        &["experiment.model", "nominal model"],
+    );
     refused(
         &format!("{EXPERIMENT}\n[[run]]\nname = \"bad name\"\nkind = \"noise\"\n"),
         &["run[0].name"],

@@ -173,7 +173,7 @@ impl SimulationSpec {
             s,
             "| run | kind | sample rate | samples | excitation |\n|---|---|---|---|---|"
         )?;
-        let dofs = exp.model.dof_names();
+        let dofs = self.model.dof_names();
         for run in &self.runs {
             let fs = run.sample_rate_hz;
             let (n, what) = match &run.excitation {

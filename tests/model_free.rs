@@ -1,0 +1,195 @@
+//! Model-free experiments (no `[model]`, channels without `body`): the three-mass recordings
+//! analysed as a test engineer would analyse a structure with no lumped model. The measured
+//! modes are checked against the truth the recordings were simulated from (`truth.toml`), which
+//! the analysis never sees.
+
+use std::path::{Path, PathBuf};
+
+use crate::common::*;
+use serde_json::Value;
+
+/// The three-mass experiment without its model: `[model]` and every `body` removed, the
+/// recordings copied beside the manifest.
+fn model_free_experiment(tmp: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(fixture("three-mass/experiment.toml")).unwrap();
+    let (start, end) = (
+        text.find("[model]").expect("the fixture has a model"),
+        text.find("[[run]]").expect("the fixture has runs"),
+    );
+    assert!(
+        start < end,
+        "the model comes before the runs in the fixture"
+    );
+    let free: String = format!("{}{}", &text[..start], &text[end..])
+        .lines()
+        .filter(|l| !l.starts_with("body = "))
+        .map(|l| format!("{l}\n"))
+        .collect::<String>()
+        .replace("name = \"three-mass\"", "name = \"three-mass-free\"");
+    let dir = tmp.join("free");
+    std::fs::create_dir_all(dir.join("runs")).unwrap();
+    std::fs::write(dir.join("experiment.toml"), free).unwrap();
+    for entry in std::fs::read_dir(fixture("three-mass/runs")).unwrap() {
+        let path = entry.unwrap().path();
+        std::fs::copy(&path, dir.join("runs").join(path.file_name().unwrap())).unwrap();
+    }
+    dir
+}
+
+fn summary(out: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64()
+        .unwrap_or_else(|| panic!("expected a number, got {v}"))
+}
+
+/// Frequencies to 2e-5 relative and within 5σ, damping ratios to 2 %: the fixture's 40 dB
+/// chirps give σ_f/f of a few 1e-6 and σ_ζ/ζ below 0.1 %, and the truth's violin coupling
+/// (which no lumped pole estimate holds) moves the poles by less than that.
+const F_REL: f64 = 2e-5;
+const F_SIGMAS: f64 = 5.0;
+const ZETA_REL: f64 = 0.02;
+
+#[test]
+fn a_model_free_experiment_runs_end_to_end() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = model_free_experiment(tmp.path());
+    let d = dir.to_str().unwrap();
+
+    let o = ident(&["check", d]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("no model (model-free)"),
+        "{}",
+        stdout(&o)
+    );
+
+    let out = tmp.path().join("report");
+    let o = ident(&["run", d, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    let text = stdout(&o);
+    assert!(
+        text.contains("measured"),
+        "the text lists the measured modes:\n{text}"
+    );
+    let s = summary(&out);
+    assert_eq!(s["links"], Value::Array(vec![]));
+    assert_eq!(s["modes"], Value::Array(vec![]));
+    assert_eq!(s["fit"], Value::Null);
+    let modes = s["measured_modes"].as_array().unwrap();
+    let text = std::fs::read_to_string(fixture("three-mass/truth.toml")).unwrap();
+    let truth = truth_modes(&text.parse().unwrap());
+    assert_eq!(modes.len(), truth.len(), "{modes:?}");
+    for (i, (m, (f, zeta))) in modes.iter().zip(&truth).enumerate() {
+        assert_eq!(m["index"], i + 1);
+        let (fm, sf) = (num(&m["f_hz"]), num(&m["f_std_hz"]));
+        assert!(
+            ((fm - f) / f).abs() < F_REL && (fm - f).abs() < F_SIGMAS * sf,
+            "mode {}: f {fm} ± {sf}, truth {f}",
+            i + 1
+        );
+        let zm = num(&m["zeta"]);
+        assert!(
+            ((zm - zeta) / zeta).abs() < ZETA_REL,
+            "mode {}: ζ {zm}, truth {zeta}",
+            i + 1
+        );
+        assert!(m["band"].is_string(), "{m}");
+        let shape = m["shape"].as_array().unwrap();
+        let channels: Vec<&str> = shape
+            .iter()
+            .map(|e| e["channel"].as_str().unwrap())
+            .collect();
+        assert_eq!(channels, ["disk1", "disk2", "cylinder"]);
+        let mags: Vec<f64> = shape
+            .iter()
+            .map(|e| num(&e["re"]).hypot(num(&e["im"])))
+            .collect();
+        let largest = mags.iter().copied().fold(0.0, f64::max);
+        assert_eq!(largest, 1.0, "normalised to the largest: {shape:?}");
+    }
+    // The chain's mode shapes: all in phase; the cylinder against the disks; the disks against
+    // each other.
+    let signs = |i: usize| -> Vec<bool> {
+        modes[i]["shape"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| num(&e["re"]) > 0.0)
+            .collect::<Vec<_>>()
+    };
+    let same = |v: Vec<bool>, a: usize, b: usize| v[a] == v[b];
+    assert!(
+        same(signs(0), 0, 1) && same(signs(0), 1, 2),
+        "mode 1 in phase"
+    );
+    assert!(
+        same(signs(1), 0, 1) && !same(signs(1), 1, 2),
+        "mode 2: cylinder against the disks"
+    );
+    assert!(!same(signs(2), 0, 1), "mode 3: disk1 against disk2");
+
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("id=\"measured-modes\""),
+        "the report has the measured-mode table"
+    );
+    assert!(
+        html.contains("model-free experiment"),
+        "the verdict says there is no model"
+    );
+
+    let frf_out = tmp.path().join("frf");
+    let o = ident(&["frf", d, "--out", frf_out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    assert!(frf_out.join("frf.parquet").is_file());
+
+    // What needs a model says so.
+    let o = ident(&["predict", d]);
+    assert_refused(
+        &o,
+        &[
+            "experiment.toml",
+            "`ident predict` needs a nominal model",
+            "[model]",
+        ],
+    );
+}
+
+#[test]
+fn a_body_without_a_model_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = model_free_experiment(tmp.path());
+    let manifest = dir.join("experiment.toml");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let with_body = text.replacen(
+        "name = \"disk1\"\n",
+        "name = \"disk1\"\nbody = \"disk1\"\n",
+        1,
+    );
+    assert_ne!(with_body, text);
+    std::fs::write(&manifest, with_body).unwrap();
+    let o = ident(&["check", dir.to_str().unwrap()]);
+    assert_refused(&o, &["experiment.toml", "channel[1].body", "no [model]"]);
+}
+
+/// With a model, every model mode paired with a measured mode points at it.
+#[test]
+fn model_modes_point_at_their_measured_modes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = run_quiet("fixtures/three-mass", &tmp.path().join("report"));
+    let measured = s["measured_modes"].as_array().unwrap();
+    let mut paired = 0;
+    for m in s["modes"].as_array().unwrap() {
+        if let Some(j) = m["measured"].as_u64() {
+            let mm = &measured[j as usize - 1];
+            assert_eq!(mm["index"], j);
+            assert_eq!(mm["f_hz"], m["f_meas_hz"]);
+            assert_eq!(mm["zeta"], m["zeta_meas"]);
+            paired += 1;
+        }
+    }
+    assert_eq!(paired, 3, "the three chain modes are measured");
+}
