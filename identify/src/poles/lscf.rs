@@ -78,7 +78,28 @@ fn poly_roots(a: &[f64]) -> Vec<Complex64> {
     c.complex_eigenvalues().iter().copied().collect()
 }
 
-/// Runs LSCF for every order and returns the poles with `Im λ > 0`.
+/// The denominator coefficients `α_0 … α_{n−1}` (with `α_n = 1`) of order `n` from the reduced
+/// normal equations, or `None` when they are singular.
+fn denominator(seqs: &[Sequences], nmax: usize, n: usize) -> Option<DVector<f64>> {
+    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+    for sq in seqs {
+        let r = toeplitz(&sq.r, nmax, n);
+        let s = toeplitz(&sq.s, nmax, n);
+        let t = toeplitz(&sq.t, nmax, n);
+        let x = r.cholesky()?.solve(&s);
+        m += t - s.transpose() * x;
+    }
+    // Constraint α_n = 1: M[0..n, 0..n] α = −M[0..n, n].
+    let maa = m.view((0, 0), (n, n)).into_owned();
+    let rhs: DVector<f64> = -m.view((0, n), (n, 1)).column(0).into_owned();
+    match maa.clone().cholesky() {
+        Some(c) => Some(c.solve(&rhs)),
+        None => maa.lu().solve(&rhs),
+    }
+}
+
+/// Runs LSCF for every order and returns the poles with `Im λ > 0`. Orders above the first
+/// whose normal equations are singular are not evaluated.
 pub(crate) fn lscf_orders(
     data: &BandData,
     cfg: &PolesConfig,
@@ -100,24 +121,14 @@ pub(crate) fn lscf_orders(
     let mut out = Vec::new();
     let mut n = cfg.min_order;
     while n <= nmax {
-        let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
-        for sq in &seqs {
-            let r = toeplitz(&sq.r, nmax, n);
-            let s = toeplitz(&sq.s, nmax, n);
-            let t = toeplitz(&sq.t, nmax, n);
-            let chol = r.cholesky().ok_or(PolesError::Singular { order: n })?;
-            let x = chol.solve(&s);
-            m += t - s.transpose() * x;
-        }
-        // Constraint α_n = 1: M[0..n, 0..n] α = −M[0..n, n].
-        let maa = m.view((0, 0), (n, n)).into_owned();
-        let rhs: DVector<f64> = -m.view((0, n), (n, 1)).column(0).into_owned();
-        let alpha = match maa.clone().cholesky() {
-            Some(c) => c.solve(&rhs),
-            None => maa
-                .lu()
-                .solve(&rhs)
-                .ok_or(PolesError::Singular { order: n })?,
+        let Some(alpha) = denominator(&seqs, nmax, n) else {
+            // The data no longer determine a polynomial this long (too few lines, or a basis
+            // too ill-conditioned): the higher orders are not evaluated. Only a failure at the
+            // lowest order is an error.
+            if out.is_empty() {
+                return Err(PolesError::Singular { order: n });
+            }
+            break;
         };
         let mut a: Vec<f64> = alpha.iter().copied().collect();
         a.push(1.0);

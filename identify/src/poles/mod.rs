@@ -58,7 +58,8 @@
 //! the nearest within [`PolesConfig::cluster_df_rel`] of the cluster's median frequency). A
 //! cluster that holds poles in fewer than [`PolesConfig::min_stable_fraction`] (default 40 %) of
 //! the evaluated orders is rejected; every other cluster becomes one physical pole with the
-//! median frequency and damping of its members.
+//! median frequency and damping of its members. An order whose normal equations are singular
+//! (more coefficients than the lines determine) ends the order sweep; the orders below it stand.
 //!
 //! # Residues and refinement
 //!

@@ -341,6 +341,41 @@ fn stabilisation_diagram_has_every_order() {
     }
 }
 
+/// Orders beyond what the data determine end the sweep instead of failing the estimate: a band
+/// far from 0 Hz (60–400 Hz) covers only part of the unit circle, so the Toeplitz normal matrices
+/// of the high orders are numerically singular; swept up to the highest order its lines allow,
+/// the estimate still gives the modes in the band from the orders below.
+#[test]
+fn singular_high_orders_end_the_sweep() {
+    let sys = three_dof_chain();
+    let f = grid(60.0, 400.0, 1.0);
+    let h = frf(&sys, &f, &[0, 1, 2]);
+    let cfg = PolesConfig {
+        max_order: (f.len() - 2) & !1,
+        ..PolesConfig::default()
+    };
+    let est = estimate_poles(&f, &refs(&h), None, &cfg).unwrap();
+    let last = est.stabilisation.last().map_or(0, |o| o.order);
+    assert!(
+        last >= 10 && last < cfg.max_order,
+        "the sweep ends below the highest order ({last} of {})",
+        cfg.max_order
+    );
+    let in_band: Vec<f64> = sys
+        .modes
+        .iter()
+        .map(|m| m.0)
+        .filter(|&f| f > 60.0 && f < 400.0)
+        .collect();
+    assert!(!in_band.is_empty());
+    assert_eq!(est.poles.len(), in_band.len(), "{:?}", est.poles);
+    // The ill-conditioned high orders cost accuracy (the default orders give 1e-7 on noise-free
+    // data, `noise_free_three_dof_is_exact`); 1e-4 still tells the mode.
+    for (p, &ft) in est.poles.iter().zip(&in_band) {
+        assert!((p.f_hz - ft).abs() / ft < 1e-4, "{} vs {}", p.f_hz, ft);
+    }
+}
+
 #[test]
 fn peak_pick_finds_the_resonances() {
     let sys = three_dof_chain();
