@@ -51,15 +51,21 @@
 //! For every model order `n` (from [`PolesConfig::min_order`] to [`PolesConfig::max_order`] in
 //! steps of [`PolesConfig::order_step`]) the poles with `0 < ζ < ζ_max` (default 0.5) inside the
 //! band are compared with the nearest pole of the previous order:
-//! - *stable in f* when `|Δf| / f < 0.5 %` ([`PolesConfig::stable_df_rel`]),
-//! - *stable in ζ* when `|Δζ| / ζ < 5 %` ([`PolesConfig::stable_dzeta_rel`]).
+//! - *stable in f* when `|Δf| / f < 1 %` ([`PolesConfig::stable_df_rel`]),
+//! - *stable in ζ* when `|Δζ| / ζ < 10 %` ([`PolesConfig::stable_dzeta_rel`]).
 //!
 //! Poles stable in both are clustered across orders (a cluster takes at most one pole per order,
 //! the nearest within [`PolesConfig::cluster_df_rel`] of the cluster's median frequency). A
-//! cluster that holds poles in fewer than [`PolesConfig::min_stable_fraction`] (default 40 %) of
+//! cluster that holds poles in fewer than [`PolesConfig::min_stable_fraction`] (default 20 %) of
 //! the evaluated orders is rejected; every other cluster becomes one physical pole with the
-//! median frequency and damping of its members. An order whose normal equations are singular
-//! (more coefficients than the lines determine) ends the order sweep; the orders below it stand.
+//! median frequency and damping of its members, if its term in the pole-residue fit stands
+//! above the fit's noise ([`PolesConfig::min_significance`]; a `weak-pole` warning names the
+//! others). The tolerances are those of measured data: the modes of the F-16 ground vibration
+//! test (about ten modes in 2–15 Hz, a nonlinear wing-to-payload joint) wander by up to 1 % in f
+//! and 10 % in ζ between orders and are stable in only 5 to 14 of the orders 2…40, where pure
+//! noise gives stable poles too (in up to 5 of them); what tells them apart is the size of their
+//! terms. An order whose normal equations are singular (more coefficients than the lines
+//! determine) ends the order sweep; the orders below it stand.
 //!
 //! # Residues and refinement
 //!
@@ -175,16 +181,16 @@ pub struct PolesConfig {
     pub max_order: usize,
     /// Order step between consecutive evaluated orders.
     pub order_step: usize,
-    /// Stability tolerance in frequency, relative (default 0.005).
+    /// Stability tolerance in frequency, relative (default 0.01).
     pub stable_df_rel: f64,
-    /// Stability tolerance in damping ratio, relative (default 0.05).
+    /// Stability tolerance in damping ratio, relative (default 0.1).
     pub stable_dzeta_rel: f64,
     /// Largest accepted damping ratio (default 0.5); poles with ζ ≤ 0 are always rejected.
     pub zeta_max: f64,
-    /// Clustering tolerance in frequency, relative to the cluster median (default 0.005).
+    /// Clustering tolerance in frequency, relative to the cluster median (default 0.01).
     pub cluster_df_rel: f64,
     /// Minimum fraction of evaluated orders in which a cluster must hold a stable pole
-    /// (default 0.4).
+    /// (default 0.2).
     pub min_stable_fraction: f64,
     /// Include the upper residual `U_o` in the pole-residue model (default true).
     pub upper_residual: bool,
@@ -192,6 +198,11 @@ pub struct PolesConfig {
     pub lower_residual: bool,
     /// Refine the selected poles by nonlinear least squares (default true).
     pub refine: bool,
+    /// The smallest [`ResidueFit::significance`] of a pole reported as a mode: how many times
+    /// the RMS noise of the fit its term must reach at its peak (default 1: on pure noise the
+    /// poles that pass the stability rules reach at most 0.23 over 40 seeds; the weakest modes
+    /// of the F-16 ground test 3, those of the fixtures 3.7 and more).
+    pub min_significance: f64,
 }
 
 impl Default for PolesConfig {
@@ -201,14 +212,15 @@ impl Default for PolesConfig {
             min_order: 2,
             max_order: 40,
             order_step: 2,
-            stable_df_rel: 0.005,
-            stable_dzeta_rel: 0.05,
+            stable_df_rel: 0.01,
+            stable_dzeta_rel: 0.1,
             zeta_max: 0.5,
-            cluster_df_rel: 0.005,
-            min_stable_fraction: 0.4,
+            cluster_df_rel: 0.01,
+            min_stable_fraction: 0.2,
             upper_residual: true,
             lower_residual: true,
             refine: true,
+            min_significance: 1.0,
         }
     }
 }
@@ -483,11 +495,44 @@ pub fn estimate_poles(
             ),
         });
     }
-    let lambdas: Vec<Complex64> = selected
+    let mut lambdas: Vec<Complex64> = selected
         .iter()
         .map(|c| pole_from_f_zeta(c.f_hz, c.zeta))
         .collect();
     let mut fit = residues::fit_band(&data, &lambdas, cfg.upper_residual, cfg.lower_residual);
+    // A pole whose term does not stand above the noise of the fit is not a mode.
+    if fit.significance.iter().any(|&s| s < cfg.min_significance) {
+        let keep: Vec<bool> = fit
+            .significance
+            .iter()
+            .map(|&s| s >= cfg.min_significance)
+            .collect();
+        for ((c, &s), _) in selected
+            .iter()
+            .zip(&fit.significance)
+            .zip(&keep)
+            .filter(|(_, k)| !**k)
+        {
+            warnings.push(PolesWarning {
+                code: "weak-pole".into(),
+                message: format!(
+                    "a pole at {:.4} Hz (ζ = {:.4}, stable in {} of {} orders) stands only {s:.1} times                      above the noise of the fit (at least {} needed); it is not reported as a mode",
+                    c.f_hz,
+                    c.zeta,
+                    c.members.len(),
+                    n_orders,
+                    cfg.min_significance
+                ),
+            });
+        }
+        let mut k = keep.iter();
+        selected.retain(|_| *k.next().expect("one flag per pole"));
+        lambdas = selected
+            .iter()
+            .map(|c| pole_from_f_zeta(c.f_hz, c.zeta))
+            .collect();
+        fit = residues::fit_band(&data, &lambdas, cfg.upper_residual, cfg.lower_residual);
+    }
     let mut final_lambdas = lambdas.clone();
     let mut stds: Vec<Option<(f64, f64)>> = selected
         .iter()

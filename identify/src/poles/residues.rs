@@ -16,6 +16,10 @@ pub struct ResidueFit {
     pub lower: Vec<Complex64>,
     /// Relative weighted RMS misfit `‖w (H − Ĥ)‖ / ‖w H‖` per output.
     pub rel_error: Vec<f64>,
+    /// Per pole, how far its term stands above the fit's noise: the largest weighted magnitude
+    /// of `R/(iω − λ) + conj(R)/(iω − conj λ)` over the lines, over the RMS weighted residual
+    /// (per real component) of the same output, the largest over the outputs.
+    pub significance: Vec<f64>,
 }
 
 /// Complex basis functions of the model at one line: for every pole the pair of columns whose
@@ -108,6 +112,7 @@ pub(crate) fn fit_band(
         upper: Vec::new(),
         lower: Vec::new(),
         rel_error: Vec::new(),
+        significance: vec![0.0; np],
     };
     for (h, w) in data.h.iter().zip(&data.w) {
         let (a, b) = design(&data.f_hz, h, w, lambdas, upper, lower);
@@ -124,6 +129,24 @@ pub(crate) fn fit_band(
         let bn = b.norm();
         fit.rel_error
             .push(if bn > 0.0 { res.norm() / bn } else { 0.0 });
+        let dof = a.nrows().saturating_sub(a.ncols()).max(1) as f64;
+        let noise = res.norm() / dof.sqrt();
+        for (r, sig) in fit.significance.iter_mut().enumerate() {
+            let (cr, ci) = (2 * r, 2 * r + 1);
+            let peak = (0..a.nrows() / 2)
+                .map(|k| {
+                    let re = a[(2 * k, cr)] * x[cr] + a[(2 * k, ci)] * x[ci];
+                    let im = a[(2 * k + 1, cr)] * x[cr] + a[(2 * k + 1, ci)] * x[ci];
+                    re.hypot(im)
+                })
+                .fold(0.0, f64::max);
+            let s = if noise > 0.0 {
+                peak / noise
+            } else {
+                f64::INFINITY
+            };
+            *sig = sig.max(s);
+        }
         fit.residues.push(
             (0..np)
                 .map(|r| Complex64::new(x[2 * r], x[2 * r + 1]))

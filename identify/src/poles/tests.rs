@@ -309,7 +309,15 @@ fn noise_only_gives_no_pole() {
                 .map(|p| (p.f_hz, p.zeta, p.stable_fraction))
                 .collect::<Vec<_>>()
         );
-        assert!(est.warnings.iter().any(|w| w.code == "no-stable-pole"));
+        // Either nothing was stable, or what was is too weak to be a mode, and the warnings say
+        // which.
+        assert!(
+            est.warnings
+                .iter()
+                .any(|w| w.code == "no-stable-pole" || w.code == "weak-pole"),
+            "seed {seed}: {:?}",
+            est.warnings
+        );
     }
 }
 
