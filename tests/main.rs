@@ -9,6 +9,7 @@ mod frf;
 mod inspect;
 mod model_free;
 mod predict;
+mod real_data;
 mod report;
 #[cfg(feature = "rerun")]
 mod rerun;

@@ -1,0 +1,124 @@
+//! The real-data validation suite (`bench/real/`): model-free runs of the F-16 ground vibration
+//! test ([F16] in docs/physics.md) against what the source states and against an independent
+//! reference (sdypy-EMA's LSCF, `bench/real/peer_lscf.py`, its output in
+//! `bench/real/reference.json`). The data are not in the repository: the suite runs when
+//! `IDENT_REAL_DATA` names the directory that holds them, and says that it skipped otherwise.
+
+use std::path::{Path, PathBuf};
+
+use crate::common::*;
+use serde_json::Value;
+
+/// The data directory, or `None` (with a note on stderr) when the suite is skipped.
+fn data_dir() -> Option<PathBuf> {
+    match std::env::var_os("IDENT_REAL_DATA") {
+        Some(d) => Some(PathBuf::from(d)),
+        None => {
+            eprintln!("real_data: skipped: IDENT_REAL_DATA does not name the real-data directory");
+            None
+        }
+    }
+}
+
+/// Runs the manifest `bench/real/NAME` on the data file `FILE` of `data`, returns summary.json.
+fn run_real(data: &Path, name: &str, file: &str, tmp: &Path) -> Value {
+    let dir = tmp.join(name);
+    std::fs::create_dir_all(dir.join("runs")).unwrap();
+    std::fs::copy(
+        root().join("bench/real").join(name).join("experiment.toml"),
+        dir.join("experiment.toml"),
+    )
+    .unwrap();
+    let src = data.join(file);
+    assert!(src.is_file(), "IDENT_REAL_DATA has no {}", src.display());
+    std::fs::copy(&src, dir.join("runs").join(file)).unwrap();
+    run_quiet(dir.to_str().unwrap(), &tmp.join(format!("{name}-report")))
+}
+
+fn reference(set: &str) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(root().join("bench/real/reference.json")).unwrap();
+    let r: Value = serde_json::from_str(&text).unwrap();
+    r[set]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| (m["f_hz"].as_f64().unwrap(), m["zeta"].as_f64().unwrap()))
+        .collect()
+}
+
+fn measured(s: &Value) -> Vec<(f64, f64)> {
+    s["measured_modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| (m["f_hz"].as_f64().unwrap(), m["zeta"].as_f64().unwrap()))
+        .collect()
+}
+
+/// The standard: within 1.5 % in f and a factor 1.6 in ζ of the reference.
+const F_REL: f64 = 0.015;
+const ZETA_FACTOR: f64 = 1.6;
+
+/// The measured mode that matches `(f, zeta)` of the reference, if any.
+fn matching(modes: &[(f64, f64)], f: f64, zeta: f64) -> Option<(f64, f64)> {
+    modes.iter().copied().find(|&(fm, zm)| {
+        ((fm - f) / f).abs() <= F_REL && zm / zeta <= ZETA_FACTOR && zeta / zm <= ZETA_FACTOR
+    })
+}
+
+#[test]
+fn f16_multisine_modes_match_the_source_and_the_peer() {
+    let Some(data) = data_dir() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let l3 = run_real(
+        &data,
+        "f16-fullmsine-l3",
+        "f16_fullmsine_L3.csv",
+        tmp.path(),
+    );
+    assert_eq!(l3["links"], Value::Array(vec![]));
+    assert_eq!(l3["fit"], Value::Null);
+    let m3 = measured(&l3);
+    // Level 3: every mode of the reference (the six resonances an engineer sees in the FRFs:
+    // two below 5 Hz, wing bending near 5.2 Hz, 6.6, wing torsion near 7.3 Hz, 9.2).
+    for (f, zeta) in reference("f16_fullmsine_L3") {
+        assert!(
+            matching(&m3, f, zeta).is_some(),
+            "level 3: no measured mode matches the reference {f:.3} Hz, ζ {zeta:.4}: {m3:?}"
+        );
+    }
+    // The source: rigid-body modes below 5 Hz, bending near 5.2 Hz, torsion near 7.3 Hz.
+    assert!(m3.iter().filter(|m| m.0 < 5.0).count() >= 2, "{m3:?}");
+    let near = |modes: &[(f64, f64)], f: f64| {
+        modes
+            .iter()
+            .copied()
+            .filter(|m| (m.0 - f).abs() < 0.3)
+            .min_by(|a, b| (a.0 - f).abs().total_cmp(&(b.0 - f).abs()))
+    };
+    assert!(near(&m3, 5.2).is_some(), "bending: {m3:?}");
+    let torsion3 = near(&m3, 7.3).expect("torsion at level 3");
+
+    // Level 5 (twice the force): bending and the 9.1 Hz mode as the reference has them, and the
+    // nonlinear torsion mode, which must move down and gain damping. (At this level ident does
+    // not yet separate the two modes below 4 Hz, nor find the weak 6.7 Hz one.)
+    let l5 = run_real(
+        &data,
+        "f16-fullmsine-l5",
+        "f16_fullmsine_L5.csv",
+        tmp.path(),
+    );
+    let m5 = measured(&l5);
+    let reference5 = reference("f16_fullmsine_L5");
+    for &(f, zeta) in [&reference5[2], &reference5[5]] {
+        assert!(
+            matching(&m5, f, zeta).is_some(),
+            "level 5: no measured mode matches the reference {f:.3} Hz, ζ {zeta:.4}: {m5:?}"
+        );
+    }
+    let torsion5 = near(&m5, 7.2).expect("torsion at level 5");
+    assert!(
+        torsion5.0 < torsion3.0 && torsion5.1 > torsion3.1,
+        "the torsion mode softens and gains damping with the level: {torsion3:?} → {torsion5:?}"
+    );
+}
