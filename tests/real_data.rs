@@ -117,6 +117,17 @@ fn f16_multisine_modes_match_the_source_and_the_peer() {
         );
     }
     let torsion5 = near(&m5, 7.2).expect("torsion at level 5");
+    // The source's levels: 36.8 N and 73.6 N RMS of force (over the whole record here).
+    let level = |s: &Value| s["runs"][0]["input_rms"].as_f64().unwrap();
+    let (rms3, rms5) = (level(&l3), level(&l5));
+    assert!(
+        (rms3 - 36.8).abs() < 0.05 * 36.8,
+        "level 3 force RMS {rms3}"
+    );
+    assert!(
+        (rms5 - 73.6).abs() < 0.05 * 73.6,
+        "level 5 force RMS {rms5}"
+    );
     assert!(
         torsion5.0 < torsion3.0 && torsion5.1 > torsion3.1,
         "the torsion mode softens and gains damping with the level: {torsion3:?} → {torsion5:?}"

@@ -125,7 +125,7 @@ pub use num_complex::Complex64;
 pub use plan::{SegmentScratch, SpectralPlan};
 pub use settings::{AnalysisSettings, DEFAULT_SEGMENT, MIN_DEFAULT_SEGMENT, MIN_SEGMENTS};
 pub use spectra::{CrossSpectra, FrfEstimate, Method, WelchAccumulator, estimate};
-pub use statistics::{finite_median, median, upper_median};
+pub use statistics::{RunningRms, finite_median, median, upper_median};
 pub use stitch::{BandEstimate, OverlapReport, Peak, StitchConfig, Stitched, stitch, stitch_with};
 pub use sweep::{SweepFrf, SweepFrfConfig, sweep_frf};
 pub use synchronous::{

@@ -1,4 +1,4 @@
-//! Order statistics shared by the estimators.
+//! Order statistics shared by the estimators, and the running RMS of a streamed signal.
 
 /// The median of `v` (reordered in place): the middle value, or the mean of the two middle
 /// values for an even length; NaN for an empty slice. NaNs sort last ([`f64::total_cmp`]).
@@ -36,6 +36,26 @@ pub fn upper_median(v: &mut [f64]) -> f64 {
     *m
 }
 
+/// The RMS of a signal pushed block by block: `√(Σx²/n)`, `None` before any sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunningRms {
+    sum_sq: f64,
+    n: u64,
+}
+
+impl RunningRms {
+    /// Adds a block of samples.
+    pub fn push(&mut self, x: &[f64]) {
+        self.sum_sq += x.iter().map(|v| v * v).sum::<f64>();
+        self.n += x.len() as u64;
+    }
+
+    /// The RMS of every sample pushed so far.
+    pub fn rms(&self) -> Option<f64> {
+        (self.n > 0).then(|| (self.sum_sq / self.n as f64).sqrt())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -71,5 +91,20 @@ mod tests {
             };
             assert_eq!(median(&mut v.clone()), want, "n = {n}");
         }
+    }
+
+    #[test]
+    fn running_rms_of_blocks_is_the_rms_of_the_record() {
+        let mut r = RunningRms::default();
+        assert_eq!(r.rms(), None);
+        // A sine of amplitude 2 over whole periods has RMS √2, in blocks of any length.
+        let x: Vec<f64> = (0..1000)
+            .map(|i| 2.0 * (2.0 * std::f64::consts::PI * i as f64 / 50.0).sin())
+            .collect();
+        for block in x.chunks(37) {
+            r.push(block);
+        }
+        r.push(&[]);
+        assert!((r.rms().unwrap() - 2f64.sqrt()).abs() < 1e-12);
     }
 }

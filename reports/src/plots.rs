@@ -130,6 +130,28 @@ fn unwrap_deg(points: &mut [(f64, f64)]) {
     }
 }
 
+/// Unwraps a measured phase curve (degrees) across its `trusted` lines only: every line is put
+/// on the branch nearest the last trusted line before it (the previous line until one is
+/// trusted), and only trusted lines move that reference. A noise-dominated line is then drawn
+/// within 180° of the curve and never carries the curve to another branch. With every line
+/// trusted it is [`unwrap_deg`].
+fn unwrap_deg_trusted(points: &mut [(f64, f64)], trusted: &[bool]) {
+    let mut reference: Option<(f64, bool)> = None;
+    for (p, &t) in points.iter_mut().zip(trusted) {
+        if let Some((r, _)) = reference {
+            let k = ((p.1 - r + 180.0) / 360.0).floor();
+            p.1 -= 360.0 * k;
+        }
+        if t || !matches!(reference, Some((_, true))) {
+            reference = Some((p.1, t));
+        }
+    }
+}
+
+/// Lines whose coherence is at least this are trusted in the phase plot: they set the phase's
+/// branch and the plotted range.
+const PHASE_COHERENCE_MIN: f64 = 0.5;
+
 /// Splits a curve into runs of consecutive finite points inside `lo..=hi`, so nothing is drawn
 /// along the plot edge.
 fn inside_segments(points: &[(f64, f64)], lo: f64, hi: f64) -> Vec<Vec<(f64, f64)>> {
@@ -306,12 +328,18 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
                 .map(|f| TriangleMarker::new((*f, violin_y), 6, VIOLIN.filled())),
         )?;
 
-        // Phase, unwrapped. The range covers the models and the coherent measured lines (γ² ≥ 0.5);
-        // noise-dominated lines outside it are not drawn.
+        // Phase, unwrapped across the coherent lines (γ² ≥ PHASE_COHERENCE_MIN). The range covers
+        // the models and the coherent measured lines; noise-dominated lines outside it are not
+        // drawn.
         let mut meas_phase: Vec<(f64, f64)> = (0..n)
             .map(|i| (m.f_hz[i], phase_deg(m.re[i], m.im[i])))
             .collect();
-        unwrap_deg(&mut meas_phase);
+        let trusted: Vec<bool> = m
+            .coherence
+            .iter()
+            .map(|&g| g >= PHASE_COHERENCE_MIN)
+            .collect();
+        unwrap_deg_trusted(&mut meas_phase, &trusted);
         let model_phase = |c: &Option<ModelCurve>| {
             let mut p = c
                 .as_ref()
@@ -329,9 +357,7 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
             let shift = 360.0 * ((reference.1 - first.1) / 360.0).round();
             meas_phase.iter_mut().for_each(|p| p.1 += shift);
         }
-        let coherent = (0..n)
-            .filter(|&i| m.coherence[i] >= 0.5)
-            .map(|i| meas_phase[i].1);
+        let coherent = (0..n).filter(|&i| trusted[i]).map(|i| meas_phase[i].1);
         let (p_lo, p_hi) = finite_range(
             pred_phase
                 .iter()
@@ -745,6 +771,55 @@ mod tests {
             segs,
             vec![vec![(1.0, 0.0)], vec![(3.0, 1.0)], vec![(5.0, 2.0)]]
         );
+    }
+
+    /// A phase falling through −900° with noise lines (random phase, untrusted) among the lines:
+    /// the trusted lines are unwrapped as if the noise were not there, the noise lines sit within
+    /// 180° of the curve, and with every line trusted it is the plain unwrap.
+    #[test]
+    fn phase_is_unwrapped_across_trusted_lines_only() {
+        let truth: Vec<f64> = (0..200).map(|i| -4.5 * i as f64).collect();
+        let wrap = |x: f64| x - 360.0 * ((x + 180.0) / 360.0).floor();
+        let noisy = |i: usize| i % 7 == 3;
+        let mut p: Vec<(f64, f64)> = truth
+            .iter()
+            .enumerate()
+            .map(|(i, &y)| {
+                let y = if noisy(i) { 97.0 * i as f64 } else { y };
+                (i as f64, wrap(y))
+            })
+            .collect();
+        let trusted: Vec<bool> = (0..p.len()).map(|i| !noisy(i)).collect();
+        let raw = p.clone();
+        let mut plain = p.clone();
+        unwrap_deg(&mut plain);
+        unwrap_deg_trusted(&mut p, &trusted);
+        for (i, q) in p.iter().enumerate() {
+            if trusted[i] {
+                assert!(
+                    (q.1 - truth[i]).abs() < 1e-9,
+                    "line {i}: {} vs {}",
+                    q.1,
+                    truth[i]
+                );
+            } else {
+                assert!((q.1 - truth[i - 1]).abs() <= 180.0, "line {i}: {}", q.1);
+            }
+        }
+        let drift = plain
+            .iter()
+            .zip(&truth)
+            .map(|(q, t)| (q.1 - t).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            drift >= 360.0,
+            "the plain unwrap is carried off by the noise ({drift})"
+        );
+        let mut all = raw.clone();
+        let mut again = raw;
+        unwrap_deg(&mut all);
+        unwrap_deg_trusted(&mut again, &vec![true; all.len()]);
+        assert_eq!(all, again);
     }
 
     #[test]

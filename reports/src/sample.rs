@@ -279,6 +279,7 @@ pub fn three_mass() -> Sample {
             sample_rate_hz: rate,
             n_samples: (dur * rate) as u64,
             channels: all_channels.clone(),
+            input_rms: Some(0.8),
         });
     }
     s.frf = frf_summary;

@@ -71,6 +71,9 @@ pub struct RunSummary {
     pub n_samples: u64,
     /// The channels recorded, in storage order.
     pub channels: Vec<String>,
+    /// The RMS of the input channel over the run, in its unit: the run's level.
+    #[serde(default)]
+    pub input_rms: Option<f64>,
 }
 
 /// The measured FRF of one output channel.

@@ -56,6 +56,10 @@ pub fn measure(exp: &Experiment, keep_series: bool) -> anyhow::Result<Decays> {
                     .expect("the reader checked every manifest channel")
             })
             .collect();
+        let input = exp
+            .input_channel()
+            .and_then(|c| info.channel_index(&c.name));
+        let mut level = dsp::RunningRms::default();
         let mut run_records: Vec<Vec<f64>> = vec![Vec::new(); outputs.len()];
         let mut keeper = keep_series.then(|| SeriesKeeper::new(&info));
         while let Some(block) = source
@@ -68,6 +72,9 @@ pub fn measure(exp: &Experiment, keep_series: bool) -> anyhow::Result<Decays> {
             for (record, &i) in run_records.iter_mut().zip(&index) {
                 record.extend_from_slice(&block.channels[i]);
             }
+            if let Some(i) = input {
+                level.push(&block.channels[i]);
+            }
         }
         if let Some(k) = keeper {
             out.series.extend(k.finish(&run.name));
@@ -77,6 +84,7 @@ pub fn measure(exp: &Experiment, keep_series: bool) -> anyhow::Result<Decays> {
             sample_rate_hz: info.sample_rate_hz,
             n_samples: run_records.first().map_or(0, |r| r.len() as u64),
             channels: info.channels.clone(),
+            input_rms: level.rms(),
         });
         records.push(run_records);
     }

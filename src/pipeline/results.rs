@@ -16,6 +16,8 @@ pub struct RunRead {
     pub n_samples: u64,
     /// The recording's channels, in storage order.
     pub channels: Vec<String>,
+    /// The RMS of the input channel over the samples read.
+    pub input_rms: Option<f64>,
 }
 
 /// Every per-run FRF (inside its band) and every stitched FRF (inside the analysis range), as
@@ -67,6 +69,7 @@ pub fn run_summaries<'a>(
             sample_rate_hz: r.sample_rate_hz,
             n_samples: r.n_samples,
             channels: r.channels.clone(),
+            input_rms: r.input_rms,
         })
         .collect();
     out.sort_by_key(|r| exp.runs.iter().position(|m| m.name == r.name));

@@ -120,10 +120,12 @@ fn measure_run(
     };
     let mut keeper = keep_series.then(|| SeriesKeeper::new(&info));
     let mut n_samples = 0u64;
+    let mut level = dsp::RunningRms::default();
     while let Some(block) = source.next_block()? {
         if let Some(k) = &mut keeper {
             k.push(&block);
         }
+        level.push(&block.channels[order[0]]);
         let slices: Vec<&[f64]> = order
             .iter()
             .map(|&i| block.channels[i].as_slice())
@@ -145,6 +147,7 @@ fn measure_run(
         sample_rate_hz: fs,
         n_samples,
         channels: info.channels,
+        input_rms: level.rms(),
     };
     let kept = keeper.map_or_else(Vec::new, |k| k.finish(&run.name));
     Ok((frfs, read, kept))
