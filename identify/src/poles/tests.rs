@@ -517,3 +517,64 @@ fn segmented_estimate_finds_a_low_sharp_mode_on_three_decades() {
     .unwrap();
     check_modes(&over, &sys.modes, "3-dof, over two bands");
 }
+
+/// Eight modes in one band, the hard cases of measured structures together: a close pair
+/// (Δf/f = 1 %), a heavily damped mode (ζ = 5 %) beside a lightly damped one (ζ = 0.2 %), and a
+/// mode just above the lower band edge (as the F-16's rigid-body modes sit above 2 Hz). Built as
+/// a pole-residue sum with real-mode residues that differ between the three outputs (so the
+/// pair is separable by its shapes); recovered with no prior frequencies, noise-free and with
+/// 1 % noise.
+#[test]
+fn eight_modes_with_a_close_pair_and_mixed_damping_are_recovered() {
+    let modes: [(f64, f64); 8] = [
+        (2.1, 0.02),
+        (5.0, 0.01),
+        (8.0, 0.008),
+        (8.08, 0.008),
+        (12.0, 0.05),
+        (12.9, 0.002),
+        (17.0, 0.01),
+        (23.0, 0.015),
+    ];
+    // Mode shapes at three outputs: real, of mixed signs.
+    let shapes: [[f64; 3]; 8] = [
+        [1.0, 0.8, 0.6],
+        [1.0, -0.5, 0.9],
+        [0.9, 1.0, -0.4],
+        [-0.7, 0.6, 1.0],
+        [1.0, 0.4, 0.7],
+        [0.3, -1.0, 0.5],
+        [1.0, 0.9, -0.8],
+        [0.6, -0.7, 1.0],
+    ];
+    let f = grid(2.0, 25.0, 0.02);
+    let h: Vec<Vec<Complex64>> = (0..3)
+        .map(|o| {
+            f.iter()
+                .map(|&fk| {
+                    let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * fk);
+                    modes
+                        .iter()
+                        .zip(&shapes)
+                        .map(|(&(fr, z), phi)| {
+                            let wn = 2.0 * std::f64::consts::PI * fr / (1.0 - z * z).sqrt();
+                            let l = Complex64::new(-z * wn, fr * 2.0 * std::f64::consts::PI);
+                            // Residue of a unit modal mass, driven at output 0.
+                            let r = Complex64::new(0.0, -phi[o] * phi[0] / (2.0 * l.im));
+                            r / (s - l) + r.conj() / (s - l.conj())
+                        })
+                        .sum()
+                })
+                .collect()
+        })
+        .collect();
+    let cfg = PolesConfig {
+        band_hz: Some((2.0, 25.0)),
+        ..PolesConfig::default()
+    };
+    let clean = estimate_poles(&f, &refs(&h), None, &cfg).unwrap();
+    check_modes(&clean, &modes, "eight modes, noise-free");
+    let (noisy, w) = add_noise(&h, 0.01, 8);
+    let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &cfg).unwrap();
+    check_modes(&est, &modes, "eight modes, 1 % noise");
+}
