@@ -485,3 +485,57 @@ fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
     );
     assert!((0.6..=0.8).contains(&zeta), "damping: {zeta}");
 }
+
+/// The two-mass recordings fitted with a one-body model: the fit converges as far as a wrong
+/// model can, and is rejected (`fit.accepted: false`, the reason naming the measured modes it
+/// lacks, the verdict saying so), while the right model on the same data is accepted.
+#[test]
+fn a_wrong_model_is_rejected_not_reported() {
+    let tmp = tempfile::tempdir().unwrap();
+    let right = run_quiet("fixtures/two-mass", &tmp.path().join("right"));
+    assert_eq!(right["fit"]["accepted"], true);
+    assert_eq!(right["fit"]["reason"], Value::Null);
+
+    let dir = tmp.path().join("wrong");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(fixture("two-mass/experiment.toml")).unwrap();
+    let mut wrong = text.replace("[[model.body]]\nmass_kg = 3.35\nname = \"disk2\"\n\n", "");
+    let (a, b) = (
+        wrong.find("[[model.link]]\ncount = 3").unwrap(),
+        wrong.find("[[run]]").unwrap(),
+    );
+    wrong.replace_range(a..b, "");
+    let wrong = wrong.replace("body = \"disk2\"", "body = \"disk1\"");
+    assert_ne!(wrong, text);
+    std::fs::write(dir.join("experiment.toml"), wrong).unwrap();
+    let runs = dir.join("runs");
+    std::fs::create_dir_all(&runs).unwrap();
+    for e in std::fs::read_dir(fixture("two-mass/runs")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, runs.join(p.file_name().unwrap())).unwrap();
+    }
+    let out = tmp.path().join("wrong-report");
+    let o = ident(&["run", dir.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    assert!(stdout(&o).contains("model rejected"), "{}", stdout(&o));
+    let s: Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["fit"]["accepted"], false);
+    let reason = s["fit"]["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("no mode near the measured mode"),
+        "{reason}"
+    );
+    assert!(
+        s["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w["code"] == "model-rejected")
+    );
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        html.contains("The model does not describe the data"),
+        "the verdict rejects it"
+    );
+}

@@ -19,6 +19,15 @@ pub fn run_summary(s: &Summary, out: &Path) -> String {
 
 fn write_run_summary(o: &mut String, s: &Summary, out: &Path) -> std::fmt::Result {
     writeln!(o, "{}", s.experiment)?;
+    if let Some(f) = s.fit.as_ref().filter(|f| !f.accepted) {
+        writeln!(
+            o,
+            "  model rejected: {}; the fitted values below are not a result",
+            f.reason
+                .as_deref()
+                .unwrap_or("the model does not describe the data")
+        )?;
+    }
     if !s.links.is_empty() {
         writeln!(
             o,

@@ -25,6 +25,15 @@ impl Verdict {
     /// The verdict of a run's summary: on its links ([`Verdict::from_links`]), or, for a
     /// model-free experiment (no link and no model mode), what the data show without a model.
     pub fn from_summary(s: &crate::Summary) -> Self {
+        if let Some(f) = s.fit.as_ref().filter(|f| !f.accepted) {
+            return Verdict {
+                holds: Some(false),
+                text: format!(
+                    "The model does not describe the data: {}. Its fitted values are not a result.",
+                    f.reason.as_deref().unwrap_or("the fit was rejected")
+                ),
+            };
+        }
         if !(s.links.is_empty() && s.modes.is_empty()) {
             return Self::from_links(&s.links);
         }
@@ -181,5 +190,18 @@ mod tests {
         // With links, the verdict is the links' one.
         s.links.push(link("wire1", Some(0.7), Some(0.002)));
         assert_eq!(Verdict::from_summary(&s), Verdict::from_links(&s.links));
+        // A rejected fit is the verdict, whatever its links say.
+        s.fit = Some(crate::FitSummary {
+            accepted: false,
+            reason: Some("the residuals are 40 times the random error".into()),
+            ..Default::default()
+        });
+        let v = Verdict::from_summary(&s);
+        assert_eq!(v.holds, Some(false));
+        assert_eq!(
+            v.text,
+            "The model does not describe the data: the residuals are 40 times the random error. \
+             Its fitted values are not a result."
+        );
     }
 }

@@ -29,6 +29,7 @@
 //!   element in series with an attachment: 1/k_fit = 1/k_pred + 1/k_attach
 //!   ([`attachment_stiffness`]).
 
+mod acceptance;
 mod fit_data;
 mod matching;
 mod refit;
@@ -37,6 +38,7 @@ mod support;
 mod violin_search;
 mod warning;
 
+pub use acceptance::REJECT_REDUCED_CHI2;
 pub use matching::MODE_MATCH;
 pub use results::{
     FitParamResult, FitSummary, LinkResult, MeasuredModeResult, ModeResult, ShapeEntry,
@@ -224,6 +226,34 @@ pub fn identify(
     }
     if let Some(f) = &fit {
         fill_fit(&mut out, f, model, supported);
+        // Whether the model describes the data: its residuals against the measured modes it
+        // should hold (the violin modes are the violin model's).
+        let measured_hz: Vec<f64> = poles
+            .iter()
+            .map(|p| p.f_hz)
+            .filter(|&fm| fm >= range_hz.0 && fm <= range_hz.1)
+            .filter(|&fm| {
+                violin_pred
+                    .iter()
+                    .all(|&fv| !fit_data::near(fm, fv, VIOLIN_GUARD))
+            })
+            .collect();
+        let fitted_hz: Vec<f64> = f
+            .modes
+            .iter()
+            .map(|m| m.f_hz)
+            .filter(|&x| x > 0.0)
+            .collect();
+        if supported
+            && f.converged
+            && let Some(reason) = acceptance::rejection(f.reduced_chi2, &fitted_hz, &measured_hz)
+            && let Some(summary) = &mut out.fit
+        {
+            summary.accepted = false;
+            summary.reason = Some(reason.clone());
+            out.warnings
+                .push(IdentificationWarning::ModelRejected { reason });
+        }
     }
     if let Some(report) = &violin {
         out.violin = violin_search::violin_results(report, fit.as_ref(), &mut out.warnings);
@@ -422,6 +452,8 @@ fn fill_fit(out: &mut Identification, f: &FitResult, nominal: &dyn Model, suppor
                 }
             })
             .collect(),
+        accepted: true,
+        reason: None,
     });
     out.warnings
         .extend(f.warnings.iter().cloned().map(IdentificationWarning::Fit));

@@ -117,7 +117,7 @@ pub struct ViolinResult {
 }
 
 /// Diagnostics of the model fit.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitSummary {
     /// Whether the optimiser met its convergence criterion.
     pub converged: bool,
@@ -130,6 +130,32 @@ pub struct FitSummary {
     /// Every free parameter of the fit (an extension of the contract: absent in older files).
     #[serde(default)]
     pub params: Vec<FitParamResult>,
+    /// Whether the model describes the data; when `false`, the fitted values are not a result
+    /// and `reason` says why (true in older files, which do not have it).
+    #[serde(default = "accepted_by_default")]
+    pub accepted: bool,
+    /// Why the model was rejected.
+    #[serde(default)]
+    pub reason: Option<String>,
+}
+
+fn accepted_by_default() -> bool {
+    true
+}
+
+impl Default for FitSummary {
+    /// An empty, accepted fit.
+    fn default() -> Self {
+        FitSummary {
+            converged: false,
+            iterations: 0,
+            cost: 0.0,
+            rms_log_residual: 0.0,
+            params: Vec::new(),
+            accepted: true,
+            reason: None,
+        }
+    }
 }
 
 /// One free parameter of the fit, in the model's units (`wire1.stiffness` in N/m,

@@ -41,6 +41,11 @@ pub enum IdentificationWarning {
     ViolinFailed(FitError),
     /// The refit with violin coupling failed; the first fit stands.
     ViolinRefitFailed(FitError),
+    /// The fitted model does not describe the data ([`super::acceptance`]).
+    ModelRejected {
+        /// Why.
+        reason: String,
+    },
     /// A narrow peak that neither the fitted model nor a violin mode explains.
     UnexplainedPeak {
         /// Its frequency, Hz.
@@ -63,6 +68,7 @@ impl IdentificationWarning {
             IdentificationWarning::ViolinFailed(_) => "violin-failed",
             IdentificationWarning::ViolinRefitFailed(_) => "violin-refit-failed",
             IdentificationWarning::UnexplainedPeak { .. } => "unexplained-peak",
+            IdentificationWarning::ModelRejected { .. } => "model-rejected",
         }
     }
 }
@@ -106,6 +112,12 @@ impl fmt::Display for IdentificationWarning {
                 f,
                 "the refit with violin coupling failed ({e}); the values are those of the \
                  chain without it, whose damping ratios include the violin modes' loss"
+            ),
+            IdentificationWarning::ModelRejected { reason } => write!(
+                f,
+                "model fit: the model does not describe the data: {reason}; its fitted values \
+                 are not a result (a model with fewer modes than the structure may be fitted over \
+                 a band that holds only its own modes: set [analysis] frequency_range_hz)"
             ),
             IdentificationWarning::UnexplainedPeak { f_hz, nearest } => write!(
                 f,
