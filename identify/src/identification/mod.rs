@@ -227,16 +227,11 @@ pub fn identify(
     if let Some(f) = &fit {
         fill_fit(&mut out, f, model, supported);
         // Whether the model describes the data: its residuals against the measured modes it
-        // should hold (the violin modes are the violin model's).
-        let measured_hz: Vec<f64> = poles
+        // should hold, those the fit started from (the violin modes are the violin model's).
+        let measured_hz: Vec<f64> = measured_modes
             .iter()
-            .map(|p| p.f_hz)
+            .map(|m| m.f_hz)
             .filter(|&fm| fm >= range_hz.0 && fm <= range_hz.1)
-            .filter(|&fm| {
-                violin_pred
-                    .iter()
-                    .all(|&fv| !fit_data::near(fm, fv, VIOLIN_GUARD))
-            })
             .collect();
         let fitted_hz: Vec<f64> = f
             .modes

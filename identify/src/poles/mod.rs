@@ -495,42 +495,32 @@ pub fn estimate_poles(
             ),
         });
     }
-    let mut lambdas: Vec<Complex64> = selected
-        .iter()
-        .map(|c| pole_from_f_zeta(c.f_hz, c.zeta))
-        .collect();
+    let mut lambdas = cluster_poles(&selected);
     let mut fit = residues::fit_band(&data, &lambdas, cfg.upper_residual, cfg.lower_residual);
-    // A pole whose term does not stand above the noise of the fit is not a mode.
+    // A pole whose term does not stand above the noise of the fit is not a mode: each such pole
+    // is named in a warning, and the others are fitted again without it.
     if fit.significance.iter().any(|&s| s < cfg.min_significance) {
-        let keep: Vec<bool> = fit
-            .significance
-            .iter()
-            .map(|&s| s >= cfg.min_significance)
-            .collect();
-        for ((c, &s), _) in selected
-            .iter()
-            .zip(&fit.significance)
-            .zip(&keep)
-            .filter(|(_, k)| !**k)
-        {
-            warnings.push(PolesWarning {
-                code: "weak-pole".into(),
-                message: format!(
-                    "a pole at {:.4} Hz (ζ = {:.4}, stable in {} of {} orders) stands only {s:.1} times                      above the noise of the fit (at least {} needed); it is not reported as a mode",
-                    c.f_hz,
-                    c.zeta,
-                    c.members.len(),
-                    n_orders,
-                    cfg.min_significance
-                ),
-            });
-        }
-        let mut k = keep.iter();
-        selected.retain(|_| *k.next().expect("one flag per pole"));
-        lambdas = selected
-            .iter()
-            .map(|c| pole_from_f_zeta(c.f_hz, c.zeta))
-            .collect();
+        let mut significance = fit.significance.iter();
+        selected.retain(|c| {
+            let s = *significance.next().expect("one significance per pole");
+            if s < cfg.min_significance {
+                warnings.push(PolesWarning {
+                    code: "weak-pole".into(),
+                    message: format!(
+                        "a pole at {:.4} Hz (ζ = {:.4}, stable in {} of {} orders) stands only \
+                         {s:.1} times above the noise of the fit (at least {} needed); it is not \
+                         reported as a mode",
+                        c.f_hz,
+                        c.zeta,
+                        c.members.len(),
+                        n_orders,
+                        cfg.min_significance
+                    ),
+                });
+            }
+            s >= cfg.min_significance
+        });
+        lambdas = cluster_poles(&selected);
         fit = residues::fit_band(&data, &lambdas, cfg.upper_residual, cfg.lower_residual);
     }
     let mut final_lambdas = lambdas.clone();
@@ -593,6 +583,14 @@ pub fn estimate_poles(
         band_hz: band,
         warnings,
     })
+}
+
+/// The pole of each cluster, from its median frequency and damping.
+fn cluster_poles(clusters: &[stabilise::Cluster]) -> Vec<Complex64> {
+    clusters
+        .iter()
+        .map(|c| pole_from_f_zeta(c.f_hz, c.zeta))
+        .collect()
 }
 
 /// Ratio f_max / f_min of one segment of [`estimate_poles_segmented`].
