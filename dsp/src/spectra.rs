@@ -297,10 +297,11 @@ const TASK_SAMPLES: usize = 1 << 13;
 /// Streaming Welch accumulator for one input and `n_outputs` outputs.
 ///
 /// [`WelchAccumulator::push`] takes blocks of any length (one slice per channel, channel 0 the
-/// input); segments that span block boundaries are assembled from a carry-over buffer of fewer
-/// than `segment_len` samples per channel, so memory does not depend on the record length
-/// (except with [`Averaging::Median`], which keeps every segment's spectra). Each segment of each
-/// channel is transformed once and all spectra accumulate together.
+/// input); segments that span block boundaries are assembled from a carry-over buffer, which
+/// holds the samples from the next segment start on: less than one batch's span (below) plus
+/// one block per channel, so memory does not depend on the record length (except with
+/// [`Averaging::Median`], which keeps every segment's spectra). Each segment of each channel is
+/// transformed once and all spectra accumulate together.
 ///
 /// The segments of a block are taken in batches (as many as fit in [`BATCH_SAMPLES`] samples,
 /// at least one) whose transforms, one per segment and channel, run on the rayon thread pool
@@ -436,21 +437,17 @@ impl WelchAccumulator {
                 });
             }
         }
-        let n = self.plan.segment_len() as u64;
-        let step = self.plan.step() as u64;
         let block_start = self.total;
         self.total += len as u64;
-        let mut starts = Vec::with_capacity(self.batch_segments);
-        while self.next_start + n <= self.total {
-            starts.clear();
-            while starts.len() < self.batch_segments && self.next_start + n <= self.total {
-                starts.push(self.next_start);
-                self.next_start += step;
-            }
-            self.transform_batch(block, block_start, &starts);
-            self.accumulate(starts.len());
+        // Only whole batches are transformed here: a block that completes fewer segments (a
+        // recording read message by message) waits in the carry-over for the next one, so that
+        // the pool gets a batch's work at a time whatever the block length; `finish`
+        // transforms the rest. Each segment is transformed alone and the sums run in segment
+        // order, so where the batches split does not change a bit.
+        while self.ready_segments() >= self.batch_segments {
+            self.transform_ready(block, block_start);
         }
-        // Keep the samples from the next segment start on (fewer than n).
+        // Keep the samples from the next segment start on.
         let keep_from = self.next_start.max(self.pending_start).min(self.total);
         for (samples, pending) in block.iter().zip(self.pending.iter_mut()) {
             if keep_from >= block_start {
@@ -463,6 +460,29 @@ impl WelchAccumulator {
         }
         self.pending_start = keep_from;
         Ok(())
+    }
+
+    /// Segments that the samples pushed so far complete and that are not transformed yet.
+    fn ready_segments(&self) -> usize {
+        let n = self.plan.segment_len() as u64;
+        if self.next_start + n > self.total {
+            return 0;
+        }
+        ((self.total - n - self.next_start) / self.plan.step() as u64) as usize + 1
+    }
+
+    /// Transforms and accumulates the next batch of ready segments (at most
+    /// `batch_segments`), which lie in the carry-over and `block` (starting at `block_start`).
+    fn transform_ready(&mut self, block: &[&[f64]], block_start: u64) {
+        let n = self.plan.segment_len() as u64;
+        let step = self.plan.step() as u64;
+        let mut starts = Vec::with_capacity(self.batch_segments);
+        while starts.len() < self.batch_segments && self.next_start + n <= self.total {
+            starts.push(self.next_start);
+            self.next_start += step;
+        }
+        self.transform_batch(block, block_start, &starts);
+        self.accumulate(starts.len());
     }
 
     /// Transforms the segments starting at `starts` (within the carry-over and `block`, which
@@ -551,8 +571,13 @@ impl WelchAccumulator {
             .for_each(|task| task.add(batch.chunks_exact(nch)));
     }
 
-    /// Averages and scales what was accumulated.
-    pub fn finish(self) -> Result<CrossSpectra, Error> {
+    /// Averages and scales what was accumulated (after transforming the segments still
+    /// waiting in the carry-over).
+    pub fn finish(mut self) -> Result<CrossSpectra, Error> {
+        let empty: Vec<&[f64]> = vec![&[]; self.n_outputs + 1];
+        while self.ready_segments() > 0 {
+            self.transform_ready(&empty, self.total);
+        }
         if self.n_segments == 0 {
             return Err(Error::TooShort {
                 what: "one segment",
@@ -805,9 +830,11 @@ mod tests {
                 .min(len - pos);
                 acc.push(&[&x[pos..pos + size], &y[pos..pos + size]])
                     .unwrap();
+                // Fewer than a batch of whole segments wait: less than the batch's span.
+                let span = (acc.batch_segments - 1) * plan.step() + n;
                 assert!(
-                    acc.pending[0].len() < n,
-                    "carry-over stays below one segment"
+                    acc.pending[0].len() < span,
+                    "carry-over stays below one batch's span"
                 );
                 pos += size;
             }

@@ -44,9 +44,10 @@ pub struct RunningRms {
 }
 
 impl RunningRms {
-    /// Adds a block of samples.
+    /// Adds a block of samples. The squares are added one by one in sample order, so the
+    /// result has the same bits however the record is split into blocks.
     pub fn push(&mut self, x: &[f64]) {
-        self.sum_sq += x.iter().map(|v| v * v).sum::<f64>();
+        self.sum_sq = x.iter().fold(self.sum_sq, |s, v| s + v * v);
         self.n += x.len() as u64;
     }
 
@@ -106,5 +107,9 @@ mod tests {
         }
         r.push(&[]);
         assert!((r.rms().unwrap() - 2f64.sqrt()).abs() < 1e-12);
+        // Split otherwise, the same bits.
+        let mut whole = RunningRms::default();
+        whole.push(&x);
+        assert_eq!(r.rms().unwrap().to_bits(), whole.rms().unwrap().to_bits());
     }
 }

@@ -39,15 +39,96 @@ impl BlockHeader {
     }
 }
 
+/// How a group's blocks are decoded: the sample type and, per channel, the factor
+/// (scale ÷ sensitivity) that turns a recorded value into the physical one.
+#[derive(Debug, Clone)]
+pub(super) struct Layout {
+    pub(super) dtype: Dtype,
+    pub(super) factor: Vec<f64>,
+}
+
+/// A block message decoded without knowing where it stands in the stream: what is wrong with
+/// it by itself, or its samples. The reader checks the order (gaps, overlaps) and turns each
+/// case into its error, in the order a serial decoder would meet them.
+#[derive(Debug)]
+pub(super) enum Decoded {
+    /// Shorter than a header.
+    Short { len: usize },
+    /// A channel count other than the group's.
+    Channels { header: BlockHeader },
+    /// A body length other than the header's samples × channels × dtype size.
+    Length {
+        header: BlockHeader,
+        expected: usize,
+        got: usize,
+    },
+    /// The samples, channel-major and calibrated; the first non-finite value (channel, sample
+    /// within the block, the recorded value) if there is one, in which case `channels` is empty.
+    Samples {
+        header: BlockHeader,
+        channels: Vec<Vec<f64>>,
+        non_finite: Option<(usize, usize, f64)>,
+    },
+}
+
+/// Decodes one block message of a group laid out as `layout`.
+pub(super) fn decode_block(layout: &Layout, data: &[u8]) -> Decoded {
+    let Some(header) = BlockHeader::decode(data) else {
+        return Decoded::Short { len: data.len() };
+    };
+    let n_ch = layout.factor.len();
+    if header.n_channels as usize != n_ch {
+        return Decoded::Channels { header };
+    }
+    let size = layout.dtype.size();
+    let expected = (header.n_samples as usize)
+        .checked_mul(n_ch * size)
+        .and_then(|n| n.checked_add(BLOCK_HEADER_BYTES));
+    if expected != Some(data.len()) {
+        return Decoded::Length {
+            header,
+            expected: expected.unwrap_or(usize::MAX),
+            got: data.len(),
+        };
+    }
+    let body = &data[BLOCK_HEADER_BYTES..];
+    // The body's length was checked against the header, so this allocation is bounded by the
+    // message the file holds.
+    let mut channels: Vec<Vec<f64>> = (0..n_ch)
+        .map(|_| Vec::with_capacity(header.n_samples as usize))
+        .collect();
+    decode_interleaved(layout.dtype, body, &layout.factor, &mut channels);
+    let mut non_finite = None;
+    if !layout.dtype.is_integer() {
+        for (ci, c) in channels.iter().enumerate() {
+            if let Some(i) = c.iter().position(|x| !x.is_finite()) {
+                non_finite = Some((ci, i, layout.dtype.decode(&body[(i * n_ch + ci) * size..])));
+                break;
+            }
+        }
+    }
+    if non_finite.is_some() {
+        channels.clear();
+    }
+    Decoded::Samples {
+        header,
+        channels,
+        non_finite,
+    }
+}
+
 /// Splits sample-major `body` into channel-major `out`, multiplying by `factor`.
 pub(super) fn decode_interleaved(dtype: Dtype, body: &[u8], factor: &[f64], out: &mut [Vec<f64>]) {
+    // One pass per channel: `extend` from an exact-size iterator writes without a capacity
+    // check per sample, which a push per sample and channel cannot.
     macro_rules! run {
         ($t:ty, $n:expr) => {{
             let frame = $n * factor.len();
-            for s in body.chunks_exact(frame) {
-                for ((c, f), b) in out.iter_mut().zip(factor).zip(s.chunks_exact($n)) {
-                    c.push(<$t>::from_le_bytes(b.try_into().expect("sized")) as f64 * f);
-                }
+            for (k, (c, &f)) in out.iter_mut().zip(factor).enumerate() {
+                let at = k * $n;
+                c.extend(body.chunks_exact(frame).map(|s| {
+                    <$t>::from_le_bytes(s[at..at + $n].try_into().expect("sized")) as f64 * f
+                }));
             }
         }};
     }

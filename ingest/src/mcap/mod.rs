@@ -4,9 +4,12 @@
 //! linear scan of the whole file, which also validates it). Each group is then read by its own
 //! linear reader over its own buffered file handle, so memory stays bounded by one chunk per
 //! group whatever the order of the groups' messages in the file. Chunk CRCs, the data
-//! section CRC and the summary CRC are validated; the end magic is required.
+//! section CRC and the summary CRC are validated; the end magic is required. The chunks are
+//! decompressed and decoded on the rayon pool a few chunks ahead of the caller, and handed
+//! back in file order.
 //!
 //! - `reader.rs`: [`McapSource`], the block source over all groups.
+//! - `stream.rs`: one group's decoded blocks in file order, the chunks decoded ahead on the pool.
 //! - `channels.rs`: the channel records, from the summary section or a linear scan.
 //! - `group.rs`: a channel's metadata as an acquisition group ([`SAMPLES_ENCODING`]).
 //! - `block.rs`: the sample block message, its [`BLOCK_HEADER_BYTES`]-byte header and body.
@@ -17,6 +20,7 @@ mod block;
 mod channels;
 mod group;
 mod reader;
+mod stream;
 mod validate;
 mod write;
 

@@ -2,15 +2,14 @@
 //! channels, checking index continuity, start indices, rates and finiteness.
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
-use super::block::{BLOCK_HEADER_BYTES, BlockHeader, decode_interleaved};
+use super::block::{BLOCK_HEADER_BYTES, Decoded, Layout};
 use super::channels::{ChannelRecord, channels_from_scan, channels_from_summary};
 use super::group::{SAMPLES_ENCODING, parse_group};
-use super::validate::{map_mcap_error, reader_options};
-use super::{READ_BUFFER_BYTES, open_file, read_retrying};
+use super::stream::BlockStream;
+use super::validate::map_mcap_error;
+use super::{open_file, read_retrying};
 use crate::error::{Error, Result};
 use crate::recording::{
     BlockSource, Format, GroupInfo, ReadOptions, RecordingInfo, SampleBlock, step_until_stopped,
@@ -19,10 +18,7 @@ use crate::recording::{
 /// One acquisition group being streamed.
 struct GroupReader {
     info: GroupInfo,
-    channel_id: u16,
-    /// scale ÷ sensitivity per channel.
-    factor: Vec<f64>,
-    reader: mcap::io::MessageReader<BufReader<File>>,
+    stream: BlockStream,
     /// The index the next block must start at.
     expected: Option<u64>,
     /// Current block, channel-major.
@@ -44,7 +40,7 @@ impl GroupReader {
     /// Loads the next non-empty block of this group, or marks EOF.
     fn fill(&mut self, file: &Path, allow_gaps: bool) -> Result<()> {
         loop {
-            let msg = match self.reader.next() {
+            match self.stream.next_block() {
                 None => {
                     self.eof = true;
                     for c in &mut self.cur {
@@ -60,53 +56,58 @@ impl GroupReader {
                         self.expected.map(|e| e.saturating_sub(1)),
                     ));
                 }
-                Some(Ok(m)) => m,
-            };
-            if msg.channel.id != self.channel_id {
-                continue;
-            }
-            if self.decode(file, &msg.data, allow_gaps)? {
-                return Ok(());
+                Some(Ok(decoded)) => {
+                    if self.accept(file, decoded, allow_gaps)? {
+                        return Ok(());
+                    }
+                }
             }
         }
     }
 
-    /// Decodes a block into `cur`; false if it holds no samples.
-    fn decode(&mut self, file: &Path, data: &[u8], allow_gaps: bool) -> Result<bool> {
+    /// Checks a decoded block against the group and its place in the stream and makes it the
+    /// current block; false if it holds no samples.
+    fn accept(&mut self, file: &Path, decoded: Decoded, allow_gaps: bool) -> Result<bool> {
         let topic = || self.info.topic.clone();
-        let Some(header) = BlockHeader::decode(data) else {
-            return Err(Error::BlockLength {
-                file: file.to_path_buf(),
-                topic: topic(),
-                sample_index: self.expected.unwrap_or(0),
-                expected: BLOCK_HEADER_BYTES,
-                got: data.len(),
-            });
+        let (header, channels, non_finite) = match decoded {
+            Decoded::Short { len } => {
+                return Err(Error::BlockLength {
+                    file: file.to_path_buf(),
+                    topic: topic(),
+                    sample_index: self.expected.unwrap_or(0),
+                    expected: BLOCK_HEADER_BYTES,
+                    got: len,
+                });
+            }
+            Decoded::Channels { header } => {
+                return Err(Error::BlockChannels {
+                    file: file.to_path_buf(),
+                    topic: topic(),
+                    sample_index: header.first_index,
+                    expected: self.info.channels.len() as u32,
+                    got: header.n_channels,
+                });
+            }
+            Decoded::Length {
+                header,
+                expected,
+                got,
+            } => {
+                return Err(Error::BlockLength {
+                    file: file.to_path_buf(),
+                    topic: topic(),
+                    sample_index: header.first_index,
+                    expected,
+                    got,
+                });
+            }
+            Decoded::Samples {
+                header,
+                channels,
+                non_finite,
+            } => (header, channels, non_finite),
         };
         let first = header.first_index;
-        let n_samples = header.n_samples as usize;
-        let n_channels = header.n_channels;
-        let n_ch = self.info.channels.len();
-        if n_channels as usize != n_ch {
-            return Err(Error::BlockChannels {
-                file: file.to_path_buf(),
-                topic: topic(),
-                sample_index: first,
-                expected: n_ch as u32,
-                got: n_channels,
-            });
-        }
-        let size = self.info.dtype.size();
-        let expected_len = BLOCK_HEADER_BYTES + n_samples * n_ch * size;
-        if data.len() != expected_len {
-            return Err(Error::BlockLength {
-                file: file.to_path_buf(),
-                topic: topic(),
-                sample_index: first,
-                expected: expected_len,
-                got: data.len(),
-            });
-        }
         if let Some(exp) = self.expected {
             if first < exp {
                 return Err(Error::SampleOverlap {
@@ -125,31 +126,38 @@ impl GroupReader {
                 });
             }
         }
-        if n_samples == 0 {
+        if header.n_samples == 0 {
             return Ok(false);
         }
-        self.expected = Some(first + n_samples as u64);
-        for c in &mut self.cur {
-            c.clear();
-            c.reserve(n_samples);
+        self.expected = Some(first + u64::from(header.n_samples));
+        if let Some((ci, i, value)) = non_finite {
+            return Err(Error::NonFinite {
+                file: file.to_path_buf(),
+                channel: self.info.channels[ci].clone(),
+                sample_index: first + i as u64,
+                value,
+            });
         }
-        let body = &data[BLOCK_HEADER_BYTES..];
-        decode_interleaved(self.info.dtype, body, &self.factor, &mut self.cur);
-        if !self.info.dtype.is_integer() {
-            for (ci, c) in self.cur.iter().enumerate() {
-                if let Some(i) = c.iter().position(|x| !x.is_finite()) {
-                    return Err(Error::NonFinite {
-                        file: file.to_path_buf(),
-                        channel: self.info.channels[ci].clone(),
-                        sample_index: first + i as u64,
-                        value: self.info.dtype.decode(&body[(i * n_ch + ci) * size..]),
-                    });
-                }
-            }
-        }
+        self.cur = channels;
         self.cur_start = first;
         self.pos = 0;
         Ok(true)
+    }
+
+    /// Moves the next `n` samples of every channel into `out` (taking the block's vectors when
+    /// they are wanted whole).
+    fn take(&mut self, n: usize, out: &mut [Vec<f64>]) {
+        if self.pos == 0 && n == self.remaining() {
+            for (o, c) in out.iter_mut().zip(&mut self.cur) {
+                *o = std::mem::take(c);
+            }
+            self.cur_start += n as u64;
+        } else {
+            for (o, c) in out.iter_mut().zip(&self.cur) {
+                *o = c[self.pos..self.pos + n].to_vec();
+            }
+            self.pos += n;
+        }
     }
 }
 
@@ -162,6 +170,10 @@ pub struct McapSource {
     allow_gaps: bool,
     block_samples: usize,
     produced: u64,
+    /// A block read while joining that does not follow on (after a gap).
+    held: Option<SampleBlock>,
+    /// An error found while joining, returned after the samples before it.
+    deferred: Option<Error>,
     done: bool,
 }
 
@@ -261,16 +273,14 @@ impl McapSource {
                     (a.min(b), a.max(b))
                 }));
             }
-            let reader = mcap::io::MessageReader::new_with_options(
-                BufReader::with_capacity(READ_BUFFER_BYTES, open_file(path)?),
-                reader_options(),
-            );
+            let layout = Layout {
+                dtype: info.dtype,
+                factor,
+            };
             groups.push(GroupReader {
                 cur: vec![Vec::new(); info.channels.len()],
+                stream: BlockStream::open(path, rec.id, layout)?,
                 info,
-                channel_id: rec.id,
-                factor,
-                reader,
                 expected: None,
                 cur_start: 0,
                 pos: 0,
@@ -326,6 +336,8 @@ impl McapSource {
             allow_gaps: opts.allow_gaps,
             block_samples: opts.block_samples.max(1),
             produced: 0,
+            held: None,
+            deferred: None,
             done: false,
         })
     }
@@ -334,7 +346,50 @@ impl McapSource {
         self.info.file.clone()
     }
 
+    /// The next block: the samples of consecutive messages joined up to `block_samples`, so
+    /// that a recording written in small messages is still handed on in large blocks. A gap
+    /// (with gaps allowed) starts a new block; an error found while joining is returned by the
+    /// next call, after the samples before it.
     fn step(&mut self) -> Result<Option<SampleBlock>> {
+        if let Some(e) = self.deferred.take() {
+            return Err(e);
+        }
+        let first = match self.held.take() {
+            Some(b) => b,
+            None => match self.step_one(self.block_samples)? {
+                Some(b) => b,
+                None => return Ok(None),
+            },
+        };
+        let mut block = first;
+        while block.len() < self.block_samples {
+            let want = self.block_samples - block.len();
+            match self.step_one(want) {
+                Ok(Some(next)) if next.first_index == block.first_index + block.len() as u64 => {
+                    for (c, n) in block.channels.iter_mut().zip(next.channels) {
+                        if c.capacity() < self.block_samples {
+                            c.reserve_exact(self.block_samples - c.len());
+                        }
+                        c.extend_from_slice(&n);
+                    }
+                }
+                Ok(Some(next)) => {
+                    self.held = Some(next);
+                    break;
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    self.deferred = Some(e);
+                    break;
+                }
+            }
+        }
+        Ok(Some(block))
+    }
+
+    /// The samples every group has from the current index on, at most `limit` and at most to
+    /// the end of the shortest group's current message.
+    fn step_one(&mut self, limit: usize) -> Result<Option<SampleBlock>> {
         let file = self.file();
         loop {
             for g in &mut self.groups {
@@ -393,13 +448,11 @@ impl McapSource {
                 .map(GroupReader::remaining)
                 .min()
                 .expect("groups")
-                .min(self.block_samples);
+                .min(limit);
             let mut channels = vec![Vec::new(); self.info.channels.len()];
             for (g, &off) in self.groups.iter_mut().zip(&self.offsets) {
-                for (k, c) in g.cur.iter().enumerate() {
-                    channels[off + k] = c[g.pos..g.pos + n].to_vec();
-                }
-                g.pos += n;
+                let width = g.cur.len();
+                g.take(n, &mut channels[off..off + width]);
             }
             self.produced += n as u64;
             return Ok(Some(SampleBlock {
