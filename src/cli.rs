@@ -28,6 +28,17 @@ pub enum Command {
         after_help = "Examples:\n  ident run fixtures/three-mass\n  ident run fixtures/three-mass --out /tmp/three-mass-report --quiet"
     )]
     Run(RunArgs),
+    /// Draft a model-free experiment.toml in DIR from recordings: the channels, which one is the
+    /// input, their units, and each run's kind, band and period, guessed from the channel names
+    /// and the signals and marked `# guessed:` for you to confirm.
+    ///
+    /// Writes DIR/experiment.toml only (never over an existing one); recordings inside DIR are
+    /// named relative to it, others by their absolute path. Channels every recording has are
+    /// kept; voltage, current, temperature, trigger and time channels are left out with a note.
+    #[command(
+        after_help = "Examples:\n  ident init my-test my-test/runs/chirp.mcap my-test/runs/decay.mcap\n  ident init gvt runs/noise.csv --sample-rate-hz 4096"
+    )]
+    Init(InitArgs),
     /// Show what a recording holds: groups, channels, rate, duration and per-channel statistics.
     ///
     /// The recording is validated like in every command; an invalid one is refused (exit 2).
@@ -89,6 +100,22 @@ pub struct RunArgs {
     /// `rerun` cargo feature.
     #[arg(long)]
     pub rerun: bool,
+}
+
+/// Arguments of `ident init`.
+#[derive(Debug, clap::Args)]
+pub struct InitArgs {
+    /// The experiment directory to write experiment.toml into (created when missing).
+    pub dir: PathBuf,
+    /// The recordings, one run each: .mcap, .csv or .parquet.
+    #[arg(required = true, num_args = 1.., value_name = "RECORDING")]
+    pub recordings: Vec<PathBuf>,
+    /// Sample rate of CSV/Parquet files that have no `time_s` column.
+    #[arg(long, value_name = "HZ", value_parser = positive_f64)]
+    pub sample_rate_hz: Option<f64>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
 }
 
 /// Arguments of `ident inspect`.

@@ -62,19 +62,26 @@ fn commands_with_progress_take_quiet() {
 }
 
 #[test]
-fn a_missing_manifest_is_said_once() {
+fn a_missing_manifest_points_at_init() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().to_str().unwrap();
-    for cmd in ["run", "check", "predict"] {
+    for cmd in ["run", "check", "predict", "frf"] {
         let out = ident(&[cmd, path]);
         assert_eq!(out.status.code(), Some(2), "{cmd}");
         let err = stderr(&out);
-        assert!(err.contains("experiment.toml"), "{cmd}: {err}");
-        assert_eq!(
-            err.matches("No such file").count(),
-            1,
-            "{cmd}: the OS error is not said exactly once:\n{err}"
-        );
+        for needle in ["experiment.toml", "no manifest", "ident init"] {
+            assert_eq!(
+                err.matches(needle).count(),
+                1,
+                "{cmd}: `{needle}` once:\n{err}"
+            );
+        }
         assert!(err.ends_with('\n'), "{cmd}: {err:?}");
     }
+    // A directory that does not exist is the OS's error, said once.
+    let missing = dir.path().join("nowhere");
+    let out = ident(&["run", missing.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert_eq!(err.matches("No such file").count(), 1, "{err}");
 }

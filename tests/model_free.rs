@@ -51,6 +51,8 @@ fn num(v: &Value) -> f64 {
 const F_REL: f64 = 2e-5;
 const F_SIGMAS: f64 = 5.0;
 const ZETA_REL: f64 = 0.02;
+/// The modal synthesis' largest error (and one less its smallest correlation) per channel.
+const SYNTHESIS_ERROR: f64 = 1e-3;
 
 #[test]
 fn a_model_free_experiment_runs_end_to_end() {
@@ -78,6 +80,19 @@ fn a_model_free_experiment_runs_end_to_end() {
     assert_eq!(s["links"], Value::Array(vec![]));
     assert_eq!(s["modes"], Value::Array(vec![]));
     assert_eq!(s["fit"], Value::Null);
+    // The modal synthesis from the three modes rebuilds each FRF to within its noise (the
+    // fixture's 40 dB chirps: error about 1e-5) and the violin peaks the modes lack.
+    for ch in s["frf"].as_array().unwrap() {
+        let (e, c) = (
+            num(&ch["synthesis_error"]),
+            num(&ch["synthesis_correlation"]),
+        );
+        assert!(
+            e < SYNTHESIS_ERROR && c > 1.0 - SYNTHESIS_ERROR,
+            "{}: synthesis error {e}, correlation {c}",
+            ch["channel"]
+        );
+    }
     let modes = s["measured_modes"].as_array().unwrap();
     let text = std::fs::read_to_string(fixture("three-mass/truth.toml")).unwrap();
     let truth = truth_modes(&text.parse().unwrap());
@@ -137,6 +152,10 @@ fn a_model_free_experiment_runs_end_to_end() {
         "the report has the measured-mode table"
     );
     assert!(
+        html.contains("id=\"stabilisation\"") && html.contains("modal synthesis"),
+        "the report has the stabilisation diagram and the synthesis"
+    );
+    assert!(
         html.contains("model-free experiment"),
         "the verdict says there is no model"
     );
@@ -192,4 +211,104 @@ fn model_modes_point_at_their_measured_modes() {
         }
     }
     assert_eq!(paired, 3, "the three chain modes are measured");
+}
+
+/// `ident init` on the three-mass recordings (copied into the directory) drafts a manifest
+/// whose run kinds, periods and bands are the fixture's own, which `ident check` accepts and
+/// `ident run` analyses into the fixture's three modes.
+#[test]
+fn init_drafts_the_manifest_of_the_fixture_from_its_recordings() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("drafted");
+    std::fs::create_dir_all(dir.join("runs")).unwrap();
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(fixture("three-mass/runs")).unwrap() {
+        let path = entry.unwrap().path();
+        let copy = dir.join("runs").join(path.file_name().unwrap());
+        std::fs::copy(&path, &copy).unwrap();
+        files.push(copy);
+    }
+    files.sort();
+    let d = dir.to_str().unwrap();
+    let mut args = vec!["init", d];
+    args.extend(files.iter().map(|f| f.to_str().unwrap()));
+    let before: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(f).unwrap()).collect();
+    let o = ident(&args);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    assert!(stdout(&o).contains("next: ident check"), "{}", stdout(&o));
+    let after: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(f).unwrap()).collect();
+    assert!(before == after, "the recordings are not modified");
+
+    let text = std::fs::read_to_string(dir.join("experiment.toml")).unwrap();
+    assert!(text.contains("# guessed:"), "{text}");
+    let drafted: toml::Table = text.parse().unwrap();
+    let fixture_manifest: toml::Table =
+        std::fs::read_to_string(fixture("three-mass/experiment.toml"))
+            .unwrap()
+            .parse()
+            .unwrap();
+    let channels = drafted["channel"].as_array().unwrap();
+    let role = |name: &str| {
+        channels
+            .iter()
+            .find(|c| c["name"].as_str() == Some(name))
+            .map(|c| c["role"].as_str().unwrap().to_string())
+    };
+    assert_eq!(role("base").as_deref(), Some("input"), "{text}");
+    for out in ["disk1", "disk2", "cylinder"] {
+        assert_eq!(role(out).as_deref(), Some("output"), "{text}");
+    }
+    let runs = drafted["run"].as_array().unwrap();
+    assert_eq!(runs.len(), 7);
+    for want in fixture_manifest["run"].as_array().unwrap() {
+        let name = want["name"].as_str().unwrap();
+        let got = runs
+            .iter()
+            .find(|r| r["name"].as_str() == Some(name))
+            .unwrap_or_else(|| panic!("run {name} missing:\n{text}"));
+        assert_eq!(got["file"], want["file"], "run {name}");
+        assert_eq!(got["kind"], want["kind"], "run {name}:\n{text}");
+        let f = |v: &toml::Value| v.as_float().unwrap();
+        if let Some(p) = want.get("period_s") {
+            assert!(
+                (f(&got["period_s"]) / f(p) - 1.0).abs() < 1e-9,
+                "run {name}"
+            );
+        }
+        if let Some(band) = want.get("band_hz") {
+            // The drafted band is where the input is: within 5 % of the band the simulation
+            // was asked for, whose edges the chirps and the noise reach; within 10 % for the
+            // sweep, whose 0.1-s fade-in (half a period at 5 Hz) blurs the frequency of its
+            // first 0.3 s, in which it climbs 9 %.
+            let tolerance = if name == "sweep" { 0.10 } else { 0.05 };
+            let (w, g) = (band.as_array().unwrap(), got["band_hz"].as_array().unwrap());
+            for (w, g) in w.iter().zip(g) {
+                assert!(
+                    (f(g) / f(w) - 1.0).abs() < tolerance,
+                    "run {name}: {g} vs {w}"
+                );
+            }
+        } else {
+            assert!(got.get("band_hz").is_none(), "run {name}");
+        }
+    }
+
+    let o = ident(&["check", d]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    let out = tmp.path().join("report");
+    let s = run_quiet(d, &out);
+    assert_eq!(s["measured_modes"].as_array().unwrap().len(), 3, "{s}");
+
+    // A second init never replaces the manifest.
+    let o = ident(&args);
+    assert_refused(&o, &["experiment.toml", "a manifest exists already"]);
+    assert_eq!(
+        std::fs::read_to_string(dir.join("experiment.toml")).unwrap(),
+        text
+    );
+    // A directory without a manifest points at `ident init`.
+    let empty = tmp.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let o = ident(&["run", empty.to_str().unwrap()]);
+    assert_refused(&o, &["experiment.toml", "no manifest", "ident init"]);
 }

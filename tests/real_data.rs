@@ -59,6 +59,10 @@ fn measured(s: &Value) -> Vec<(f64, f64)> {
 const F_REL: f64 = 0.015;
 const ZETA_FACTOR: f64 = 1.6;
 
+/// The largest modal-synthesis error (and one less the smallest correlation) of a channel
+/// whose modes were all found.
+const SYNTHESIS_ERROR: f64 = 0.05;
+
 /// The measured mode that matches `(f, zeta)` of the reference, if any.
 fn matching(modes: &[(f64, f64)], f: f64, zeta: f64) -> Option<(f64, f64)> {
     modes.iter().copied().find(|&(fm, zm)| {
@@ -98,6 +102,20 @@ fn f16_multisine_modes_match_the_source_and_the_peer() {
     };
     assert!(near(&m3, 5.2).is_some(), "bending: {m3:?}");
     let torsion3 = near(&m3, 7.3).expect("torsion at level 3");
+    // The modal synthesis from these modes rebuilds every channel's FRF: with the modes an
+    // engineer sees all found, what is left is the noise, the nonlinear distortion and the
+    // weak modes above 10 Hz (error 1–2 %, correlation above 0.98 as measured).
+    for ch in l3["frf"].as_array().unwrap() {
+        let (e, c) = (
+            ch["synthesis_error"].as_f64().unwrap(),
+            ch["synthesis_correlation"].as_f64().unwrap(),
+        );
+        assert!(
+            e < SYNTHESIS_ERROR && c > 1.0 - SYNTHESIS_ERROR,
+            "level 3, {}: synthesis error {e}, correlation {c}",
+            ch["channel"]
+        );
+    }
 
     // Level 5 (twice the force): bending and the 9.1 Hz mode as the reference has them, and the
     // nonlinear torsion mode, which must move down and gain damping. (At this level ident does
@@ -132,4 +150,91 @@ fn f16_multisine_modes_match_the_source_and_the_peer() {
         torsion5.0 < torsion3.0 && torsion5.1 > torsion3.1,
         "the torsion mode softens and gains damping with the level: {torsion3:?} → {torsion5:?}"
     );
+}
+
+/// `ident init` on every real recording recognises what the source says was done: the
+/// multisines as periodic with their period and band, the sine sweep as a sweep over its band,
+/// the hammer test as its three hits; the shaker's voltage channel is left out.
+#[test]
+fn init_recognises_the_real_excitations() {
+    let Some(data) = data_dir() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    // (file, kind, period_s, band_hz within 5 %)
+    type Case<'a> = (&'a str, &'a str, Option<f64>, Option<(f64, f64)>);
+    let cases: [Case; 4] = [
+        (
+            "f16_fullmsine_L3.csv",
+            "periodic-chirp",
+            Some(20.48),
+            Some((2.0, 15.0)),
+        ),
+        (
+            "f16_fullmsine_L5.csv",
+            "periodic-chirp",
+            Some(20.48),
+            Some((2.0, 15.0)),
+        ),
+        ("f16_sinesw_L3.csv", "sweep", None, Some((2.0, 15.0))),
+        (
+            "f16_specialoddmsine_L2_validation.csv",
+            "periodic-chirp",
+            Some(40.96),
+            None,
+        ),
+    ];
+    for (i, (file, kind, period, band)) in cases.iter().enumerate() {
+        let src = data.join(file);
+        assert!(src.is_file(), "IDENT_REAL_DATA has no {}", src.display());
+        let dir = tmp.path().join(format!("case{i}"));
+        let o = ident(&[
+            "init",
+            dir.to_str().unwrap(),
+            src.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{file}: {}", stderr(&o));
+        let text = std::fs::read_to_string(dir.join("experiment.toml")).unwrap();
+        let t: toml::Table = text.parse().unwrap();
+        let run = &t["run"].as_array().unwrap()[0];
+        assert_eq!(run["kind"].as_str(), Some(*kind), "{file}:\n{text}");
+        if let Some(p) = period {
+            let got = run["period_s"].as_float().unwrap();
+            assert!((got / p - 1.0).abs() < 1e-9, "{file}: period {got}");
+        }
+        if let Some((lo, hi)) = band {
+            let b = run["band_hz"].as_array().unwrap();
+            let (glo, ghi) = (b[0].as_float().unwrap(), b[1].as_float().unwrap());
+            assert!(
+                (glo / lo - 1.0).abs() < 0.05 && (ghi / hi - 1.0).abs() < 0.05,
+                "{file}: band {glo}–{ghi}"
+            );
+        }
+        let channels = t["channel"].as_array().unwrap();
+        let names: Vec<&str> = channels
+            .iter()
+            .map(|c| c["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            names,
+            ["force", "acc_exc", "acc_wing", "acc_payload"],
+            "{file}"
+        );
+        assert_eq!(channels[0]["role"].as_str(), Some("input"));
+        assert_eq!(channels[0]["unit"].as_str(), Some("N"));
+        assert!(
+            text.contains("channel `voltage` left out"),
+            "{file}:\n{text}"
+        );
+    }
+    let src = data.join("impact_hits_1-3.csv");
+    let dir = tmp.path().join("impact");
+    let o = ident(&[
+        "init",
+        dir.to_str().unwrap(),
+        src.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(dir.join("experiment.toml")).unwrap();
+    assert!(text.contains("the input is 3 impulse(s)"), "{text}");
 }

@@ -252,8 +252,13 @@ fn every_channel_and_decay_has_its_figures() {
     let figures = html.matches("<svg class=\"figure\"").count();
     let channels = s["frf"].as_array().unwrap();
     let decays = s["decays"].as_array().unwrap();
-    // One Bode + coherence figure per channel; a time history and ζ(amplitude) per decay.
-    assert_eq!(figures, channels.len() + 2 * decays.len());
+    // One Bode + coherence figure per channel; a time history and ζ(amplitude) per decay; a
+    // stabilisation diagram per band of the pole estimate (at least one).
+    let diagrams = html
+        .matches("<div class=\"plot stabilisation\"><svg class=\"figure\"")
+        .count();
+    assert!(diagrams >= 1, "a stabilisation diagram");
+    assert_eq!(figures, channels.len() + 2 * decays.len() + diagrams);
     for ch in channels {
         let name = ch["channel"].as_str().unwrap();
         let at = html

@@ -45,6 +45,8 @@
 //!   a [`Warning::BandMismatch`].
 //! - **Excitation:** [`PeriodicChirp`], [`BandLimitedChirp`], [`BandNoise`], [`LogSweep`], each
 //!   a config struct with [`generate`].
+//! - **Recognising an excitation:** [`recognise_excitation`] tells periodic, sweep, impulsive,
+//!   free-decay and noise records apart and finds their band (for draft manifests).
 //! - **Analytic signal:** [`analytic_signal`], [`envelope`], [`instantaneous_frequency_hz`]
 //!   (scipy's `hilbert`), and the zero-phase FFT band-pass [`band_pass`].
 //! - **FFTs:** [`rfft`], [`irfft`] and [`irfft_unnormalised`] (numpy's conventions), on plans
@@ -97,6 +99,7 @@ mod golden_tests;
 mod measurement;
 mod null_coherence;
 mod plan;
+mod recognise;
 mod settings;
 mod spectra;
 mod statistics;
@@ -123,6 +126,12 @@ pub use measurement::{
 pub use null_coherence::{NULL_COHERENCE_FALSE_ALARM, coherence_threshold, without_null_coherence};
 pub use num_complex::Complex64;
 pub use plan::{SegmentScratch, SpectralPlan};
+pub use recognise::{
+    BAND_DB, DECAY_RATIO, EXCITED_OVER_NOISE, HIT_GAP_S, HIT_THRESHOLD, IMPULSIVE_OCCUPANCY,
+    MIN_PERIODS, PERIODIC_BAND_DB, PERIODIC_FRACTION, RecogniseConfig, RecognisedExcitation,
+    SWEEP_BLOCKS, SWEEP_CONCENTRATION, SWEEP_FRAMES, SWEEP_MONOTONIC, SWEEP_SPAN,
+    recognise_excitation,
+};
 pub use settings::{AnalysisSettings, DEFAULT_SEGMENT, MIN_DEFAULT_SEGMENT, MIN_SEGMENTS};
 pub use spectra::{CrossSpectra, FrfEstimate, Method, WelchAccumulator, estimate};
 pub use statistics::{RunningRms, finite_median, median, upper_median};

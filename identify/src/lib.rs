@@ -98,10 +98,11 @@ pub use fit::{
     MeasuredMode, ModeMatch, Tolerances, Weighting, fit_model,
 };
 pub use identification::{
-    FIT_COHERENCE_MIN, FitParamResult, FitSummary, Identification, IdentificationWarning,
-    LinkResult, MAX_UNEXPLAINED, MODE_COHERENCE_LINES, MODE_MATCH, MeasuredModeResult, ModeResult,
-    REJECT_REDUCED_CHI2, ShapeEntry, VIOLIN_FALSE_ALARM, VIOLIN_GUARD, VIOLIN_ORDERS,
-    VIOLIN_SAME_PEAK, ViolinResult, attachment_stiffness, identify, identify_model_free,
+    ChannelSynthesis, FIT_COHERENCE_MIN, FitParamResult, FitSummary, Identification,
+    IdentificationWarning, LinkResult, MAX_UNEXPLAINED, MODE_COHERENCE_LINES, MODE_MATCH,
+    MeasuredModeResult, ModalSynthesis, ModeResult, REJECT_REDUCED_CHI2, ShapeEntry,
+    VIOLIN_FALSE_ALARM, VIOLIN_GUARD, VIOLIN_ORDERS, VIOLIN_SAME_PEAK, ViolinResult,
+    attachment_stiffness, identify, identify_model_free,
 };
 pub use material::Material;
 pub use mck::{DynamicSystem, Input, Mck, MckModel};

@@ -11,6 +11,9 @@
 //!   error names the file and the TOML key path, with array entries indexed from 0
 //!   (`model.link[2].diameter_m`). Unknown keys are errors that list the valid keys and
 //!   suggest the closest one.
+//! - **Draft manifests.** [`Draft`] writes a model-free `experiment.toml` for recordings that
+//!   have none, every guess (units from channel names, the input channel, run kinds and bands
+//!   from `dsp::recognise_excitation`) marked for the user to confirm.
 //! - **Recordings.** [`open_recording`] returns a [`BlockSource`] that streams
 //!   [`SampleBlock`]s of calibrated samples from MCAP (`x-ident-samples` groups), CSV or
 //!   Parquet files; [`read_all`] loads a small file whole; [`open_read_ahead`] reads and decodes
@@ -74,8 +77,8 @@ mod testutil;
 pub use dtype::Dtype;
 pub use error::{CrcSection, Error, Result};
 pub use experiment::{
-    AnalysisSpec, ChannelRole, ChannelSpec, EXPERIMENT_SCHEMA, Experiment, MANIFEST_FILE, RunKind,
-    RunSpec, Unit,
+    AnalysisSpec, ChannelRole, ChannelSpec, Draft, DraftChannel, DraftRun, EXPERIMENT_SCHEMA,
+    Experiment, MANIFEST_FILE, RunKind, RunSpec, Unit, guess_input, guess_unit,
 };
 pub use mcap::{
     BLOCK_HEADER_BYTES, GroupId, GroupSpec, McapSource, McapWriter, SAMPLES_ENCODING,

@@ -116,6 +116,7 @@ struct View {
     links: Vec<LinkView>,
     modes: Vec<ModeView>,
     measured_modes: Vec<MeasuredModeView>,
+    stabilisation: Vec<StabilisationView>,
     channels: Vec<ChannelView>,
     decays: Vec<DecayRowView>,
     decay_plots: Vec<DecayPlotView>,
@@ -126,6 +127,14 @@ struct View {
     fitted_colour: String,
     violin_colour: String,
     measured_colour: String,
+    synthesis_colour: String,
+    stable_colour: String,
+}
+
+#[derive(Serialize)]
+struct StabilisationView {
+    band: String,
+    svg: String,
 }
 
 #[derive(Serialize)]
@@ -189,6 +198,7 @@ struct ChannelView {
     has_modes_pred: bool,
     has_modes_fit: bool,
     has_violin: bool,
+    has_synthesis: bool,
     svg: String,
 }
 
@@ -344,6 +354,7 @@ impl View {
             .iter()
             .map(|ch| channel_view(d, ch))
             .collect::<Result<Vec<_>, Error>>()?;
+        let stabilisation = stabilisation_views(d)?;
         let decays = s
             .decays
             .iter()
@@ -399,6 +410,7 @@ impl View {
             links,
             modes,
             measured_modes,
+            stabilisation,
             channels,
             decays,
             decay_plots,
@@ -409,6 +421,8 @@ impl View {
             fitted_colour: plots::css(plots::FITTED),
             violin_colour: plots::css(plots::VIOLIN),
             measured_colour: plots::band_css(0),
+            synthesis_colour: plots::css(plots::SYNTHESIS),
+            stable_colour: plots::css(plots::STABLE),
         })
     }
 }
@@ -434,7 +448,11 @@ fn channel_view(d: &ReportData, ch: &ChannelPlot) -> Result<ChannelView, Error> 
             });
         }
     }
-    for (band, c) in [("predicted", &ch.predicted), ("fitted", &ch.fitted)] {
+    for (band, c) in [
+        ("predicted", &ch.predicted),
+        ("fitted", &ch.fitted),
+        ("synthesized", &ch.synthesized),
+    ] {
         if let Some(c) = c {
             for (column, len) in [("re", c.re.len()), ("im", c.im.len())] {
                 if len != c.f_hz.len() {
@@ -468,6 +486,14 @@ fn channel_view(d: &ReportData, ch: &ChannelPlot) -> Result<ChannelView, Error> 
         ),
         None => format!("{n} lines."),
     };
+    let info = match summary.and_then(|f| f.synthesis_error.zip(f.synthesis_correlation)) {
+        Some((error, correlation)) => format!(
+            "{info} Modal synthesis from the measured modes: error {} %, correlation {} %.",
+            sig(100.0 * error, 2),
+            sig(100.0 * correlation, 4)
+        ),
+        None => info,
+    };
     Ok(ChannelView {
         channel: ch.channel.clone(),
         info,
@@ -485,8 +511,78 @@ fn channel_view(d: &ReportData, ch: &ChannelPlot) -> Result<ChannelView, Error> 
         has_modes_pred: !ch.modes_pred_hz.is_empty(),
         has_modes_fit: !ch.modes_fit_hz.is_empty(),
         has_violin: !ch.violin_hz.is_empty(),
+        has_synthesis: ch.synthesized.is_some(),
         svg,
     })
+}
+
+/// One stabilisation diagram per band of the estimate, in the order the bands were estimated,
+/// with the measured modes inside the band marked; behind it the mean over the channels of
+/// |H| normalised to each channel's largest, in dB (a plotting transform of the measured
+/// curves).
+fn stabilisation_views(d: &ReportData) -> Result<Vec<StabilisationView>, Error> {
+    let mut bands: Vec<(f64, f64)> = Vec::new();
+    for o in &d.stabilisation {
+        if !bands.contains(&o.band_hz) {
+            bands.push(o.band_hz);
+        }
+    }
+    let background = mean_normalised_db(&d.channels);
+    bands
+        .into_iter()
+        .map(|band| {
+            let orders: Vec<&identify::StabilisationOrder> = d
+                .stabilisation
+                .iter()
+                .filter(|o| o.band_hz == band)
+                .collect();
+            let selected: Vec<f64> = d
+                .summary
+                .measured_modes
+                .iter()
+                .map(|m| m.f_hz)
+                .filter(|&f| f >= band.0 && f <= band.1)
+                .collect();
+            let title = format!("{} – {} Hz", sig(band.0, F_DIGITS), sig(band.1, F_DIGITS));
+            let svg = plots::stabilisation_svg(band, &orders, &selected, &background)
+                .map_err(|e| plot_error(FILE, &format!("stabilisation diagram {title}"), e))?;
+            Ok(StabilisationView { band: title, svg })
+        })
+        .collect()
+}
+
+/// `(f, dB)` of the mean over the channels of `|H|/max|H|` at the lines of the first channel
+/// (the channels of a report share the analysis lines; one that does not is left out).
+fn mean_normalised_db(channels: &[ChannelPlot]) -> Vec<(f64, f64)> {
+    let Some(first) = channels.first() else {
+        return Vec::new();
+    };
+    let f = &first.measured.f_hz;
+    let mut sum = vec![0.0; f.len()];
+    let mut n = 0usize;
+    for ch in channels.iter().filter(|c| c.measured.f_hz == *f) {
+        let m = &ch.measured;
+        let mag: Vec<f64> = m.re.iter().zip(&m.im).map(|(r, i)| r.hypot(*i)).collect();
+        let top = mag
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max);
+        if top > 0.0 {
+            for (s, v) in sum.iter_mut().zip(&mag) {
+                *s += v / top;
+            }
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return Vec::new();
+    }
+    f.iter()
+        .zip(sum)
+        .map(|(&f, s)| (f, 20.0 * (s / n as f64).log10()))
+        .filter(|p| p.1.is_finite())
+        .collect()
 }
 
 fn decay_view(d: &DecayPlot) -> Result<DecayPlotView, Error> {

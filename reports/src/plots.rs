@@ -4,7 +4,10 @@
 //! The only arithmetic here is the plotting transform: |H| in dB (20·log₁₀|H|), phase in degrees
 //! (wrapped to (−180°, 180°]), the ±1σ band |H|·(1 ± ε), and min/max decimation of long time
 //! histories to the pixel width.
+use plotters::coord::combinators::WithKeyPoints;
 use plotters::prelude::*;
+
+use identify::StabilisationOrder;
 
 use crate::report_data::{ChannelPlot, DecayPlot, ModelCurve};
 
@@ -35,6 +38,10 @@ pub(crate) const PREDICTED: RGBColor = RGBColor(60, 60, 60);
 pub(crate) const FITTED: RGBColor = RGBColor(213, 94, 0);
 /// Violin-mode markers.
 pub(crate) const VIOLIN: RGBColor = RGBColor(150, 40, 150);
+/// The modal synthesis (the FRF rebuilt from the measured modes): dotted crimson.
+pub(crate) const SYNTHESIS: RGBColor = RGBColor(160, 20, 60);
+/// Poles stable in frequency and damping, and the chosen modes, in the stabilisation diagram.
+pub(crate) const STABLE: RGBColor = RGBColor(0, 114, 178);
 const GRID_BOLD: RGBColor = RGBColor(215, 215, 215);
 const GRID_LIGHT: RGBColor = RGBColor(240, 240, 240);
 const FONT: &str = "sans-serif";
@@ -63,15 +70,45 @@ fn finish(buf: String) -> String {
     )
 }
 
-/// Log-axis tick labels: only 1, 2 and 5 × 10ⁿ are labelled, so labels never crowd.
+/// A logarithmic axis over `lo..hi` whose labelled (bold) points are chosen here: 1, 2 and
+/// 5 × 10ⁿ, or every 1…9 × 10ⁿ when the axis spans less than a factor 20, so that a narrow
+/// band (the F-16's 2–15 Hz) is labelled too (plotters' own log axis starts its points at the
+/// first power of ten inside the range); light lines at every 1…9 × 10ⁿ.
+fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
+    let (bold, light) = log_points(lo, hi);
+    (lo..hi)
+        .log_scale()
+        .with_key_points(bold)
+        .with_light_points(light)
+}
+
+/// The bold and the light points of [`log_axis`].
+fn log_points(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    let (mut bold, mut light) = (Vec::new(), Vec::new());
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return (bold, light);
+    }
+    let narrow = hi / lo < 20.0;
+    for exp in (lo.log10().floor() as i32)..=(hi.log10().ceil() as i32) {
+        let decade = 10f64.powi(exp);
+        for m in 1..=9 {
+            let v = m as f64 * decade;
+            if v < lo * (1.0 - 1e-9) || v > hi * (1.0 + 1e-9) {
+                continue;
+            }
+            if narrow || matches!(m, 1 | 2 | 5) {
+                bold.push(v);
+            } else {
+                light.push(v);
+            }
+        }
+    }
+    (bold, light)
+}
+
+/// A log-axis tick label: the value, without trailing zeros.
 fn log_tick(v: &f64) -> String {
     if *v <= 0.0 {
-        return String::new();
-    }
-    let exp = v.log10().floor();
-    let lead = v / 10f64.powf(exp);
-    let is = |d: f64| (lead - d).abs() < 1e-6 * d;
-    if !(is(1.0) || is(2.0) || is(5.0)) {
         return String::new();
     }
     if *v >= 1.0 {
@@ -192,6 +229,7 @@ fn frequency_range(ch: &ChannelPlot) -> (f64, f64) {
         Some(&ch.measured.f_hz),
         ch.predicted.as_ref().map(|c| &c.f_hz),
         ch.fitted.as_ref().map(|c| &c.f_hz),
+        ch.synthesized.as_ref().map(|c| &c.f_hz),
     ];
     for f in curves.into_iter().flatten().flatten() {
         if *f > 0.0 && f.is_finite() {
@@ -248,11 +286,17 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
             .as_ref()
             .map(|c| model_points(c, magnitude_db))
             .unwrap_or_default();
+        let syn_mag = ch
+            .synthesized
+            .as_ref()
+            .map(|c| model_points(c, magnitude_db))
+            .unwrap_or_default();
         // Every measured line is shown; the models may reach 20 dB below the lowest measured line
         // (deep anti-resonances would otherwise squash the data), or 200 dB below the peak when
         // nothing was measured.
         let meas_range = finite_range(mag.iter().copied());
-        let model_range = finite_range(pred_mag.iter().chain(&fit_mag).map(|p| p.1));
+        let model_range =
+            finite_range(pred_mag.iter().chain(&fit_mag).chain(&syn_mag).map(|p| p.1));
         let (y_lo, y_hi) = match (meas_range, model_range) {
             (Some((ml, mh)), Some((pl, ph))) => (ml.min(pl.max(ml - 20.0)), mh.max(ph)),
             (Some(r), None) => r,
@@ -278,7 +322,7 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
             .margin_right(24)
             .x_label_area_size(0)
             .y_label_area_size(72)
-            .build_cartesian_2d((f_lo..f_hi).log_scale(), y_lo..y_hi)?;
+            .build_cartesian_2d(log_axis(f_lo, f_hi), y_lo..y_hi)?;
         chart
             .configure_mesh()
             .bold_line_style(GRID_BOLD)
@@ -306,6 +350,9 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
         }
         for seg in inside_segments(&fit_mag, y_lo, y_hi) {
             chart.draw_series(LineSeries::new(seg, FITTED.stroke_width(2)))?;
+        }
+        for seg in inside_segments(&syn_mag, y_lo, y_hi) {
+            chart.draw_series(DashedLineSeries::new(seg, 3, 3, SYNTHESIS.stroke_width(2)))?;
         }
         for &(b, s, e) in &runs {
             let colour = band_colour(b);
@@ -349,6 +396,7 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
             p
         };
         let (pred_phase, fit_phase) = (model_phase(&ch.predicted), model_phase(&ch.fitted));
+        let mut syn_phase = model_phase(&ch.synthesized);
         // Start the measured curve on the same branch as a model at its first line.
         if let (Some(first), Some(reference)) = (
             meas_phase.first().copied(),
@@ -357,11 +405,17 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
             let shift = 360.0 * ((reference.1 - first.1) / 360.0).round();
             meas_phase.iter_mut().for_each(|p| p.1 += shift);
         }
+        // The synthesis is drawn on the measured curve's branch at its first line.
+        if let (Some(first), Some(reference)) = (syn_phase.first().copied(), meas_phase.first()) {
+            let shift = 360.0 * ((reference.1 - first.1) / 360.0).round();
+            syn_phase.iter_mut().for_each(|p| p.1 += shift);
+        }
         let coherent = (0..n).filter(|&i| trusted[i]).map(|i| meas_phase[i].1);
         let (p_lo, p_hi) = finite_range(
             pred_phase
                 .iter()
                 .chain(&fit_phase)
+                .chain(&syn_phase)
                 .map(|p| p.1)
                 .chain(coherent),
         )
@@ -375,7 +429,7 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
             .margin_right(24)
             .x_label_area_size(0)
             .y_label_area_size(72)
-            .build_cartesian_2d((f_lo..f_hi).log_scale(), p_lo..p_hi)?;
+            .build_cartesian_2d(log_axis(f_lo, f_hi), p_lo..p_hi)?;
         chart
             .configure_mesh()
             .bold_line_style(GRID_BOLD)
@@ -393,6 +447,9 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
         }
         for seg in inside_segments(&fit_phase, p_lo, p_hi) {
             chart.draw_series(LineSeries::new(seg, FITTED.stroke_width(2)))?;
+        }
+        for seg in inside_segments(&syn_phase, p_lo, p_hi) {
+            chart.draw_series(DashedLineSeries::new(seg, 3, 3, SYNTHESIS.stroke_width(2)))?;
         }
         for &(b, s, e) in &runs {
             let colour = band_colour(b);
@@ -415,7 +472,7 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
             .margin_bottom(6)
             .x_label_area_size(46)
             .y_label_area_size(72)
-            .build_cartesian_2d((f_lo..f_hi).log_scale(), 0.0..1.05)?;
+            .build_cartesian_2d(log_axis(f_lo, f_hi), 0.0..1.05)?;
         chart
             .configure_mesh()
             .bold_line_style(GRID_BOLD)
@@ -438,6 +495,97 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
     Ok(finish(buf))
 }
 
+/// The stabilisation diagram of one band: every pole of every model order at its frequency
+/// (log axis) and order, a filled circle when stable in frequency and damping, an open one when
+/// stable in frequency only, a grey dot otherwise; the chosen modes as vertical lines; and, in
+/// light grey behind them, `background` (frequency, dB): the mean normalised |H| of the
+/// channels, its part inside the band scaled to the order axis (its own scale is not drawn).
+pub(crate) fn stabilisation_svg(
+    band_hz: (f64, f64),
+    orders: &[&StabilisationOrder],
+    selected_hz: &[f64],
+    background: &[(f64, f64)],
+) -> Plot<String> {
+    const W: u32 = 1100;
+    const H: u32 = 420;
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (W, H)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (f_lo, f_hi) = if band_hz.0 > 0.0 && band_hz.1 > band_hz.0 {
+            band_hz
+        } else {
+            (1.0, 1000.0)
+        };
+        let top = orders.iter().map(|o| o.order).max().unwrap_or(1) as f64 + 2.0;
+        let mut chart = ChartBuilder::on(&root)
+            .margin_top(12)
+            .margin_right(24)
+            .x_label_area_size(44)
+            .y_label_area_size(72)
+            .build_cartesian_2d(log_axis(f_lo, f_hi), 0.0..top)?;
+        chart
+            .configure_mesh()
+            .bold_line_style(GRID_BOLD)
+            .light_line_style(GRID_LIGHT)
+            .x_label_formatter(&log_tick)
+            .y_label_formatter(&lin_tick)
+            .x_desc("frequency (Hz)")
+            .y_desc("model order")
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 16))
+            .draw()?;
+        // The band's own part of the curve, scaled to its own range.
+        let inside: Vec<(f64, f64)> = background
+            .iter()
+            .copied()
+            .filter(|p| p.0 >= f_lo && p.0 <= f_hi && p.1.is_finite())
+            .collect();
+        if let Some((lo, hi)) = finite_range(inside.iter().map(|p| p.1))
+            && hi > lo
+        {
+            let scaled: Vec<(f64, f64)> = inside
+                .iter()
+                .map(|p| (p.0, 1.0 + (top - 2.0) * (p.1 - lo) / (hi - lo)))
+                .collect();
+            chart.draw_series(LineSeries::new(
+                scaled,
+                RGBColor(150, 150, 150).stroke_width(1),
+            ))?;
+        }
+        for &f in selected_hz.iter().filter(|f| **f >= f_lo && **f <= f_hi) {
+            chart.draw_series(LineSeries::new(
+                [(f, 0.0), (f, top)],
+                STABLE.mix(0.5).stroke_width(2),
+            ))?;
+        }
+        let inside = |f: f64| f >= f_lo && f <= f_hi;
+        for o in orders {
+            let y = o.order as f64;
+            let poles = o.poles.iter().filter(|p| inside(p.f_hz));
+            for p in poles {
+                let at = (p.f_hz, y);
+                match (p.stable_f, p.stable_zeta) {
+                    (true, true) => {
+                        chart.draw_series(std::iter::once(Circle::new(at, 3, STABLE.filled())))?
+                    }
+                    (true, false) => chart.draw_series(std::iter::once(Circle::new(
+                        at,
+                        3,
+                        STABLE.stroke_width(1),
+                    )))?,
+                    _ => chart.draw_series(std::iter::once(Circle::new(
+                        at,
+                        1,
+                        RGBColor(140, 140, 140).filled(),
+                    )))?,
+                };
+            }
+        }
+    }
+    Ok(finish(buf))
+}
+
 /// At most about 400 markers per curve; the thin line joins the rest.
 fn marker_step(n: usize) -> usize {
     n.div_ceil(400).max(1)
@@ -446,7 +594,7 @@ fn marker_step(n: usize) -> usize {
 type LogChart<'a, 'b> = ChartContext<
     'a,
     SVGBackend<'b>,
-    Cartesian2d<LogCoord<f64>, plotters::coord::types::RangedCoordf64>,
+    Cartesian2d<WithKeyPoints<LogCoord<f64>>, plotters::coord::types::RangedCoordf64>,
 >;
 
 /// Predicted modes as dashed grey verticals, fitted modes as solid vermilion verticals.
@@ -602,19 +750,12 @@ pub(crate) fn zeta_amplitude_svg(d: &DecayPlot) -> Plot<String> {
             .margin_right(24)
             .x_label_area_size(44)
             .y_label_area_size(90)
-            .build_cartesian_2d((a_lo..a_hi).log_scale(), z_lo.max(0.0)..z_hi)?;
+            .build_cartesian_2d(log_axis(a_lo, a_hi), z_lo.max(0.0)..z_hi)?;
         chart
             .configure_mesh()
             .bold_line_style(GRID_BOLD)
             .light_line_style(GRID_LIGHT)
-            .x_label_formatter(&|v: &f64| {
-                let s = log_tick(v);
-                if s.is_empty() {
-                    s
-                } else {
-                    crate::format::sig(*v, 1)
-                }
-            })
+            .x_label_formatter(&|v: &f64| crate::format::sig(*v, 1))
             .y_label_formatter(&span_ticks(z_lo.max(0.0), z_hi))
             .x_desc(format!("{} amplitude", d.channel))
             .y_desc("damping ratio ζ")
@@ -736,12 +877,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn log_ticks_label_only_one_two_five() {
-        let labels: Vec<String> = [10.0, 20.0, 30.0, 50.0, 70.0, 100.0, 0.5, 0.3]
-            .iter()
-            .map(log_tick)
-            .collect();
-        assert_eq!(labels, ["10", "20", "", "50", "", "100", "0.5", ""]);
+    fn log_axes_label_one_two_five_or_every_digit_on_a_narrow_span() {
+        let (bold, light) = log_points(5.0, 2000.0);
+        assert_eq!(
+            bold,
+            [5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0]
+        );
+        assert_eq!(light.len(), 4 + 6 + 6);
+        assert!(light.contains(&7.0) && light.contains(&300.0) && !light.contains(&3000.0));
+        // 2–15 Hz: every digit, 2 … 9, then 10.
+        let (bold, light) = log_points(2.0, 15.0);
+        assert_eq!(bold, [2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]);
+        assert!(light.is_empty());
+        let labels: Vec<String> = [10.0, 2000.0, 0.5, 0.03].iter().map(log_tick).collect();
+        assert_eq!(labels, ["10", "2000", "0.5", "0.03"]);
     }
 
     #[test]

@@ -30,12 +30,14 @@ fn svgs(html: &str) -> Vec<&str> {
 fn every_channel_has_a_bode_and_coherence_figure() {
     let (s, html) = render();
     let figures = svgs(&html);
-    // One Bode figure per channel, then the decay time history and ζ(amplitude).
+    // The sample's stabilisation diagram (one band), one Bode figure per channel, then the
+    // decay time history and ζ(amplitude).
     assert_eq!(
         figures.len(),
-        s.data.channels.len() + 2 * s.data.decays.len()
+        1 + s.data.channels.len() + 2 * s.data.decays.len()
     );
-    for (ch, svg) in s.data.channels.iter().zip(&figures) {
+    assert!(html.contains("id=\"stabilisation\""));
+    for (ch, svg) in s.data.channels.iter().zip(&figures[1..]) {
         assert!(html.contains(&format!("<h3 id=\"frf-{0}\">{0} / base</h3>", ch.channel)));
         for label in ["|H| (dB)", "phase (°)", "coherence γ²", "frequency (Hz)"] {
             assert!(

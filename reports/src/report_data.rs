@@ -19,6 +19,10 @@ pub struct ReportData {
     pub channels: Vec<ChannelPlot>,
     /// One entry per analysed free decay: the time history and ζ versus amplitude.
     pub decays: Vec<DecayPlot>,
+    /// The stabilisation diagram of the nonparametric estimate, every order of every band
+    /// (`band_hz` of each order says which; one figure per band).
+    #[serde(default)]
+    pub stabilisation: Vec<identify::StabilisationOrder>,
 }
 
 /// The experiment header: what was run, and on what.
@@ -60,6 +64,9 @@ pub struct ChannelPlot {
     pub predicted: Option<ModelCurve>,
     /// The FRF of the fitted model.
     pub fitted: Option<ModelCurve>,
+    /// The FRF rebuilt from the measured modes and residual terms (the modal synthesis).
+    #[serde(default)]
+    pub synthesized: Option<ModelCurve>,
     /// Natural frequencies of the predicted model, Hz (vertical markers).
     pub modes_pred_hz: Vec<f64>,
     /// Natural frequencies of the fitted model, Hz (vertical markers).

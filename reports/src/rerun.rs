@@ -356,6 +356,7 @@ mod tests {
             },
             predicted: Some(pred.clone()),
             fitted: None,
+            synthesized: None,
             ..Default::default()
         };
         let decay = |n: usize| DecayPlot {
@@ -373,6 +374,7 @@ mod tests {
             header: Default::default(),
             channels: vec![channel],
             decays: vec![decay(1000), decay(300_000)],
+            stabilisation: Vec::new(),
         }
     }
 

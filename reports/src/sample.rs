@@ -130,6 +130,7 @@ pub fn three_mass() -> Sample {
             ..Default::default()
         };
         let (mut pred, mut fit) = (ModelCurve::default(), ModelCurve::default());
+        let mut syn = ModelCurve::default();
         for (i, &f) in f_hz.iter().enumerate() {
             let hp = chain_frf(kp, ZETA, f)[c];
             let hf = chain_frf(kf, 0.0101, f)[c];
@@ -159,7 +160,22 @@ pub fn three_mass() -> Sample {
             fit.f_hz.push(f);
             fit.re.push(hf.re);
             fit.im.push(hf.im);
+            // The synthesis from the true modes: the FRF without its noise.
+            syn.f_hz.push(f);
+            syn.re.push(h.re);
+            syn.im.push(h.im);
         }
+        // The synthesis error and correlation of the noisy curve against the noise-free one.
+        let (mut diff, mut norm, mut norm_syn) = (0.0, 0.0, 0.0);
+        let (mut cross_re, mut cross_im) = (0.0, 0.0);
+        for i in 0..f_hz.len() {
+            diff += (m.re[i] - syn.re[i]).powi(2) + (m.im[i] - syn.im[i]).powi(2);
+            norm += m.re[i].powi(2) + m.im[i].powi(2);
+            norm_syn += syn.re[i].powi(2) + syn.im[i].powi(2);
+            cross_re += m.re[i] * syn.re[i] + m.im[i] * syn.im[i];
+            cross_im += m.im[i] * syn.re[i] - m.re[i] * syn.im[i];
+        }
+        let correlation = (cross_re.powi(2) + cross_im.powi(2)) / (norm * norm_syn);
         let mut sorted = m.coherence.clone();
         sorted.sort_by(f64::total_cmp);
         frf_summary.push(ChannelFrfSummary {
@@ -169,6 +185,8 @@ pub fn three_mass() -> Sample {
             f_max_hz: *f_hz.last().unwrap(),
             n_lines: f_hz.len(),
             median_coherence: Some(sorted[sorted.len() / 2]),
+            synthesis_error: Some(diff / norm),
+            synthesis_correlation: Some(correlation),
         });
         table.curves.push(FrfCurve {
             channel: name.to_string(),
@@ -189,6 +207,7 @@ pub fn three_mass() -> Sample {
             measured: m,
             predicted: Some(pred),
             fitted: Some(fit),
+            synthesized: Some(syn),
             modes_pred_hz: modes_pred.clone(),
             modes_fit_hz: modes_fit.clone(),
             violin_hz,
@@ -399,7 +418,40 @@ pub fn three_mass() -> Sample {
             header,
             channels,
             decays,
+            stabilisation: stabilisation(&modes_fit),
         },
         table,
     }
+}
+
+/// A stabilisation diagram over 5–2000 Hz, orders 2–40: the modes `f_hz` appear from order 6
+/// on, stable in frequency, and in damping too from order 10; a noise pole wanders per order.
+fn stabilisation(f_hz: &[f64]) -> Vec<identify::StabilisationOrder> {
+    (1..=20)
+        .map(|k| {
+            let order = 2 * k;
+            let mut poles: Vec<identify::StabilisationPole> = f_hz
+                .iter()
+                .filter(|_| order >= 6)
+                .map(|&f| identify::StabilisationPole {
+                    f_hz: f * (1.0 + 0.002 / order as f64),
+                    zeta: 0.01,
+                    stable_f: order >= 8,
+                    stable_zeta: order >= 10,
+                })
+                .collect();
+            poles.push(identify::StabilisationPole {
+                f_hz: 40.0 + 37.0 * order as f64,
+                zeta: 0.05,
+                stable_f: false,
+                stable_zeta: false,
+            });
+            poles.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+            identify::StabilisationOrder {
+                order,
+                band_hz: (5.0, 2000.0),
+                poles,
+            }
+        })
+        .collect()
 }

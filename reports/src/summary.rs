@@ -91,6 +91,14 @@ pub struct ChannelFrfSummary {
     pub n_lines: usize,
     /// Median coherence over the stitched lines, `None` when there are no lines.
     pub median_coherence: Option<f64>,
+    /// The modal synthesis' error `Σ|H − Ĥ|² / Σ|H|²` over the analysis lines (`Ĥ` rebuilt
+    /// from the measured modes and residual terms); `None` without measured modes.
+    #[serde(default)]
+    pub synthesis_error: Option<f64>,
+    /// The modal synthesis' correlation `|Σ H·conj(Ĥ)|² / (Σ|H|² · Σ|Ĥ|²)`; `None` without
+    /// measured modes.
+    #[serde(default)]
+    pub synthesis_correlation: Option<f64>,
 }
 
 /// A quality problem: a machine-readable code and a message that says what to do.

@@ -7,6 +7,7 @@ mod check;
 mod compare;
 mod decays;
 mod frf;
+mod init;
 mod inspect;
 mod predict;
 mod report;
@@ -17,7 +18,18 @@ mod simulate;
 mod spectra;
 
 /// Loads and validates the experiment in `dir` (the error names the manifest and the key).
+/// A directory without one is pointed at `ident init`.
 pub fn load(dir: &std::path::Path) -> anyhow::Result<ingest::Experiment> {
+    let manifest = dir.join(ingest::MANIFEST_FILE);
+    if dir.is_dir() && !manifest.exists() {
+        return Err(crate::failure::Usage(format!(
+            "{}: no manifest in this directory; `ident init {} RECORDING...` drafts one from \
+             recordings (docs/formats/experiment.md describes it)",
+            manifest.display(),
+            dir.display()
+        ))
+        .into());
+    }
     Ok(ingest::Experiment::load(dir)?)
 }
 
@@ -25,6 +37,7 @@ pub fn load(dir: &std::path::Path) -> anyhow::Result<ingest::Experiment> {
 pub fn dispatch(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::Run(a) => run::run(&a),
+        Command::Init(a) => init::run(&a),
         Command::Inspect(a) => inspect::run(&a),
         Command::Check(a) => check::run(&a),
         Command::Frf(a) => frf::run(&a),

@@ -30,6 +30,8 @@ pub struct RunResults<'a> {
     pub nominal: Option<&'a dyn identify::Model>,
     /// The fitted model, when the fit ran.
     pub fitted: Option<&'a dyn identify::Model>,
+    /// The model stage: the stabilisation diagram and the modal synthesis.
+    pub ident: &'a identify::Identification,
     /// Where every output channel reads the models.
     pub maps: &'a [identify::ChannelMap],
     /// The free decays.
@@ -49,6 +51,7 @@ pub fn report_data(r: &RunResults) -> anyhow::Result<reports::ReportData> {
             None => Vec::new(),
         },
         decays: r.decays.modes.iter().map(decay_plot).collect(),
+        stabilisation: r.ident.stabilisation.clone(),
     })
 }
 
@@ -140,6 +143,16 @@ fn channel_plots(
     };
     let predicted = curves(r.nominal)?;
     let fitted = curves(r.fitted)?;
+    // The synthesis is computed at the analysis lines, the lines the plots show.
+    let synthesized = |channel: &str| {
+        let s = r.ident.synthesis.as_ref()?;
+        let c = s.channels.iter().find(|c| c.channel == channel)?;
+        Some(reports::ModelCurve {
+            f_hz: s.f_hz.clone(),
+            re: c.h.iter().map(|z| z.re).collect(),
+            im: c.h.iter().map(|z| z.im).collect(),
+        })
+    };
     let mut plots = Vec::new();
     for (((channel, st), predicted), fitted) in
         m.outputs.iter().zip(&m.stitched).zip(predicted).zip(fitted)
@@ -157,6 +170,7 @@ fn channel_plots(
             },
             predicted,
             fitted,
+            synthesized: synthesized(channel),
             modes_pred_hz: mode_hz(|m| m.f_pred_hz),
             modes_fit_hz: mode_hz(|m| m.f_fit_hz),
             violin_hz: violin_hz.clone(),

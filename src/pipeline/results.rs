@@ -90,6 +90,8 @@ pub fn channel_summaries(m: &dsp::Measurement) -> Vec<reports::ChannelFrfSummary
             f_max_hz: lines.last().map_or(f64::NAN, |&k| f[k]),
             n_lines: lines.len(),
             median_coherence,
+            synthesis_error: None,
+            synthesis_correlation: None,
         })
         .collect()
 }

@@ -33,6 +33,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         spectra: analysis.spectra.as_ref(),
         nominal: analysis.nominal.as_ref().map(identify::BuiltModel::model),
         fitted: analysis.ident.fitted.as_deref(),
+        ident: &analysis.ident,
         maps: &analysis.maps,
         decays: &analysis.decays,
         summary: &analysis.summary,
@@ -210,6 +211,14 @@ fn summary(
     s.links = ident.links.clone();
     s.modes = ident.modes.clone();
     s.measured_modes = ident.measured_modes.clone();
+    if let Some(synthesis) = &ident.synthesis {
+        for f in &mut s.frf {
+            if let Some(c) = synthesis.channels.iter().find(|c| c.channel == f.channel) {
+                f.synthesis_error = Some(c.error).filter(|v| v.is_finite());
+                f.synthesis_correlation = Some(c.correlation).filter(|v| v.is_finite());
+            }
+        }
+    }
     s.violin = ident.violin.clone();
     s.fit = ident.fit.clone();
     s.warnings.extend(

@@ -35,6 +35,7 @@ mod matching;
 mod refit;
 mod results;
 mod support;
+mod synthesis;
 mod violin_search;
 mod warning;
 
@@ -45,6 +46,7 @@ pub use results::{
     ViolinResult,
 };
 pub use support::MODE_COHERENCE_LINES;
+pub use synthesis::{ChannelSynthesis, ModalSynthesis};
 pub use violin_search::{MAX_UNEXPLAINED, VIOLIN_FALSE_ALARM, VIOLIN_SAME_PEAK};
 pub use warning::IdentificationWarning;
 
@@ -55,7 +57,7 @@ use crate::fit::{FitConfig, FitParams, FitResult, MeasuredMode, fit_model};
 use crate::model::Model;
 use crate::model_def::BuiltModel;
 use crate::modes::damped_modes;
-use crate::poles::{PhysicalPole, PolesConfig, estimate_poles_over};
+use crate::poles::{PhysicalPole, PolesConfig, StabilisationOrder, estimate_poles_over};
 use crate::quantity::ChannelMap;
 
 use fit_data::{outside_windows, stitched_fit_data};
@@ -87,6 +89,11 @@ pub struct Identification {
     pub warnings: Vec<IdentificationWarning>,
     /// The fitted model, when the fit ran.
     pub fitted: Option<Box<dyn Model>>,
+    /// The stabilisation diagram of the nonparametric estimate: every order of every band
+    /// (`StabilisationOrder::band_hz` says which).
+    pub stabilisation: Vec<StabilisationOrder>,
+    /// The FRFs rebuilt from the measured modes, when there are any.
+    pub synthesis: Option<ModalSynthesis>,
 }
 
 /// The series attachment stiffness k_a implied by 1/k_fit = 1/k_pred + 1/k_a; `None` when the
@@ -139,7 +146,8 @@ pub fn identify(
     let grid = measured.grid.f_hz();
     let lines = measured.grid.analysis_lines();
     let bands = PoleBands::of(measured);
-    let poles = nonparametric_poles(measured, &lines, &bands, &mut out.warnings);
+    let analysis = AnalysisFrfs::of(measured, &lines);
+    let poles = nonparametric_poles(&analysis, range_hz, &bands, &mut out);
     // The fit, on every output channel at once, without the violin windows.
     let violin_pred: Vec<f64> = link_pred
         .iter()
@@ -256,6 +264,9 @@ pub fn identify(
     if supported {
         matching::match_measured_modes(&mut out.modes, &poles);
         out.measured_modes = measured_mode_results(&measured.outputs, &poles, &bands);
+        out.synthesis = analysis.synthesize(&measured.outputs, &poles);
+    } else {
+        out.stabilisation.clear();
     }
     out.fitted = fit.map(|f| f.model);
     Ok(out)
@@ -268,10 +279,48 @@ pub fn identify_model_free(measured: Option<&Measurement>) -> Identification {
     if let Some(measured) = measured {
         let lines = measured.grid.analysis_lines();
         let bands = PoleBands::of(measured);
-        let poles = nonparametric_poles(measured, &lines, &bands, &mut out.warnings);
+        let analysis = AnalysisFrfs::of(measured, &lines);
+        let poles = nonparametric_poles(&analysis, measured.grid.range_hz(), &bands, &mut out);
         out.measured_modes = measured_mode_results(&measured.outputs, &poles, &bands);
+        out.synthesis = analysis.synthesize(&measured.outputs, &poles);
     }
     out
+}
+
+/// The stitched FRFs at the analysis lines, with the weights `1/σ` of each line (σ the random
+/// error of H): what the pole estimate and the modal synthesis are computed on.
+struct AnalysisFrfs {
+    f_hz: Vec<f64>,
+    h: Vec<Vec<num_complex::Complex64>>,
+    w: Vec<Vec<f64>>,
+}
+
+impl AnalysisFrfs {
+    fn of(measured: &Measurement, lines: &[usize]) -> AnalysisFrfs {
+        let grid = measured.grid.f_hz();
+        AnalysisFrfs {
+            f_hz: lines.iter().map(|&k| grid[k]).collect(),
+            h: measured
+                .stitched
+                .iter()
+                .map(|st| lines.iter().map(|&k| st.h[k]).collect())
+                .collect(),
+            w: measured
+                .stitched
+                .iter()
+                .map(|st| {
+                    lines
+                        .iter()
+                        .map(|&k| 1.0 / (st.rel_err[k].max(1e-6) * st.h[k].norm().max(1e-300)))
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
+    fn synthesize(&self, outputs: &[String], poles: &[PhysicalPole]) -> Option<ModalSynthesis> {
+        synthesis::synthesize(outputs, &self.f_hz, &self.h, &self.w, poles)
+    }
 }
 
 /// The frequency segments the poles are estimated over: the band of every run the stitched FRF
@@ -344,44 +393,29 @@ fn measured_mode_results(
 
 /// The poles of the nonparametric estimate over the analysis lines, one estimate per band the
 /// stitched FRF is made of (each cut to the analysis range), merged by nearest band centre: each
-/// band's own dynamic range, not the whole curve's. Problems become warnings.
+/// band's own dynamic range, not the whole curve's. The stabilisation diagram goes to `out`;
+/// problems become its warnings.
 fn nonparametric_poles(
-    measured: &Measurement,
-    lines: &[usize],
+    analysis: &AnalysisFrfs,
+    range_hz: (f64, f64),
     bands: &PoleBands,
-    warnings: &mut Vec<IdentificationWarning>,
+    out: &mut Identification,
 ) -> Vec<PhysicalPole> {
-    let grid = measured.grid.f_hz();
-    let range_hz = measured.grid.range_hz();
-    let f_all: Vec<f64> = lines.iter().map(|&k| grid[k]).collect();
-    let h_all: Vec<Vec<num_complex::Complex64>> = measured
-        .stitched
-        .iter()
-        .map(|st| lines.iter().map(|&k| st.h[k]).collect())
-        .collect();
-    let w_all: Vec<Vec<f64>> = measured
-        .stitched
-        .iter()
-        .map(|st| {
-            lines
-                .iter()
-                .map(|&k| 1.0 / (st.rel_err[k].max(1e-6) * st.h[k].norm().max(1e-300)))
-                .collect()
-        })
-        .collect();
-    let hs: Vec<&[num_complex::Complex64]> = h_all.iter().map(Vec::as_slice).collect();
-    let ws: Vec<&[f64]> = w_all.iter().map(Vec::as_slice).collect();
+    let hs: Vec<&[num_complex::Complex64]> = analysis.h.iter().map(Vec::as_slice).collect();
+    let ws: Vec<&[f64]> = analysis.w.iter().map(Vec::as_slice).collect();
     let cfg = PolesConfig {
         band_hz: Some(range_hz),
         ..Default::default()
     };
-    match estimate_poles_over(&f_all, &hs, Some(&ws), &cfg, &bands.segments) {
+    match estimate_poles_over(&analysis.f_hz, &hs, Some(&ws), &cfg, &bands.segments) {
         Ok(est) => {
-            warnings.extend(est.warnings.into_iter().map(IdentificationWarning::Poles));
+            out.warnings
+                .extend(est.warnings.into_iter().map(IdentificationWarning::Poles));
+            out.stabilisation = est.stabilisation;
             est.poles
         }
         Err(e) => {
-            warnings.push(IdentificationWarning::PolesFailed(e));
+            out.warnings.push(IdentificationWarning::PolesFailed(e));
             Vec::new()
         }
     }

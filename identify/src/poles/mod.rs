@@ -265,6 +265,9 @@ pub struct StabilisationPole {
 pub struct StabilisationOrder {
     /// Model order (denominator degree).
     pub order: usize,
+    /// The band of the estimate this order belongs to, Hz (the lowest and highest line of it):
+    /// an estimate over several bands or segments has one diagram per band.
+    pub band_hz: (f64, f64),
     /// Its poles, sorted by frequency.
     pub poles: Vec<StabilisationPole>,
 }

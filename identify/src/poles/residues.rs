@@ -22,6 +22,33 @@ pub struct ResidueFit {
     pub significance: Vec<f64>,
 }
 
+impl ResidueFit {
+    /// The pole-residue model of every output at the lines `f_hz` (Hz):
+    /// `Ĥ_o(ω) = Σ_r [R_or/(iω − λ_r) + R_or*/(iω − λ_r*)] + U_o − L_o/ω²`, with the poles
+    /// `lambdas` the residues were fitted for (residual terms not fitted are zero).
+    pub fn synthesize(&self, lambdas: &[Complex64], f_hz: &[f64]) -> Vec<Vec<Complex64>> {
+        let i = Complex64::new(0.0, 1.0);
+        self.residues
+            .iter()
+            .zip(self.upper.iter().zip(&self.lower))
+            .map(|(residues, (&upper, &lower))| {
+                f_hz.iter()
+                    .map(|&f| {
+                        let omega = 2.0 * std::f64::consts::PI * f;
+                        let s = i * omega;
+                        let modes: Complex64 = lambdas
+                            .iter()
+                            .zip(residues)
+                            .map(|(&l, &r)| r / (s - l) + r.conj() / (s - l.conj()))
+                            .sum();
+                        modes + upper - lower / (omega * omega)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+}
+
 /// Complex basis functions of the model at one line: for every pole the pair of columns whose
 /// coefficients are `Re R` and `Im R`, then the residual terms.
 pub(crate) fn basis_row(
@@ -183,4 +210,68 @@ pub fn fit_residues(
 ) -> Result<ResidueFit, PolesError> {
     let data = band_data(f_hz, frfs, weights, band_hz)?;
     Ok(fit_band(&data, poles, upper_residual, lower_residual))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Agreement of the fitted model with its noise-free data: the least squares solve in
+    /// double precision, column-scaled.
+    const EXACT: f64 = 1e-9;
+
+    #[test]
+    fn the_fitted_model_rebuilds_the_frf_it_was_fitted_to() {
+        let pole = |f: f64, zeta: f64| {
+            let w = 2.0 * std::f64::consts::PI * f;
+            Complex64::new(-zeta * w, w * (1.0 - zeta * zeta).sqrt())
+        };
+        let lambdas = [pole(12.0, 0.02), pole(31.0, 0.005)];
+        let residues = [
+            [Complex64::new(0.3, -2.0), Complex64::new(-0.1, 4.0)],
+            [Complex64::new(1.0, 0.5), Complex64::new(0.2, -1.5)],
+        ];
+        let (upper, lower) = (
+            [Complex64::new(1e-3, 0.0), Complex64::new(-2e-3, 1e-4)],
+            [Complex64::new(50.0, 0.0), Complex64::new(-20.0, 5.0)],
+        );
+        let f: Vec<f64> = (0..400).map(|k| 5.0 + 0.1 * k as f64).collect();
+        let truth = ResidueFit {
+            residues: residues.iter().map(|r| r.to_vec()).collect(),
+            upper: upper.to_vec(),
+            lower: lower.to_vec(),
+            rel_error: vec![0.0; 2],
+            significance: vec![0.0; 2],
+        };
+        // The truth evaluated term by term, independently of `synthesize`.
+        let h: Vec<Vec<Complex64>> = (0..2)
+            .map(|o| {
+                f.iter()
+                    .map(|&fk| {
+                        let w = 2.0 * std::f64::consts::PI * fk;
+                        let s = Complex64::new(0.0, w);
+                        let mut v = upper[o] - lower[o] / (w * w);
+                        for (l, r) in lambdas.iter().zip(&residues[o]) {
+                            v += r / (s - l) + r.conj() / (s - l.conj());
+                        }
+                        v
+                    })
+                    .collect()
+            })
+            .collect();
+        let close = |rebuilt: Vec<Vec<Complex64>>, what: &str| {
+            for (o, (got, want)) in rebuilt.iter().zip(&h).enumerate() {
+                for (k, (g, w)) in got.iter().zip(want).enumerate() {
+                    assert!(
+                        (g - w).norm() <= EXACT * w.norm(),
+                        "{what}, output {o} line {k}: {g} != {w}"
+                    );
+                }
+            }
+        };
+        close(truth.synthesize(&lambdas, &f), "the true terms");
+        let refs: Vec<&[Complex64]> = h.iter().map(Vec::as_slice).collect();
+        let fit = fit_residues(&f, &refs, None, None, &lambdas, true, true).unwrap();
+        close(fit.synthesize(&lambdas, &f), "the fitted terms");
+    }
 }

@@ -128,6 +128,7 @@ pub(crate) fn stabilise(
         prev = cur;
         diagram.push(StabilisationOrder {
             order: op.order,
+            band_hz: band,
             poles,
         });
     }

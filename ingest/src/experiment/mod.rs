@@ -8,6 +8,7 @@ mod analysis;
 #[cfg(test)]
 mod build_tests;
 mod channel;
+mod draft;
 mod material;
 mod model;
 mod run;
@@ -16,6 +17,7 @@ mod tests;
 
 pub use analysis::AnalysisSpec;
 pub use channel::{ChannelRole, ChannelSpec, Unit};
+pub use draft::{Draft, DraftChannel, DraftRun, guess_input, guess_unit};
 pub use run::{RunKind, RunSpec};
 
 use std::collections::BTreeMap;
