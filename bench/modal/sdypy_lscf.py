@@ -3,8 +3,9 @@
 Makes the FRF of the three accelerations over the force of the level-3 full-grid multisine as
 bench/real/peer_lscf.py does (periodic averaging of periods 2-9, the 267 excited lines), writes
 it to OUT_CSV (f_hz, then re and im per channel) for the Rust side, and times sdypy-EMA's pole
-estimate up to order 100 (`Model.get_poles`, its stabilisation included) as the median of REPS
-runs. Prints one JSON line.
+estimate up to order 100 (`Model.get_poles`: the LSCF poles of every order 1-100; sdypy's
+stability check and pole selection are separate steps, not timed) as the median of REPS runs.
+Prints one JSON line.
 
 Usage: python3 bench/modal/sdypy_lscf.py DATA_DIR OUT_CSV [REPS]
 (needs numpy and sdypy-EMA 0.31: pip install sdypy-EMA==0.31.0)
@@ -13,6 +14,7 @@ import json
 import os
 import sys
 import time
+import warnings
 
 import numpy as np
 import sdypy.EMA as EMA
@@ -28,6 +30,8 @@ def main():
     cols = [f] + [part for row in h for part in (row.real, row.imag)]
     header = "f_hz," + ",".join(f"re_{i},im_{i}" for i in range(len(h)))
     np.savetxt(out, np.column_stack(cols), delimiter=",", header=header, comments="", fmt="%.17g")
+    # sdypy 0.31 names the argument frf_type and warns that it will be frf_form.
+    warnings.simplefilter("ignore", DeprecationWarning)
     times = []
     for _ in range(reps):
         model = EMA.Model(
