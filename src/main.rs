@@ -8,6 +8,12 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// mimalloc: the FRF pass allocates and frees a decompressed chunk, its decoded blocks and the
+/// segment buffers on several threads; the system allocator returns those pages to the kernel
+/// and faults them in again (see bench/frf).
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 mod cli;
 mod failure;
 mod pipeline;
