@@ -312,3 +312,55 @@ fn init_drafts_the_manifest_of_the_fixture_from_its_recordings() {
     let o = ident(&["run", empty.to_str().unwrap()]);
     assert_refused(&o, &["experiment.toml", "no manifest", "ident init"]);
 }
+
+/// `ident init` refuses what it cannot draft, names the file and what to give, and writes
+/// nothing: a recording that does not exist, a CSV without `time_s` and no rate; with the rate
+/// the CSV is drafted with it.
+#[test]
+fn init_refuses_clearly_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("exp");
+    let d = dir.to_str().unwrap();
+    let missing = tmp.path().join("nowhere.csv");
+    let o = ident(&["init", d, missing.to_str().unwrap()]);
+    assert_refused(&o, &["nowhere.csv"]);
+    assert!(!dir.join("experiment.toml").exists());
+
+    // Two columns of a noise input and a resonant output, no time column.
+    let csv = tmp.path().join("untimed.csv");
+    let mut text = String::from("force,acc\n");
+    let mut state = 12345u64;
+    let (mut y1, mut y2) = (0.0f64, 0.0f64);
+    for _ in 0..20_000 {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let x = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+        let y = x + 1.96 * y1 - 0.98 * y2;
+        (y2, y1) = (y1, y);
+        text.push_str(&format!("{x},{y}\n"));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let c = csv.to_str().unwrap();
+    let o = ident(&["init", d, c]);
+    assert_refused(&o, &["untimed.csv", "--sample-rate-hz"]);
+    assert!(!dir.join("experiment.toml").exists());
+
+    let o = ident(&["init", d, c, "--sample-rate-hz", "2048", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    assert!(stdout(&o).is_empty(), "--quiet prints nothing");
+    let drafted: toml::Table = std::fs::read_to_string(dir.join("experiment.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let run = &drafted["run"].as_array().unwrap()[0];
+    assert_eq!(run["kind"].as_str(), Some("noise"));
+    assert_eq!(run["sample_rate_hz"].as_float(), Some(2048.0));
+    assert_eq!(
+        run["file"].as_str(),
+        Some(c),
+        "outside DIR: the absolute path"
+    );
+    let o = ident(&["check", d]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+}

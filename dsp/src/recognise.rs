@@ -25,7 +25,7 @@
 //! blocks); of
 //! noise and hits, the lines of the input's Welch PSD (Hann, segments of at most 8192 samples)
 //! within [`BAND_DB`] of the strongest, DC left out. Bands are rounded outwards to three
-//! significant digits.
+//! significant digits, never past the Nyquist frequency.
 
 use crate::config::{AnalysisConfig, Averaging, Detrend, Overlap, Scaling};
 use crate::error::Error;
@@ -365,7 +365,7 @@ fn sweep(x: &[f64], fs: f64) -> Option<RecognisedExcitation> {
     }
     let (lo, hi) = swept_band(x, fs).unwrap_or((lo, hi));
     Some(RecognisedExcitation::Sweep {
-        band_hz: (round_down(lo), round_up(hi)),
+        band_hz: (round_down(lo), round_up(hi).min(fs / 2.0)),
         rising,
     })
 }
@@ -450,7 +450,13 @@ fn band_above(power: &[f64], df: f64, floor: f64) -> Option<(f64, f64)> {
     }
     let lo = (1..power.len()).find(|&k| power[k] >= floor)?;
     let hi = (1..power.len()).rev().find(|&k| power[k] >= floor)?;
-    Some((round_down(lo as f64 * df), round_up(hi as f64 * df)))
+    // Rounded outwards, but never past the last line (the Nyquist frequency for an even
+    // length), which a manifest's band may not exceed.
+    let top = (power.len() - 1) as f64 * df;
+    Some((
+        round_down(lo as f64 * df),
+        round_up(hi as f64 * df).min(top),
+    ))
 }
 
 /// `v` rounded to three significant digits, towards zero / away from zero.
@@ -593,7 +599,12 @@ mod tests {
 
     #[test]
     fn band_limited_noise_is_noise_with_its_band() {
-        for (seed, band) in [(5, (10.0, 300.0)), (6, (100.0, 110.0)), (7, (0.5, 511.0))] {
+        for (seed, band) in [
+            (5, (10.0, 300.0)),
+            (6, (100.0, 110.0)),
+            (7, (0.5, 511.0)),
+            (8, (2.0, 512.0)),
+        ] {
             let x = BandNoise {
                 band_hz: band,
                 sample_rate_hz: FS,
@@ -613,6 +624,7 @@ mod tests {
                         near(band_hz.0, band.0) && near(band_hz.1, band.1),
                         "{band:?}: {band_hz:?}"
                     );
+                    assert!(band_hz.1 <= FS / 2.0, "past Nyquist: {band_hz:?}");
                 }
                 other => panic!("{band:?}: {other:?}"),
             }
