@@ -14,6 +14,7 @@
 //! decodes that chunk itself instead of waiting, so a stream read from inside the pool cannot
 //! wait on work queued behind it.
 
+use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::fs::File;
 use std::io::Read;
@@ -311,8 +312,7 @@ fn decode_chunk(record: &[u8], layout: &Layout, channel_id: u16) -> McapResult<V
         .ok()
         .filter(|&n| n <= RECORD_LENGTH_LIMIT)
         .ok_or(McapError::ChunkTooLarge(header.uncompressed_size))?;
-    let decompressed;
-    let content: &[u8] = match header.compression.as_str() {
+    match header.compression.as_str() {
         "" => {
             if data.len() != size {
                 return Err(McapError::BadChunkLength {
@@ -320,19 +320,36 @@ fn decode_chunk(record: &[u8], layout: &Layout, channel_id: u16) -> McapResult<V
                     available: data.len() as u64,
                 });
             }
-            &data
+            decode_content(&data, header.uncompressed_crc, layout, channel_id)
         }
-        "zstd" => {
-            decompressed = decompress_zstd(&data, size)?;
-            &decompressed
-        }
-        other => return Err(McapError::UnsupportedCompression(other.to_string())),
-    };
-    if header.uncompressed_crc != 0 {
+        "zstd" => ZSTD_SCRATCH.with_borrow_mut(|(buffer, context)| {
+            decompress_zstd(&data, size, buffer, context)?;
+            decode_content(buffer, header.uncompressed_crc, layout, channel_id)
+        }),
+        other => Err(McapError::UnsupportedCompression(other.to_string())),
+    }
+}
+
+thread_local! {
+    /// Each thread's decompression buffer and zstd context, reused from chunk to chunk: a
+    /// fresh 1–4 MiB buffer per chunk has its pages cleared by the kernel every time.
+    static ZSTD_SCRATCH: RefCell<(Vec<u8>, Option<zstd::bulk::Decompressor<'static>>)> =
+        const { RefCell::new((Vec::new(), None)) };
+}
+
+/// Checks a chunk's uncompressed `content` against its CRC (0: none stated) and decodes its
+/// records.
+fn decode_content(
+    content: &[u8],
+    crc: u32,
+    layout: &Layout,
+    channel_id: u16,
+) -> McapResult<Vec<Event>> {
+    if crc != 0 {
         let calculated = crc32fast::hash(content);
-        if calculated != header.uncompressed_crc {
+        if calculated != crc {
             return Err(McapError::BadChunkCrc {
-                saved: header.uncompressed_crc,
+                saved: crc,
                 calculated,
             });
         }
@@ -392,23 +409,33 @@ fn record_event(
 /// frame really holds, so a corrupted size cannot make the reader allocate it.
 const ZSTD_PREALLOCATED_RATIO: usize = 64;
 
-/// Decompresses a zstd chunk that states `size` bytes; a frame that holds more or fewer
-/// bytes than stated is an error.
-fn decompress_zstd(data: &[u8], size: usize) -> McapResult<Vec<u8>> {
+/// Decompresses a zstd chunk that states `size` bytes into `out` (its capacity reused), with
+/// the zstd context `context` (made on first use); a frame that holds more or fewer bytes than
+/// stated is an error.
+fn decompress_zstd(
+    data: &[u8],
+    size: usize,
+    out: &mut Vec<u8>,
+    context: &mut Option<zstd::bulk::Decompressor<'static>>,
+) -> McapResult<()> {
     let zstd_error = |e: std::io::Error| McapError::DecompressionError(e.to_string());
-    let mut out;
+    out.clear();
     if size <= data.len().saturating_mul(ZSTD_PREALLOCATED_RATIO) + (64 << 10) {
         // One call into the spare capacity, which is not initialised first.
-        out = Vec::with_capacity(size);
-        zstd::bulk::Decompressor::new()
-            .and_then(|mut d| d.decompress_to_buffer(data, &mut out))
+        out.reserve_exact(size);
+        let decompressor = match context {
+            Some(d) => d,
+            None => context.insert(zstd::bulk::Decompressor::new().map_err(zstd_error)?),
+        };
+        decompressor
+            .decompress_to_buffer(data, out)
             .map_err(zstd_error)?;
     } else {
-        out = Vec::with_capacity(data.len().saturating_mul(ZSTD_PREALLOCATED_RATIO));
+        out.reserve(data.len().saturating_mul(ZSTD_PREALLOCATED_RATIO));
         zstd::stream::read::Decoder::with_buffer(data)
             .map_err(zstd_error)?
             .take(size as u64 + 1)
-            .read_to_end(&mut out)
+            .read_to_end(out)
             .map_err(zstd_error)?;
     }
     if out.len() < size {
@@ -422,7 +449,7 @@ fn decompress_zstd(data: &[u8], size: usize) -> McapResult<Vec<u8>> {
             "the chunk holds more than the {size} bytes it states"
         )));
     }
-    Ok(out)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -580,15 +607,21 @@ mod tests {
             .flat_map(|i| (i % 251).to_le_bytes())
             .collect();
         let frame = zstd::bulk::compress(&content, 3).unwrap();
-        assert_eq!(decompress_zstd(&frame, content.len()).unwrap(), content);
-        let e = decompress_zstd(&frame, content.len() + 1).unwrap_err();
+        // One buffer and context for every call, as a thread reuses them from chunk to chunk.
+        let (mut out, mut context) = (vec![7u8; 3], None);
+        let mut unzip = |size: usize| decompress_zstd(&frame, size, &mut out, &mut context);
+        unzip(content.len()).unwrap();
+        let e = unzip(content.len() + 1).unwrap_err();
         assert!(e.to_string().contains("40000 bytes, not the 40001"), "{e}");
-        let e = decompress_zstd(&frame, content.len() - 1).unwrap_err();
+        let e = unzip(content.len() - 1).unwrap_err();
         assert!(matches!(e, McapError::DecompressionError(_)), "{e}");
         // Stated far beyond what the compressed length could expand to: decoded by the
         // streaming path, which sizes its buffer by what the frame holds.
         let huge = frame.len() * ZSTD_PREALLOCATED_RATIO + (1 << 20);
-        let e = decompress_zstd(&frame, huge).unwrap_err();
+        let e = unzip(huge).unwrap_err();
         assert!(e.to_string().contains("40000 bytes"), "{e}");
+        // After errors, the reused buffer holds exactly the content again.
+        unzip(content.len()).unwrap();
+        assert_eq!(out, content);
     }
 }
