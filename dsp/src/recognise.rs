@@ -71,7 +71,8 @@ pub const BAND_DB: f64 = 20.0;
 pub struct RecogniseConfig {
     /// Sample rate, Hz.
     pub sample_rate_hz: f64,
-    /// The samples of each channel looked at, from the start (the period detection's span).
+    /// The samples of each channel looked at, from the start (default 2²¹: periods up to 2²¹/3
+    /// samples are found, and the memory stays bounded).
     pub max_samples: usize,
 }
 
@@ -79,7 +80,7 @@ impl Default for RecogniseConfig {
     fn default() -> Self {
         RecogniseConfig {
             sample_rate_hz: 1.0,
-            max_samples: 1 << 22,
+            max_samples: 1 << 21,
         }
     }
 }
