@@ -102,7 +102,7 @@ pub use identification::{
     IdentificationWarning, LinkResult, MAX_UNEXPLAINED, MODE_COHERENCE_LINES, MODE_MATCH,
     MeasuredModeResult, ModalSynthesis, ModeResult, REJECT_REDUCED_CHI2, ShapeEntry,
     VIOLIN_FALSE_ALARM, VIOLIN_GUARD, VIOLIN_ORDERS, VIOLIN_SAME_PEAK, ViolinResult,
-    attachment_stiffness, identify, identify_model_free,
+    attachment_stiffness, identify, identify_model_free, synthesis_agreement,
 };
 pub use material::Material;
 pub use mck::{DynamicSystem, Input, Mck, MckModel};

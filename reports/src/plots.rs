@@ -559,29 +559,32 @@ pub(crate) fn stabilisation_svg(
                 STABLE.mix(0.5).stroke_width(2),
             ))?;
         }
-        let inside = |f: f64| f >= f_lo && f <= f_hi;
+        // Three series: poles stable in f and ζ, in f only, and the others.
+        let (mut both, mut f_only, mut other) = (Vec::new(), Vec::new(), Vec::new());
         for o in orders {
-            let y = o.order as f64;
-            let poles = o.poles.iter().filter(|p| inside(p.f_hz));
-            for p in poles {
-                let at = (p.f_hz, y);
+            for p in o.poles.iter().filter(|p| p.f_hz >= f_lo && p.f_hz <= f_hi) {
+                let at = (p.f_hz, o.order as f64);
                 match (p.stable_f, p.stable_zeta) {
-                    (true, true) => {
-                        chart.draw_series(std::iter::once(Circle::new(at, 3, STABLE.filled())))?
-                    }
-                    (true, false) => chart.draw_series(std::iter::once(Circle::new(
-                        at,
-                        3,
-                        STABLE.stroke_width(1),
-                    )))?,
-                    _ => chart.draw_series(std::iter::once(Circle::new(
-                        at,
-                        1,
-                        RGBColor(140, 140, 140).filled(),
-                    )))?,
-                };
+                    (true, true) => both.push(at),
+                    (true, false) => f_only.push(at),
+                    _ => other.push(at),
+                }
             }
         }
+        chart.draw_series(
+            other
+                .into_iter()
+                .map(|at| Circle::new(at, 1, RGBColor(140, 140, 140).filled())),
+        )?;
+        chart.draw_series(
+            f_only
+                .into_iter()
+                .map(|at| Circle::new(at, 3, STABLE.stroke_width(1))),
+        )?;
+        chart.draw_series(
+            both.into_iter()
+                .map(|at| Circle::new(at, 3, STABLE.filled())),
+        )?;
     }
     Ok(finish(buf))
 }

@@ -166,16 +166,14 @@ pub fn three_mass() -> Sample {
             syn.im.push(h.im);
         }
         // The synthesis error and correlation of the noisy curve against the noise-free one.
-        let (mut diff, mut norm, mut norm_syn) = (0.0, 0.0, 0.0);
-        let (mut cross_re, mut cross_im) = (0.0, 0.0);
-        for i in 0..f_hz.len() {
-            diff += (m.re[i] - syn.re[i]).powi(2) + (m.im[i] - syn.im[i]).powi(2);
-            norm += m.re[i].powi(2) + m.im[i].powi(2);
-            norm_syn += syn.re[i].powi(2) + syn.im[i].powi(2);
-            cross_re += m.re[i] * syn.re[i] + m.im[i] * syn.im[i];
-            cross_im += m.im[i] * syn.re[i] - m.re[i] * syn.im[i];
-        }
-        let correlation = (cross_re.powi(2) + cross_im.powi(2)) / (norm * norm_syn);
+        let complex = |re: &[f64], im: &[f64]| -> Vec<num_complex::Complex64> {
+            re.iter()
+                .zip(im)
+                .map(|(&r, &i)| num_complex::Complex64::new(r, i))
+                .collect()
+        };
+        let (error, correlation) =
+            identify::synthesis_agreement(&complex(&m.re, &m.im), &complex(&syn.re, &syn.im));
         let mut sorted = m.coherence.clone();
         sorted.sort_by(f64::total_cmp);
         frf_summary.push(ChannelFrfSummary {
@@ -185,7 +183,7 @@ pub fn three_mass() -> Sample {
             f_max_hz: *f_hz.last().unwrap(),
             n_lines: f_hz.len(),
             median_coherence: Some(sorted[sorted.len() / 2]),
-            synthesis_error: Some(diff / norm),
+            synthesis_error: Some(error),
             synthesis_correlation: Some(correlation),
         });
         table.curves.push(FrfCurve {

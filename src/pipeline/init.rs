@@ -155,6 +155,13 @@ fn draft(
         })
         .collect::<Vec<_>>();
     let dir = args.dir.canonicalize().ok();
+    let name = dir
+        .as_deref()
+        .unwrap_or(&args.dir)
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .filter(|n| !n.is_empty())
+        .unwrap_or_else(|| "experiment".into());
     let mut runs: Vec<ingest::DraftRun> = Vec::new();
     for h in heads {
         let column = |name: &str| {
@@ -192,14 +199,6 @@ fn draft(
         }
         runs.push(run);
     }
-    let name = args
-        .dir
-        .canonicalize()
-        .unwrap_or_else(|_| args.dir.clone())
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .filter(|n| !n.is_empty())
-        .unwrap_or_else(|| "experiment".into());
     Ok(ingest::Draft {
         name,
         description: format!(

@@ -46,7 +46,7 @@ pub use results::{
     ViolinResult,
 };
 pub use support::MODE_COHERENCE_LINES;
-pub use synthesis::{ChannelSynthesis, ModalSynthesis};
+pub use synthesis::{ChannelSynthesis, ModalSynthesis, agreement as synthesis_agreement};
 pub use violin_search::{MAX_UNEXPLAINED, VIOLIN_FALSE_ALARM, VIOLIN_SAME_PEAK};
 pub use warning::IdentificationWarning;
 

@@ -77,7 +77,7 @@ pub(crate) fn synthesize(
 
 /// The error `Σ|H − Ĥ|² / Σ|H|²` and the correlation `|Σ H·conj(Ĥ)|² / (Σ|H|² · Σ|Ĥ|²)` of a
 /// synthesis `s` of `h` (NaN when either is zero throughout).
-pub(crate) fn agreement(h: &[Complex64], s: &[Complex64]) -> (f64, f64) {
+pub fn agreement(h: &[Complex64], s: &[Complex64]) -> (f64, f64) {
     let hh: f64 = h.iter().map(|z| z.norm_sqr()).sum();
     let ss: f64 = s.iter().map(|z| z.norm_sqr()).sum();
     let diff: f64 = h.iter().zip(s).map(|(a, b)| (a - b).norm_sqr()).sum();

@@ -25,24 +25,35 @@ pub struct ResidueFit {
 impl ResidueFit {
     /// The pole-residue model of every output at the lines `f_hz` (Hz):
     /// `Ĥ_o(ω) = Σ_r [R_or/(iω − λ_r) + R_or*/(iω − λ_r*)] + U_o − L_o/ω²`, with the poles
-    /// `lambdas` the residues were fitted for (residual terms not fitted are zero).
+    /// `lambdas` the residues were fitted for (residual terms not fitted are zero), evaluated
+    /// with the basis the fit used ([`basis_row`]).
     pub fn synthesize(&self, lambdas: &[Complex64], f_hz: &[f64]) -> Vec<Vec<Complex64>> {
-        let i = Complex64::new(0.0, 1.0);
+        let mut row = Vec::new();
+        let rows: Vec<Vec<Complex64>> = f_hz
+            .iter()
+            .map(|&f| {
+                basis_row(
+                    2.0 * std::f64::consts::PI * f,
+                    lambdas,
+                    true,
+                    true,
+                    &mut row,
+                );
+                row.clone()
+            })
+            .collect();
         self.residues
             .iter()
             .zip(self.upper.iter().zip(&self.lower))
-            .map(|(residues, (&upper, &lower))| {
-                f_hz.iter()
-                    .map(|&f| {
-                        let omega = 2.0 * std::f64::consts::PI * f;
-                        let s = i * omega;
-                        let modes: Complex64 = lambdas
-                            .iter()
-                            .zip(residues)
-                            .map(|(&l, &r)| r / (s - l) + r.conj() / (s - l.conj()))
-                            .sum();
-                        modes + upper - lower / (omega * omega)
-                    })
+            .map(|(residues, (upper, lower))| {
+                // The real coefficients of the basis: Re and Im of every residue, then of U and L.
+                let coefficients: Vec<f64> = residues
+                    .iter()
+                    .chain([upper, lower])
+                    .flat_map(|c| [c.re, c.im])
+                    .collect();
+                rows.iter()
+                    .map(|row| row.iter().zip(&coefficients).map(|(b, &x)| b * x).sum())
                     .collect()
             })
             .collect()

@@ -121,9 +121,9 @@ impl DraftRun {
                 RunKind::PeriodicChirp,
                 Some(period_samples / sample_rate_hz),
                 format!(
-                    "the input repeats every {period_samples} samples ({} % of its energy is \
+                    "the input repeats every {period_samples} samples ({:.1} % of its energy is \
                      periodic); the band spans its excited lines",
-                    sig3(100.0 * periodic_fraction)
+                    100.0 * periodic_fraction
                 ),
             ),
             RecognisedExcitation::Sweep { rising, .. } => (
@@ -147,9 +147,8 @@ impl DraftRun {
                 RunKind::FreeDecay,
                 None,
                 format!(
-                    "an output dies away ({}× from the first to the last tenth) while the input \
-                     is not an excitation",
-                    sig3(*decay_ratio)
+                    "an output dies away ({decay_ratio:.0}× from the first to the last tenth) \
+                     while the input is not an excitation"
                 ),
             ),
             RecognisedExcitation::Noise { .. } => (
@@ -234,15 +233,6 @@ fn string(s: &str) -> String {
 /// A TOML float (always with a decimal point or exponent).
 fn number(v: f64) -> String {
     toml::Value::Float(v).to_string()
-}
-
-fn sig3(v: f64) -> String {
-    if v.is_finite() && v != 0.0 {
-        let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
-        format!("{v:.digits$}")
-    } else {
-        format!("{v}")
-    }
 }
 
 #[cfg(test)]
