@@ -1,7 +1,7 @@
 //! The real-data validation suite (`bench/real/`): model-free runs of the F-16 ground vibration
-//! test ([F16] in docs/physics.md) against what the source states and against an independent
-//! reference (sdypy-EMA's LSCF, `bench/real/peer_lscf.py`, its output in
-//! `bench/real/reference.json`). The data are not in the repository: the suite runs when
+//! test ([F16] in docs/physics.md) against what the source states and against two independent
+//! references, both in `bench/real/reference.json`: sdypy-EMA's LSCF (`bench/real/peer_lscf.py`)
+//! and local rational-fraction fits around each peak in scipy (`bench/real/local_fit.py`). The data are not in the repository: the suite runs when
 //! `IDENT_REAL_DATA` names the directory that holds them, and says that it skipped otherwise.
 
 use std::path::{Path, PathBuf};
@@ -35,9 +35,15 @@ fn run_real(data: &Path, name: &str, file: &str, tmp: &Path) -> Value {
     run_quiet(dir.to_str().unwrap(), &tmp.join(format!("{name}-report")))
 }
 
-fn reference(set: &str) -> Vec<(f64, f64)> {
+/// The modes of data set `set` in `bench/real/reference.json`: the peer's LSCF (`source` null)
+/// or the local fits (`source` `"local_fit"`).
+fn reference(source: Option<&str>, set: &str) -> Vec<(f64, f64)> {
     let text = std::fs::read_to_string(root().join("bench/real/reference.json")).unwrap();
     let r: Value = serde_json::from_str(&text).unwrap();
+    let r = match source {
+        Some(s) => &r[s],
+        None => &r,
+    };
     r[set]
         .as_array()
         .unwrap()
@@ -60,8 +66,9 @@ const F_REL: f64 = 0.015;
 const ZETA_FACTOR: f64 = 1.6;
 
 /// The largest modal-synthesis error (and one less the smallest correlation) of a channel
-/// whose modes were all found.
+/// whose modes were all found, at level 3 and at level 5.
 const SYNTHESIS_ERROR: f64 = 0.05;
+const SYNTHESIS_ERROR_L5: f64 = 0.08;
 
 /// The measured mode that matches `(f, zeta)` of the reference, if any.
 fn matching(modes: &[(f64, f64)], f: f64, zeta: f64) -> Option<(f64, f64)> {
@@ -83,13 +90,16 @@ fn f16_multisine_modes_match_the_source_and_the_peer() {
     assert_eq!(l3["links"], Value::Array(vec![]));
     assert_eq!(l3["fit"], Value::Null);
     let m3 = measured(&l3);
-    // Level 3: every mode of the reference (the six resonances an engineer sees in the FRFs:
+    // Level 3: every mode of both references (the six resonances an engineer sees in the FRFs:
     // two below 5 Hz, wing bending near 5.2 Hz, 6.6, wing torsion near 7.3 Hz, 9.2).
-    for (f, zeta) in reference("f16_fullmsine_L3") {
-        assert!(
-            matching(&m3, f, zeta).is_some(),
-            "level 3: no measured mode matches the reference {f:.3} Hz, ζ {zeta:.4}: {m3:?}"
-        );
+    for source in [None, Some("local_fit")] {
+        for (f, zeta) in reference(source, "f16_fullmsine_L3") {
+            assert!(
+                matching(&m3, f, zeta).is_some(),
+                "level 3: no measured mode matches the reference ({source:?}) {f:.3} Hz, \
+                 ζ {zeta:.4}: {m3:?}"
+            );
+        }
     }
     // The source: rigid-body modes below 5 Hz, bending near 5.2 Hz, torsion near 7.3 Hz.
     assert!(m3.iter().filter(|m| m.0 < 5.0).count() >= 2, "{m3:?}");
@@ -102,24 +112,11 @@ fn f16_multisine_modes_match_the_source_and_the_peer() {
     };
     assert!(near(&m3, 5.2).is_some(), "bending: {m3:?}");
     let torsion3 = near(&m3, 7.3).expect("torsion at level 3");
-    // The modal synthesis from these modes rebuilds every channel's FRF: with the modes an
-    // engineer sees all found, what is left is the noise, the nonlinear distortion and the
-    // weak modes above 10 Hz (error 1–2 %, correlation above 0.98 as measured).
-    for ch in l3["frf"].as_array().unwrap() {
-        let (e, c) = (
-            ch["synthesis_error"].as_f64().unwrap(),
-            ch["synthesis_correlation"].as_f64().unwrap(),
-        );
-        assert!(
-            e < SYNTHESIS_ERROR && c > 1.0 - SYNTHESIS_ERROR,
-            "level 3, {}: synthesis error {e}, correlation {c}",
-            ch["channel"]
-        );
-    }
 
-    // Level 5 (twice the force): bending and the 9.1 Hz mode as the reference has them, and the
-    // nonlinear torsion mode, which must move down and gain damping. (At this level ident does
-    // not yet separate the two modes below 4 Hz, nor find the weak 6.7 Hz one.)
+    // Level 5 (twice the force): the same six modes, against the local fits. The peer's LSCF is
+    // not the reference here: at this level its poles sit at the edge of its stability criteria
+    // and its answer for the weak 6.4 Hz mode and the torsion mode's damping changes with the
+    // numpy it runs on (bench/real/README.md).
     let l5 = run_real(
         &data,
         "f16-fullmsine-l5",
@@ -127,12 +124,29 @@ fn f16_multisine_modes_match_the_source_and_the_peer() {
         tmp.path(),
     );
     let m5 = measured(&l5);
-    let reference5 = reference("f16_fullmsine_L5");
-    for &(f, zeta) in [&reference5[2], &reference5[5]] {
+    for (f, zeta) in reference(Some("local_fit"), "f16_fullmsine_L5") {
         assert!(
             matching(&m5, f, zeta).is_some(),
             "level 5: no measured mode matches the reference {f:.3} Hz, ζ {zeta:.4}: {m5:?}"
         );
+    }
+    // The modal synthesis from these modes rebuilds every channel's FRF: with the modes an
+    // engineer sees all found, what is left is the noise, the nonlinear distortion and the
+    // weak modes above 10 Hz (at level 3 an error of 1–2 % and a correlation above 0.98 as
+    // measured; at level 5, with twice the distortion, 3–7 % and above 0.94).
+    for (summary, bound) in [(&l3, SYNTHESIS_ERROR), (&l5, SYNTHESIS_ERROR_L5)] {
+        for ch in summary["frf"].as_array().unwrap() {
+            let (e, c) = (
+                ch["synthesis_error"].as_f64().unwrap(),
+                ch["synthesis_correlation"].as_f64().unwrap(),
+            );
+            assert!(
+                e < bound && c > 1.0 - bound,
+                "{}, {}: synthesis error {e}, correlation {c}",
+                summary["experiment"],
+                ch["channel"]
+            );
+        }
     }
     let torsion5 = near(&m5, 7.2).expect("torsion at level 5");
     // The source's levels: 36.8 N and 73.6 N RMS of force (over the whole record here).

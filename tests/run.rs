@@ -1,4 +1,4 @@
-//! `ident run` on the bundled three-mass experiment: the truth it was simulated from
+//! `ident run` on the bundled experiments, three-mass above all: the truth it was simulated from
 //! (`truth.toml`) is recovered, the summary follows the `ident.summary/1` contract, and the
 //! output is deterministic and atomic.
 
@@ -538,4 +538,50 @@ fn a_wrong_model_is_rejected_not_reported() {
         html.contains("The model does not describe the data"),
         "the verdict rejects it"
     );
+}
+
+/// A pole at the lower edge of a run's band (the one- and two-mass 300–1000 Hz runs start at
+/// 300 Hz) wanders across its own bandwidth from order to order: it is named in a
+/// `drifting-pole` warning and is not a measured mode. Every measured mode is a resonance of
+/// the truth, a chain mode or a violin mode, within 0.5 %.
+#[test]
+fn a_band_edge_pole_is_not_a_measured_mode() {
+    for name in ["one-mass", "two-mass"] {
+        let tmp = tempfile::tempdir().unwrap();
+        let s = run_quiet(&format!("fixtures/{name}"), &tmp.path().join("report"));
+        let truth: toml::Table = std::fs::read_to_string(fixture(&format!("{name}/truth.toml")))
+            .unwrap()
+            .parse()
+            .unwrap();
+        let violins = truth["violin"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v["f_hz"].as_float().unwrap());
+        let resonances: Vec<f64> = truth_modes(&truth)
+            .into_iter()
+            .map(|m| m.0)
+            .chain(violins)
+            .collect();
+        let measured = s["measured_modes"].as_array().unwrap();
+        assert!(!measured.is_empty());
+        for m in measured {
+            let f = m["f_hz"].as_f64().unwrap();
+            assert!(
+                resonances.iter().any(|&r| (f - r).abs() <= 0.005 * r),
+                "{name}: measured mode at {f} Hz is none of the truth's {resonances:?}"
+            );
+        }
+        let drifting: Vec<&str> = s["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|w| w["code"] == "drifting-pole")
+            .map(|w| w["message"].as_str().unwrap())
+            .collect();
+        assert!(
+            drifting.iter().any(|m| m.contains("pole near 30")),
+            "{name}: {drifting:?}"
+        );
+    }
 }

@@ -14,8 +14,6 @@ modes (f_hz, zeta) in that order; `bench/real/reference.json` is its output.
 Usage: python3 bench/real/peer_lscf.py DATA_DIR > bench/real/reference.json
 (needs numpy and sdypy-EMA 0.31: pip install sdypy-EMA==0.31.0)
 """
-import json
-import os
 import sys
 import warnings
 
@@ -23,26 +21,19 @@ import numpy as np
 import sdypy.EMA as EMA
 from sdypy.EMA import stabilization
 
-FS = 400.0
-PERIOD = 8192
-LINES = range(41, 308)
+from f16 import LINES, OUTPUTS, PERIOD, FS, period_spectra, print_reference, read_columns
+
 APPROX_HZ = [3.5, 4.0, 5.2, 6.6, 7.3, 9.2]
-OUTPUTS = ["acc_exc", "acc_wing", "acc_payload"]
 
 
 def frf(path):
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1)
-    col = {name: data[:, i] for i, name in enumerate(header)}
-    n_periods = len(data) // PERIOD
+    col = read_columns(path)
 
     def mean_spectrum(x):
-        periods = x[PERIOD : n_periods * PERIOD].reshape(n_periods - 1, PERIOD)
-        return np.fft.rfft(periods, axis=1).mean(axis=0)
+        return period_spectra(x).mean(axis=0)
 
     x = mean_spectrum(col["force"])
-    k = np.array(list(LINES))
+    k = LINES
     h = np.array([mean_spectrum(col[o])[k] / x[k] for o in OUTPUTS])
     return k * FS / PERIOD, h
 
@@ -79,13 +70,11 @@ def main():
         "source": "sdypy-EMA 0.31.0 LSCF up to order 100; median of its stable poles of orders "
         "30-100 within 4 % of "
         + ", ".join(f"{a} Hz" for a in APPROX_HZ)
-        + "; FRFs by periodic averaging of periods 2-9 (bench/real/peer_lscf.py)",
+        + "; FRFs by periodic averaging of periods 2-9 (bench/real/peer_lscf.py)"
+        + f"; numpy {np.__version__}",
         "approx_hz": APPROX_HZ,
     }
-    for name in ["f16_fullmsine_L3", "f16_fullmsine_L5"]:
-        out[name] = modes(os.path.join(d, name + ".csv"))
-    json.dump(out, sys.stdout, indent=2)
-    print()
+    print_reference(out, modes, d)
 
 
 if __name__ == "__main__":

@@ -40,7 +40,8 @@ pub(crate) const FITTED: RGBColor = RGBColor(213, 94, 0);
 pub(crate) const VIOLIN: RGBColor = RGBColor(150, 40, 150);
 /// The modal synthesis (the FRF rebuilt from the measured modes): dotted crimson.
 pub(crate) const SYNTHESIS: RGBColor = RGBColor(160, 20, 60);
-/// Poles stable in frequency and damping, and the chosen modes, in the stabilisation diagram.
+/// Poles stable in frequency, damping and shape, and the chosen modes, in the stabilisation
+/// diagram.
 pub(crate) const STABLE: RGBColor = RGBColor(0, 114, 178);
 const GRID_BOLD: RGBColor = RGBColor(215, 215, 215);
 const GRID_LIGHT: RGBColor = RGBColor(240, 240, 240);
@@ -496,8 +497,8 @@ pub(crate) fn bode_svg(ch: &ChannelPlot) -> Plot<String> {
 }
 
 /// The stabilisation diagram of one band: every pole of every model order at its frequency
-/// (log axis) and order, a filled circle when stable in frequency and damping, an open one when
-/// stable in frequency only, a grey dot otherwise; the chosen modes as vertical lines; and, in
+/// (log axis) and order, a filled circle when stable in frequency, damping and shape, an open one
+/// when stable in frequency but not in all three, a grey dot otherwise; the chosen modes as vertical lines; and, in
 /// light grey behind them, `background` (frequency, dB): the mean normalised |H| of the
 /// channels, its part inside the band scaled to the order axis (its own scale is not drawn).
 pub(crate) fn stabilisation_svg(
@@ -559,15 +560,17 @@ pub(crate) fn stabilisation_svg(
                 STABLE.mix(0.5).stroke_width(2),
             ))?;
         }
-        // Three series: poles stable in f and ζ, in f only, and the others.
+        // Three series: poles stable in f, ζ and shape, in f but not in all three, and the others.
         let (mut both, mut f_only, mut other) = (Vec::new(), Vec::new(), Vec::new());
         for o in orders {
             for p in o.poles.iter().filter(|p| p.f_hz >= f_lo && p.f_hz <= f_hi) {
                 let at = (p.f_hz, o.order as f64);
-                match (p.stable_f, p.stable_zeta) {
-                    (true, true) => both.push(at),
-                    (true, false) => f_only.push(at),
-                    _ => other.push(at),
+                if p.is_stable() {
+                    both.push(at);
+                } else if p.stable_f {
+                    f_only.push(at);
+                } else {
+                    other.push(at);
                 }
             }
         }

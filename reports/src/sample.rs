@@ -436,6 +436,7 @@ fn stabilisation(f_hz: &[f64]) -> Vec<identify::StabilisationOrder> {
                     zeta: 0.01,
                     stable_f: order >= 8,
                     stable_zeta: order >= 10,
+                    stable_shape: order >= 10,
                 })
                 .collect();
             poles.push(identify::StabilisationPole {
@@ -443,6 +444,7 @@ fn stabilisation(f_hz: &[f64]) -> Vec<identify::StabilisationOrder> {
                 zeta: 0.05,
                 stable_f: false,
                 stable_zeta: false,
+                stable_shape: false,
             });
             poles.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
             identify::StabilisationOrder {

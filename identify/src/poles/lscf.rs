@@ -10,6 +10,11 @@ pub(crate) struct OrderPoles {
     pub order: usize,
     /// Continuous poles with `Im λ > 0`.
     pub lambdas: Vec<Complex64>,
+    /// The mode shape of each pole, one value per output: the numerator `N_o(z_r)` at the
+    /// pole's root. The residue of output `o` is `N_o(z_r) / A'(z_r)` (in z), and the factor
+    /// `1/A'(z_r)` is common to the outputs, so these are the residues up to one complex factor
+    /// per pole: what the modal assurance criterion compares.
+    pub shapes: Vec<Vec<Complex64>>,
 }
 
 /// Toeplitz sequences of one output, for lags `−n..=n` (index `m + n`).
@@ -78,24 +83,49 @@ fn poly_roots(a: &[f64]) -> Vec<Complex64> {
     c.complex_eigenvalues().iter().copied().collect()
 }
 
-/// The denominator coefficients `α_0 … α_{n−1}` (with `α_n = 1`) of order `n` from the reduced
-/// normal equations, or `None` when they are singular.
-fn denominator(seqs: &[Sequences], nmax: usize, n: usize) -> Option<DVector<f64>> {
+/// The polynomial coefficients of order `n` from the reduced normal equations, or `None` when
+/// they are singular.
+struct Coefficients {
+    /// The denominator `α_0 … α_n`, with `α_n = 1`.
+    alpha: Vec<f64>,
+    /// The numerator `β_o0 … β_on` of every output: `β_o = −R_o⁻¹ S_o α`.
+    beta: Vec<Vec<f64>>,
+}
+
+fn coefficients(seqs: &[Sequences], nmax: usize, n: usize) -> Option<Coefficients> {
     let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+    // R_o⁻¹ S_o of every output, kept for the numerators.
+    let mut xs = Vec::with_capacity(seqs.len());
     for sq in seqs {
         let r = toeplitz(&sq.r, nmax, n);
         let s = toeplitz(&sq.s, nmax, n);
         let t = toeplitz(&sq.t, nmax, n);
         let x = r.cholesky()?.solve(&s);
-        m += t - s.transpose() * x;
+        m += t - s.transpose() * &x;
+        xs.push(x);
     }
     // Constraint α_n = 1: M[0..n, 0..n] α = −M[0..n, n].
     let maa = m.view((0, 0), (n, n)).into_owned();
     let rhs: DVector<f64> = -m.view((0, n), (n, 1)).column(0).into_owned();
-    match maa.clone().cholesky() {
-        Some(c) => Some(c.solve(&rhs)),
-        None => maa.lu().solve(&rhs),
-    }
+    let alpha = match maa.clone().cholesky() {
+        Some(c) => c.solve(&rhs),
+        None => maa.lu().solve(&rhs)?,
+    };
+    let mut alpha: Vec<f64> = alpha.iter().copied().collect();
+    alpha.push(1.0);
+    let a = DVector::from_column_slice(&alpha);
+    let beta = xs
+        .iter()
+        .map(|x| (-(x * &a)).iter().copied().collect())
+        .collect();
+    Some(Coefficients { alpha, beta })
+}
+
+/// `Σ_j c_j z^j` by Horner's rule.
+fn polyval(c: &[f64], z: Complex64) -> Complex64 {
+    c.iter()
+        .rev()
+        .fold(Complex64::new(0.0, 0.0), |acc, &cj| acc * z + cj)
 }
 
 /// Runs LSCF for every order and returns the poles with `Im λ > 0`. Orders above the first
@@ -121,7 +151,7 @@ pub(crate) fn lscf_orders(
     let mut out = Vec::new();
     let mut n = cfg.min_order;
     while n <= nmax {
-        let Some(alpha) = denominator(&seqs, nmax, n) else {
+        let Some(c) = coefficients(&seqs, nmax, n) else {
             // The data no longer determine a polynomial this long (too few lines, or a basis
             // too ill-conditioned): the higher orders are not evaluated. Only a failure at the
             // lowest order is an error.
@@ -130,14 +160,20 @@ pub(crate) fn lscf_orders(
             }
             break;
         };
-        let mut a: Vec<f64> = alpha.iter().copied().collect();
-        a.push(1.0);
-        let lambdas = poly_roots(&a)
+        let roots: Vec<Complex64> = poly_roots(&c.alpha)
             .into_iter()
             .filter(|zr| zr.im > 0.0 && zr.norm() > 0.0)
-            .map(|zr| zr.ln() / dt)
             .collect();
-        out.push(OrderPoles { order: n, lambdas });
+        let shapes = roots
+            .iter()
+            .map(|&zr| c.beta.iter().map(|b| polyval(b, zr)).collect())
+            .collect();
+        let lambdas = roots.iter().map(|zr| zr.ln() / dt).collect();
+        out.push(OrderPoles {
+            order: n,
+            lambdas,
+            shapes,
+        });
         n += cfg.order_step;
     }
     Ok(out)

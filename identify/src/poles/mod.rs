@@ -52,19 +52,30 @@
 //! steps of [`PolesConfig::order_step`]) the poles with `0 < ζ < ζ_max` (default 0.5) inside the
 //! band are compared with the nearest pole of the previous order:
 //! - *stable in f* when `|Δf| / f < 1 %` ([`PolesConfig::stable_df_rel`]),
-//! - *stable in ζ* when `|Δζ| / ζ < 10 %` ([`PolesConfig::stable_dzeta_rel`]).
+//! - *stable in ζ* when `|Δζ| / ζ < 30 %` ([`PolesConfig::stable_dzeta_rel`]),
+//! - *stable in shape* when the modal assurance criterion of their shapes is at least 0.85
+//!   ([`PolesConfig::stable_mac`]). A pole's shape is the numerators at its root, `N_o(z_r)`
+//!   over the outputs, with `β_o = −R_o⁻¹ S_o α` (the coefficients the reduced equations
+//!   eliminated): the residues up to the factor `1/A'(z_r)` that the outputs share.
 //!
-//! Poles stable in both are clustered across orders (a cluster takes at most one pole per order,
-//! the nearest within [`PolesConfig::cluster_df_rel`] of the cluster's median frequency). A
-//! cluster that holds poles in fewer than [`PolesConfig::min_stable_fraction`] (default 20 %) of
-//! the evaluated orders is rejected; every other cluster becomes one physical pole with the
-//! median frequency and damping of its members, if its term in the pole-residue fit stands
-//! above the fit's noise ([`PolesConfig::min_significance`]; a `weak-pole` warning names the
-//! others). The tolerances are those of measured data: the modes of the F-16 ground vibration
-//! test (about ten modes in 2–15 Hz, a nonlinear wing-to-payload joint) wander by up to 1 % in f
-//! and 10 % in ζ between orders and are stable in only 5 to 14 of the orders 2…40, where pure
-//! noise gives stable poles too (in up to 5 of them); what tells them apart is the size of their
-//! terms. An order whose normal equations are singular (more coefficients than the lines
+//! Poles stable in all three are clustered across orders, from the highest order down so that
+//! the low orders, where close modes are still one pole, do not seed the clusters (a cluster
+//! takes at most one pole per order, the nearest of those within
+//! [`PolesConfig::cluster_df_rel`] in f and [`PolesConfig::cluster_dzeta_rel`] in ζ of the
+//! cluster's median). A cluster that holds poles in fewer than
+//! [`PolesConfig::min_stable_fraction`] (default 20 %) of the evaluated orders is rejected, and
+//! so is one whose frequencies scatter by more than [`PolesConfig::max_drift`] of its
+//! half-power half-bandwidth `ζ f` (or of the line spacing, when wider; a `drifting-pole`
+//! warning names it): a mode's estimates scatter far less than its width, a pole at a band edge
+//! standing for what lies outside wanders across it. Every other cluster becomes one physical
+//! pole with the median frequency and damping of its members, if its term in the pole-residue
+//! fit stands above the fit's noise ([`PolesConfig::min_significance`]; a `weak-pole` warning
+//! names the others). The tolerances are those of measured data: the modes of the F-16 ground
+//! vibration test (about ten modes in 2–15 Hz, a nonlinear wing-to-payload joint) wander by up
+//! to 1 % in f and 30 % in ζ between orders at the higher excitation level, their shapes reach
+//! MAC 0.87–0.999 between orders, and they are stable in only 4 to 15 of the orders 2…40, where
+//! pure noise gives stable poles too (in up to 5 of them); what tells them apart is the size of
+//! their terms. An order whose normal equations are singular (more coefficients than the lines
 //! determine) ends the order sweep; the orders below it stand.
 //!
 //! # Residues and refinement
@@ -79,11 +90,18 @@
 //! linear least squares for the residues `R_or` (the mode shapes). The poles are then refined by a
 //! weighted nonlinear least-squares fit of the same model (variable projection: the residues are
 //! re-solved at every step, the poles follow Gauss–Newton/Levenberg–Marquardt steps with analytic
-//! derivatives). The covariance of the refined poles, `s² (JᵀJ)⁻¹` with `s²` the residual variance
-//! per degree of freedom, gives `f_std` and `ζ_std`. The relative RMS misfit of the final model on
-//! each output is reported as the reconstruction error. A refinement that does not lower the cost
-//! or moves a pole out of its cluster is discarded (a warning says so) and the LSCF poles are kept,
-//! with the scatter across orders as their spread.
+//! derivatives), each on the lines around it: `f ± max(k ζ f, m/2 line spacings)` with
+//! `k =` [`PolesConfig::refine_window`] (5) and `m =` [`PolesConfig::refine_min_lines`] (16),
+//! windows that overlap refined together, with their own residual terms for every mode outside.
+//! A whole-band refinement is pulled by whatever the selected poles do not describe (a weak mode
+//! the selection missed, nonlinear distortion): on the F-16 it halved or doubled the torsion
+//! mode's damping against local fits made by hand. The covariance of the refined poles,
+//! `s² (JᵀJ)⁻¹` with `s²` the residual variance per degree of freedom of the window, gives
+//! `f_std` and `ζ_std`. The relative RMS misfit of the final model over the band on each output is
+//! reported as the reconstruction error. A pole that its refinement takes out of its cluster is
+//! held at its stabilisation value and its window refined again without moving it
+//! (`refinement-held`); a window whose refinement does not lower the cost keeps its values
+//! (`refinement-failed`); both keep the scatter across orders as their spread.
 //!
 //! [`peak_pick`] finds local maxima of the summed `|H|` for seeding and for finding peaks that a
 //! model does not explain.
@@ -185,10 +203,19 @@ pub struct PolesConfig {
     pub stable_df_rel: f64,
     /// Stability tolerance in damping ratio, relative (default 0.1).
     pub stable_dzeta_rel: f64,
+    /// Stability threshold of the mode shape: the smallest modal assurance criterion between a
+    /// pole's shape and that of the nearest pole of the previous order (default 0.9).
+    pub stable_mac: f64,
     /// Largest accepted damping ratio (default 0.5); poles with ζ ≤ 0 are always rejected.
     pub zeta_max: f64,
     /// Clustering tolerance in frequency, relative to the cluster median (default 0.01).
     pub cluster_df_rel: f64,
+    /// Clustering tolerance in damping ratio, relative to the cluster median (default 0.5).
+    pub cluster_dzeta_rel: f64,
+    /// The largest scatter of a cluster's frequencies over the orders (scaled median absolute
+    /// deviation) in units of its half-power half-bandwidth `ζ f`, or of the line spacing when
+    /// that is wider (default 0.5).
+    pub max_drift: f64,
     /// Minimum fraction of evaluated orders in which a cluster must hold a stable pole
     /// (default 0.2).
     pub min_stable_fraction: f64,
@@ -198,6 +225,11 @@ pub struct PolesConfig {
     pub lower_residual: bool,
     /// Refine the selected poles by nonlinear least squares (default true).
     pub refine: bool,
+    /// Half-width of the window a pole is refined on, in units of its half-power half-bandwidth
+    /// `ζ f` (default 5).
+    pub refine_window: f64,
+    /// The fewest lines a refinement window holds (default 16).
+    pub refine_min_lines: usize,
     /// The smallest [`ResidueFit::significance`] of a pole reported as a mode: how many times
     /// the RMS noise of the fit its term must reach at its peak (default 1: on pure noise the
     /// poles that pass the stability rules reach at most 0.23 over 40 seeds; the weakest modes
@@ -213,13 +245,18 @@ impl Default for PolesConfig {
             max_order: 40,
             order_step: 2,
             stable_df_rel: 0.01,
-            stable_dzeta_rel: 0.1,
+            stable_dzeta_rel: 0.3,
+            stable_mac: 0.85,
             zeta_max: 0.5,
             cluster_df_rel: 0.01,
+            cluster_dzeta_rel: 0.5,
+            max_drift: 0.5,
             min_stable_fraction: 0.2,
             upper_residual: true,
             lower_residual: true,
             refine: true,
+            refine_window: 5.0,
+            refine_min_lines: 16,
             min_significance: 1.0,
         }
     }
@@ -258,6 +295,16 @@ pub struct StabilisationPole {
     pub stable_f: bool,
     /// Damping within `stable_dzeta_rel` of that same pole.
     pub stable_zeta: bool,
+    /// Mode shape (the residues over the outputs) within `stable_mac` of that same pole's, by
+    /// the modal assurance criterion.
+    pub stable_shape: bool,
+}
+
+impl StabilisationPole {
+    /// Stable in frequency, damping and shape: what the clusters are made of.
+    pub fn is_stable(&self) -> bool {
+        self.stable_f && self.stable_zeta && self.stable_shape
+    }
 }
 
 /// All accepted poles (inside the band, `0 < ζ < ζ_max`) of one model order.
@@ -279,6 +326,8 @@ pub struct PolesWarning {
     pub code: String,
     /// Human-readable explanation with the facts.
     pub message: String,
+    /// The frequency of the pole the warning is about, Hz, when it is about one.
+    pub f_hz: Option<f64>,
 }
 
 /// Result of [`estimate_poles`].
@@ -484,9 +533,36 @@ pub fn estimate_poles(
         .filter(|c| c.members.len() as f64 >= cfg.min_stable_fraction * n_orders as f64)
         .collect();
     selected.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+    // A mode's frequency scatters over the orders by much less than its bandwidth (or, for a
+    // peak narrower than a line, than the line spacing); a pole that drifts across its own
+    // bandwidth (typically one at a band edge standing for what lies outside) is not a mode.
+    let spacing = (band.1 - band.0) / (lines - 1) as f64;
+    selected.retain(|c| {
+        let drift = c.f_std / (c.zeta * c.f_hz).max(spacing);
+        if drift <= cfg.max_drift {
+            return true;
+        }
+        warnings.push(PolesWarning {
+            code: "drifting-pole".into(),
+            f_hz: Some(c.f_hz),
+            message: format!(
+                "a pole near {:.4} Hz (ζ = {:.4}, stable in {} of {} orders) scatters by {:.2} \
+                 of its half-power bandwidth from order to order (at most {} for a mode); it is \
+                 not reported as a mode",
+                c.f_hz,
+                c.zeta,
+                c.members.len(),
+                n_orders,
+                drift,
+                cfg.max_drift
+            ),
+        });
+        false
+    });
     if selected.is_empty() {
         warnings.push(PolesWarning {
             code: "no-stable-pole".into(),
+            f_hz: None,
             message: format!(
                 "no pole was stable in at least {:.0} % of the {} orders {}..={} in [{:.4}, {:.4}] Hz",
                 100.0 * cfg.min_stable_fraction,
@@ -509,6 +585,7 @@ pub fn estimate_poles(
             if s < cfg.min_significance {
                 warnings.push(PolesWarning {
                     code: "weak-pole".into(),
+                    f_hz: Some(c.f_hz),
                     message: format!(
                         "a pole at {:.4} Hz (ζ = {:.4}, stable in {} of {} orders) stands only \
                          {s:.1} times above the noise of the fit (at least {} needed); it is not \
@@ -532,35 +609,79 @@ pub fn estimate_poles(
         .map(|c| Some((c.f_std, c.zeta_std)))
         .collect();
     if cfg.refine && !lambdas.is_empty() {
-        match refine::refine(&data, &lambdas, cfg.upper_residual, cfg.lower_residual) {
-            Some(r) => {
-                let moved = r.lambdas.iter().zip(&selected).any(|(l, c)| {
+        // A pole the refinement takes out of its cluster (out of the band, to ζ ≤ 0, or far
+        // off) is one its window's output-error fit does not want there, typically a weak mode
+        // among nonlinear distortion: it is held at its stabilisation-diagram value and its
+        // group is refined again without moving it.
+        let out_of_cluster = |lambdas: &[Complex64]| -> Vec<bool> {
+            lambdas
+                .iter()
+                .zip(&selected)
+                .map(|(l, c)| {
                     let (f, z) = pole_f_zeta(*l);
                     !(f.is_finite() && z > 0.0 && z < cfg.zeta_max)
                         || (f - c.f_hz).abs() > 4.0 * cfg.cluster_df_rel * c.f_hz
-                });
-                if moved {
-                    warnings.push(PolesWarning {
-                        code: "refinement-rejected".into(),
-                        message: "the nonlinear refinement moved a pole out of its cluster; the LSCF poles are kept".into(),
-                    });
-                } else {
-                    final_lambdas = r.lambdas;
-                    stds = r.std_f_zeta.into_iter().map(Some).collect();
-                    fit = residues::fit_band(
-                        &data,
-                        &final_lambdas,
-                        cfg.upper_residual,
-                        cfg.lower_residual,
-                    );
+                })
+                .collect()
+        };
+        let refine_with = |fixed: &[bool]| {
+            refine::refine_local(
+                &data,
+                &lambdas,
+                fixed,
+                cfg.refine_window,
+                cfg.refine_min_lines,
+                cfg.upper_residual,
+                cfg.lower_residual,
+            )
+        };
+        let mut fixed = vec![false; lambdas.len()];
+        let mut refined = refine_with(&fixed);
+        let moved = out_of_cluster(&refined.lambdas);
+        if moved.contains(&true) {
+            fixed = moved;
+            refined = refine_with(&fixed);
+            // Holding one pole of a group changes the others' fit: any that leave their cluster
+            // now are held too, at their diagram values.
+            for (r, out) in out_of_cluster(&refined.lambdas).into_iter().enumerate() {
+                if out {
+                    refined.lambdas[r] = lambdas[r];
+                    refined.std_f_zeta[r] = None;
+                    fixed[r] = true;
                 }
             }
-            None => warnings.push(PolesWarning {
-                code: "refinement-failed".into(),
-                message: "the nonlinear refinement did not lower the cost; the LSCF poles are kept"
-                    .into(),
-            }),
         }
+        for (r, c) in selected.iter().enumerate() {
+            let (code, what) = if fixed[r] {
+                ("refinement-held", "took it out of its cluster")
+            } else if refined.std_f_zeta[r].is_none() {
+                ("refinement-failed", "did not lower the cost of its window")
+            } else {
+                continue;
+            };
+            warnings.push(PolesWarning {
+                code: code.into(),
+                f_hz: Some(c.f_hz),
+                message: format!(
+                    "the nonlinear refinement of the pole at {:.4} Hz (ζ = {:.4}) {what}; it \
+                     is kept at its stabilisation-diagram value",
+                    c.f_hz, c.zeta
+                ),
+            });
+        }
+        final_lambdas = refined.lambdas;
+        stds = refined
+            .std_f_zeta
+            .into_iter()
+            .zip(stds)
+            .map(|(refined, scatter)| refined.or(scatter))
+            .collect();
+        fit = residues::fit_band(
+            &data,
+            &final_lambdas,
+            cfg.upper_residual,
+            cfg.lower_residual,
+        );
     }
     let poles = selected
         .iter()
@@ -579,13 +700,31 @@ pub fn estimate_poles(
             }
         })
         .collect();
-    Ok(ModalEstimate {
+    let mut est = ModalEstimate {
         poles,
         stabilisation,
         reconstruction_error: fit.rel_error,
         band_hz: band,
         warnings,
-    })
+    };
+    drop_warnings_about_reported(&mut est, cfg);
+    Ok(est)
+}
+
+/// Drops the warnings about a rejected pole (`weak-pole`, `drifting-pole`) that lies on a
+/// reported one (within 4 × [`PolesConfig::cluster_df_rel`]): a second, poorer cluster of a mode
+/// that was found.
+fn drop_warnings_about_reported(est: &mut ModalEstimate, cfg: &PolesConfig) {
+    let poles = &est.poles;
+    est.warnings.retain(|w| {
+        let rejected = matches!(w.code.as_str(), "weak-pole" | "drifting-pole");
+        !rejected
+            || w.f_hz.is_none_or(|f| {
+                !poles
+                    .iter()
+                    .any(|p| (p.f_hz - f).abs() <= 4.0 * cfg.cluster_df_rel * p.f_hz)
+            })
+    });
 }
 
 /// The pole of each cluster, from its median frequency and damping.
@@ -704,11 +843,17 @@ pub fn estimate_poles_over(
                 continue;
             }
         };
-        let kept: Vec<PhysicalPole> = est
-            .poles
+        let mut est = est;
+        let kept: Vec<PhysicalPole> = std::mem::take(&mut est.poles)
             .into_iter()
             .filter(|p| nearest_segment(segments, p.f_hz) == Some(i))
             .collect();
+        // A warning about one pole counts from the segment that pole would be kept from:
+        // another segment's view of it, near that segment's edge, is not the estimate.
+        est.warnings.retain(|w| {
+            w.f_hz
+                .is_none_or(|f| nearest_segment(segments, f) == Some(i))
+        });
         match &mut out {
             None => {
                 out = Some(ModalEstimate {
@@ -730,6 +875,7 @@ pub fn estimate_poles_over(
             }
         }
     }
+
     match out {
         Some(mut est) => {
             est.poles.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
@@ -737,6 +883,7 @@ pub fn estimate_poles_over(
             if !est.poles.is_empty() {
                 est.warnings.retain(|w| w.code != "no-stable-pole");
             }
+            drop_warnings_about_reported(&mut est, cfg);
             Ok(est)
         }
         None => Err(first_err.unwrap_or(PolesError::NoFrf)),

@@ -11,10 +11,11 @@ use super::residues::{design, lstsq};
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
-/// Refined poles with their standard deviations `(f_std, zeta_std)`.
+/// Refined poles with their standard deviations `(f_std, zeta_std)` (`None` for the poles
+/// held fixed).
 pub(crate) struct Refined {
     pub lambdas: Vec<Complex64>,
-    pub std_f_zeta: Vec<(f64, f64)>,
+    pub std_f_zeta: Vec<Option<(f64, f64)>>,
 }
 
 struct State {
@@ -35,18 +36,22 @@ fn solve_linear(data: &BandData, l: &[Complex64], upper: bool, lower: bool) -> S
 }
 
 /// Full real Jacobian of the weighted residual `w (H − Ĥ)` and the residual vector.
+/// The pole columns are those of the free poles (`free[r]`), in pole order, two each (real and
+/// imaginary part); the linear coefficients of every output follow.
 fn jacobian(
     data: &BandData,
     l: &[Complex64],
+    free: &[usize],
     st: &State,
     upper: bool,
     lower: bool,
 ) -> (DMatrix<f64>, DVector<f64>) {
     let np = l.len();
+    let nfree = free.len();
     let nlin = 2 * np + 2 * (upper as usize) + 2 * (lower as usize);
     let nf = data.f_hz.len();
     let no = data.h.len();
-    let ncol = 2 * np + no * nlin;
+    let ncol = 2 * nfree + no * nlin;
     let mut j = DMatrix::<f64>::zeros(2 * nf * no, ncol);
     let mut e = DVector::<f64>::zeros(2 * nf * no);
     let i = Complex64::new(0.0, 1.0);
@@ -58,22 +63,22 @@ fn jacobian(
         for rr in 0..2 * nf {
             e[row0 + rr] = res[rr];
             for c in 0..nlin {
-                j[(row0 + rr, 2 * np + o * nlin + c)] = -a[(rr, c)];
+                j[(row0 + rr, 2 * nfree + o * nlin + c)] = -a[(rr, c)];
             }
         }
         for k in 0..nf {
             let w = data.w[o][k];
             let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * data.f_hz[k]);
-            for r in 0..np {
+            for (q, &r) in free.iter().enumerate() {
                 let rc = Complex64::new(x[2 * r], x[2 * r + 1]);
                 let a1 = 1.0 / (s - l[r]);
                 let b1 = 1.0 / (s - l[r].conj());
                 let d_sigma = rc * a1 * a1 + rc.conj() * b1 * b1;
                 let d_omega = i * rc * a1 * a1 - i * rc.conj() * b1 * b1;
-                j[(row0 + 2 * k, 2 * r)] = -w * d_sigma.re;
-                j[(row0 + 2 * k + 1, 2 * r)] = -w * d_sigma.im;
-                j[(row0 + 2 * k, 2 * r + 1)] = -w * d_omega.re;
-                j[(row0 + 2 * k + 1, 2 * r + 1)] = -w * d_omega.im;
+                j[(row0 + 2 * k, 2 * q)] = -w * d_sigma.re;
+                j[(row0 + 2 * k + 1, 2 * q)] = -w * d_sigma.im;
+                j[(row0 + 2 * k, 2 * q + 1)] = -w * d_omega.re;
+                j[(row0 + 2 * k + 1, 2 * q + 1)] = -w * d_omega.im;
             }
         }
     }
@@ -126,20 +131,23 @@ fn normal(
     (jtj, g, scale)
 }
 
-/// Refines the poles; `None` when no step lowered the cost or the covariance is singular.
+/// Refines the poles, those with `fixed[r]` held where they are (their residues are still
+/// fitted); `None` when no step lowered the cost or the covariance is singular.
 pub(crate) fn refine(
     data: &BandData,
     lambdas: &[Complex64],
+    fixed: &[bool],
     upper: bool,
     lower: bool,
 ) -> Option<Refined> {
-    let np = lambdas.len();
+    let free: Vec<usize> = (0..lambdas.len()).filter(|&r| !fixed[r]).collect();
+    let np = free.len();
     let mut l = lambdas.to_vec();
     let mut st = solve_linear(data, &l, upper, lower);
     let cost0 = st.cost;
     let mut mu = 1e-3;
     for _ in 0..60 {
-        let (j, e) = jacobian(data, &l, &st, upper, lower);
+        let (j, e) = jacobian(data, &l, &free, &st, upper, lower);
         let (jtj, g, scale) = normal(&j, &e, 2 * np, data.h.len());
         let mut improved = false;
         for _ in 0..12 {
@@ -154,8 +162,8 @@ pub(crate) fn refine(
             };
             let d = ch.solve(&(-&g));
             let mut lt = l.clone();
-            for r in 0..np {
-                lt[r] += Complex64::new(d[2 * r] * scale[2 * r], d[2 * r + 1] * scale[2 * r + 1]);
+            for (q, &r) in free.iter().enumerate() {
+                lt[r] += Complex64::new(d[2 * q] * scale[2 * q], d[2 * q + 1] * scale[2 * q + 1]);
             }
             if lt.iter().any(|v| !(v.re < 0.0 && v.im > 0.0)) {
                 mu *= 4.0;
@@ -169,7 +177,7 @@ pub(crate) fn refine(
                 mu = (mu / 3.0).max(1e-12);
                 improved = true;
                 if rel < 1e-12 {
-                    return finish(data, &l, &st, cost0, upper, lower);
+                    return finish(data, &l, &free, &st, cost0, upper, lower);
                 }
                 break;
             }
@@ -179,12 +187,80 @@ pub(crate) fn refine(
             break;
         }
     }
-    finish(data, &l, &st, cost0, upper, lower)
+    finish(data, &l, &free, &st, cost0, upper, lower)
+}
+
+/// [`refine`] pole group by pole group, each on the lines around it: a pole's window is
+/// `f ± max(k ζ f, min_lines/2 line spacings)`, and windows that overlap make one group. A
+/// group's poles are refined with the residual terms beside them standing for every other
+/// mode, so that a mode far away, nonlinear distortion elsewhere in the band or a mode the
+/// selection missed does not pull them. Poles held `fixed`, and those of a group whose
+/// refinement does not lower its cost, keep their values and have no standard deviation.
+pub(crate) fn refine_local(
+    data: &BandData,
+    lambdas: &[Complex64],
+    fixed: &[bool],
+    k: f64,
+    min_lines: usize,
+    upper: bool,
+    lower: bool,
+) -> Refined {
+    let mut out = Refined {
+        lambdas: lambdas.to_vec(),
+        std_f_zeta: vec![None; lambdas.len()],
+    };
+    let n = data.f_hz.len();
+    if n < 2 {
+        return out;
+    }
+    let spacing = (data.f_hz[n - 1] - data.f_hz[0]) / (n - 1) as f64;
+    let f_zeta: Vec<(f64, f64)> = lambdas.iter().map(|&l| super::pole_f_zeta(l)).collect();
+    let mut free: Vec<usize> = (0..lambdas.len()).filter(|&r| !fixed[r]).collect();
+    free.sort_by(|&a, &b| f_zeta[a].0.total_cmp(&f_zeta[b].0));
+    // (lowest line, highest line, poles), merged where the windows overlap.
+    let mut groups: Vec<(f64, f64, Vec<usize>)> = Vec::new();
+    for &r in &free {
+        let (f, zeta) = f_zeta[r];
+        let half = (k * zeta * f).max(0.5 * min_lines as f64 * spacing);
+        match groups.last_mut() {
+            Some(g) if f - half <= g.1 => {
+                g.1 = g.1.max(f + half);
+                g.2.push(r);
+            }
+            _ => groups.push((f - half, f + half, vec![r])),
+        }
+    }
+    for (lo, hi, members) in groups {
+        let lines: Vec<usize> = (0..n)
+            .filter(|&i| data.f_hz[i] >= lo && data.f_hz[i] <= hi)
+            .collect();
+        let pick = |v: &[f64]| lines.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        let window = BandData {
+            f_hz: pick(&data.f_hz),
+            h: data
+                .h
+                .iter()
+                .map(|h| lines.iter().map(|&i| h[i]).collect())
+                .collect(),
+            w: data.w.iter().map(|w| pick(w)).collect(),
+            w_lscf: Vec::new(),
+        };
+        let start: Vec<Complex64> = members.iter().map(|&r| lambdas[r]).collect();
+        let none_fixed = vec![false; start.len()];
+        if let Some(r) = refine(&window, &start, &none_fixed, upper, lower) {
+            for (q, &m) in members.iter().enumerate() {
+                out.lambdas[m] = r.lambdas[q];
+                out.std_f_zeta[m] = r.std_f_zeta[q];
+            }
+        }
+    }
+    out
 }
 
 fn finish(
     data: &BandData,
     l: &[Complex64],
+    free: &[usize],
     st: &State,
     cost0: f64,
     upper: bool,
@@ -193,15 +269,15 @@ fn finish(
     if st.cost > cost0 {
         return None;
     }
-    let np = l.len();
-    let (j, e) = jacobian(data, l, st, upper, lower);
-    let (jtj, _, scale) = normal(&j, &e, 2 * np, data.h.len());
+    let (j, e) = jacobian(data, l, free, st, upper, lower);
+    let (jtj, _, scale) = normal(&j, &e, 2 * free.len(), data.h.len());
     let dof = (j.nrows() as f64 - j.ncols() as f64).max(1.0);
     let s2 = st.cost / dof;
     let inv = jtj.try_inverse()?;
-    let mut out = Vec::with_capacity(np);
-    for (r, lr) in l.iter().enumerate() {
-        let (a, b) = (2 * r, 2 * r + 1);
+    let mut out = vec![None; l.len()];
+    for (q, &r) in free.iter().enumerate() {
+        let lr = &l[r];
+        let (a, b) = (2 * q, 2 * q + 1);
         let var_s = inv[(a, a)] * scale[a] * scale[a] * s2;
         let var_w = inv[(b, b)] * scale[b] * scale[b] * s2;
         let cov_sw = inv[(a, b)] * scale[a] * scale[b] * s2;
@@ -211,7 +287,7 @@ fn finish(
         let dz_dw = sigma * omega / m3;
         let var_z = dz_ds * dz_ds * var_s + dz_dw * dz_dw * var_w + 2.0 * dz_ds * dz_dw * cov_sw;
         let f_std = var_w.max(0.0).sqrt() / (2.0 * std::f64::consts::PI);
-        out.push((f_std, var_z.max(0.0).sqrt()));
+        out[r] = Some((f_std, var_z.max(0.0).sqrt()));
     }
     Some(Refined {
         lambdas: l.to_vec(),

@@ -518,6 +518,29 @@ fn segmented_estimate_finds_a_low_sharp_mode_on_three_decades() {
     check_modes(&over, &sys.modes, "3-dof, over two bands");
 }
 
+/// A pole-residue FRF at three outputs: mode `r` at `modes[r] = (f, ζ)` with real shape
+/// `shapes[r]`, unit modal mass, driven at output 0.
+fn pole_residue_frf(modes: &[(f64, f64)], shapes: &[[f64; 3]], f: &[f64]) -> Vec<Vec<Complex64>> {
+    (0..3)
+        .map(|o| {
+            f.iter()
+                .map(|&fk| {
+                    let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * fk);
+                    modes
+                        .iter()
+                        .zip(shapes)
+                        .map(|(&(fr, z), phi)| {
+                            let l = pole_from_f_zeta(fr, z);
+                            let r = Complex64::new(0.0, -phi[o] * phi[0] / (2.0 * l.im));
+                            r / (s - l) + r.conj() / (s - l.conj())
+                        })
+                        .sum()
+                })
+                .collect()
+        })
+        .collect()
+}
+
 /// Eight modes in one band, the hard cases of measured structures together: a close pair
 /// (Δf/f = 1 %), a heavily damped mode (ζ = 5 %) beside a lightly damped one (ζ = 0.2 %), and a
 /// mode just above the lower band edge (as the F-16's rigid-body modes sit above 2 Hz). Built as
@@ -548,26 +571,7 @@ fn eight_modes_with_a_close_pair_and_mixed_damping_are_recovered() {
         [0.6, -0.7, 1.0],
     ];
     let f = grid(2.0, 25.0, 0.02);
-    let h: Vec<Vec<Complex64>> = (0..3)
-        .map(|o| {
-            f.iter()
-                .map(|&fk| {
-                    let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * fk);
-                    modes
-                        .iter()
-                        .zip(&shapes)
-                        .map(|(&(fr, z), phi)| {
-                            let wn = 2.0 * std::f64::consts::PI * fr / (1.0 - z * z).sqrt();
-                            let l = Complex64::new(-z * wn, fr * 2.0 * std::f64::consts::PI);
-                            // Residue of a unit modal mass, driven at output 0.
-                            let r = Complex64::new(0.0, -phi[o] * phi[0] / (2.0 * l.im));
-                            r / (s - l) + r.conj() / (s - l.conj())
-                        })
-                        .sum()
-                })
-                .collect()
-        })
-        .collect();
+    let h = pole_residue_frf(&modes, &shapes, &f);
     let cfg = PolesConfig {
         band_hz: Some((2.0, 25.0)),
         ..PolesConfig::default()
@@ -577,4 +581,171 @@ fn eight_modes_with_a_close_pair_and_mixed_damping_are_recovered() {
     let (noisy, w) = add_noise(&h, 0.01, 8);
     let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &cfg).unwrap();
     check_modes(&est, &modes, "eight modes, 1 % noise");
+}
+
+#[test]
+fn mac_is_one_for_proportional_shapes_and_zero_for_orthogonal_ones() {
+    let a = [
+        Complex64::new(1.0, 0.5),
+        Complex64::new(-0.3, 0.2),
+        Complex64::new(0.0, 2.0),
+    ];
+    let factor = Complex64::new(-0.7, 3.0);
+    let b: Vec<Complex64> = a.iter().map(|x| x * factor).collect();
+    assert!((stabilise::mac(&a, &b) - 1.0).abs() < 1e-14);
+    let c = [Complex64::new(1.0, 0.0), Complex64::new(0.0, 0.0)];
+    let d = [Complex64::new(0.0, 0.0), Complex64::new(0.0, 5.0)];
+    assert_eq!(stabilise::mac(&c, &d), 0.0);
+    assert_eq!(stabilise::mac(&c, &[Complex64::new(0.0, 0.0); 2]), 0.0);
+    // Between: |1·1 + 1·0|² / (2 · 1).
+    let e = [Complex64::new(1.0, 0.0), Complex64::new(1.0, 0.0)];
+    assert!((stabilise::mac(&e, &c) - 0.5).abs() < 1e-15);
+}
+
+/// The shape LSCF gives each pole, the numerators at its root, is the residue vector over the
+/// outputs: on noise-free data the pole of every true mode has the true shape (MAC above
+/// 0.999), while the two modes of the close pair, 1 % apart, have shapes far apart (MAC 0.05),
+/// which is what lets the shape criterion tell them apart across orders.
+#[test]
+fn lscf_shapes_are_the_residue_vectors() {
+    let modes = [(5.0, 0.01), (8.0, 0.008), (8.08, 0.008), (12.0, 0.02)];
+    let shapes = [
+        [1.0, -0.5, 0.9],
+        [0.9, 1.0, -0.4],
+        [-0.7, 0.6, 1.0],
+        [0.3, -1.0, 0.5],
+    ];
+    let f = grid(2.0, 15.0, 0.02);
+    let h = pole_residue_frf(&modes, &shapes, &f);
+    let cfg = PolesConfig::default();
+    let data = band_data(&f, &refs(&h), None, None).unwrap();
+    let orders = lscf::lscf_orders(&data, &cfg).unwrap();
+    let top = orders.last().unwrap();
+    let truth = |r: usize| -> Vec<Complex64> {
+        (0..3)
+            .map(|o| Complex64::new(shapes[r][o] * shapes[r][0], 0.0))
+            .collect()
+    };
+    for (r, &(fr, _)) in modes.iter().enumerate() {
+        let (i, _) = top
+            .lambdas
+            .iter()
+            .enumerate()
+            .map(|(i, &l)| (i, (pole_f_zeta(l).0 - fr).abs()))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        let mac = stabilise::mac(&top.shapes[i], &truth(r));
+        assert!(
+            mac > 0.999,
+            "mode {fr} Hz at order {}: MAC {mac}",
+            top.order
+        );
+    }
+    assert!(stabilise::mac(&truth(1), &truth(2)) < 0.1);
+}
+
+/// Three modes fitted beside a fourth, strong one that the refinement is not given (a mode the
+/// selection missed, or distortion): refined on the lines around each pole, the three come
+/// back to the truth; refined over the whole band, the missing mode pulls them.
+#[test]
+fn local_refinement_is_not_pulled_by_a_mode_it_does_not_model() {
+    let modes = [(5.0, 0.01), (12.0, 0.005), (20.0, 0.02)];
+    let missing = (8.5, 0.03);
+    let shapes = [
+        [1.0, -0.5, 0.9],
+        [0.3, -1.0, 0.5],
+        [0.6, -0.7, 1.0],
+        [1.0, 1.0, 1.0],
+    ];
+    let f = grid(2.0, 25.0, 0.02);
+    let all: Vec<(f64, f64)> = modes.iter().copied().chain([missing]).collect();
+    let h = pole_residue_frf(&all, &shapes, &f);
+    let data = band_data(&f, &refs(&h), None, None).unwrap();
+    // Start from the truth, off by 0.3 % in f and 20 % in ζ.
+    let start: Vec<Complex64> = modes
+        .iter()
+        .map(|&(fr, z)| pole_from_f_zeta(fr * 1.003, z * 1.2))
+        .collect();
+    let cfg = PolesConfig::default();
+    let free = [false; 3];
+    let local = refine::refine_local(
+        &data,
+        &start,
+        &free,
+        cfg.refine_window,
+        cfg.refine_min_lines,
+        true,
+        true,
+    );
+    let whole = refine::refine(&data, &start, &free, true, true).unwrap();
+    let error = |lambdas: &[Complex64]| -> (f64, f64) {
+        lambdas
+            .iter()
+            .zip(&modes)
+            .fold((0.0, 0.0), |(ef, ez), (&l, &(fr, z))| {
+                let (f, zeta) = pole_f_zeta(l);
+                (ef.max((f - fr).abs() / fr), ez.max((zeta - z).abs() / z))
+            })
+    };
+    let (lf, lz) = error(&local.lambdas);
+    let (wf, wz) = error(&whole.lambdas);
+    assert!(
+        lf < 1e-4 && lz < 0.01,
+        "local: |df|/f {lf:.1e}, |dζ|/ζ {lz:.3}"
+    );
+    // (As measured: local 2.6e-5 and 3e-4; whole band 0.55 and 40, a pole taken by the
+    // missing mode.)
+    assert!(
+        wf.max(wz) > 100.0 * lf.max(lz),
+        "the whole-band refinement is pulled: |df|/f {wf:.1e}, |dζ|/ζ {wz:.3}"
+    );
+    assert!(local.std_f_zeta.iter().all(Option::is_some));
+}
+
+/// A pole held fixed keeps its value exactly and has no standard deviation, in both
+/// refinements. Refined on their own windows, the others come back to the truth beside it
+/// (within 1e-4 in f and 1 % in ζ); over the whole band the held pole, 0.2 % off a sharp mode,
+/// leaves a misfit that pulls them (5e-4 in f as measured), so only the held pole is checked
+/// there.
+#[test]
+fn a_held_pole_keeps_its_value() {
+    let modes = [(5.0, 0.01), (12.0, 0.005), (20.0, 0.02)];
+    let shapes = [[1.0, -0.5, 0.9], [0.3, -1.0, 0.5], [0.6, -0.7, 1.0]];
+    let f = grid(2.0, 25.0, 0.02);
+    let h = pole_residue_frf(&modes, &shapes, &f);
+    let data = band_data(&f, &refs(&h), None, None).unwrap();
+    let start: Vec<Complex64> = modes
+        .iter()
+        .map(|&(fr, z)| pole_from_f_zeta(fr * 1.002, z * 1.1))
+        .collect();
+    let held = [false, true, false];
+    let cfg = PolesConfig::default();
+    let whole = refine::refine(&data, &start, &held, true, true).unwrap();
+    let local = refine::refine_local(
+        &data,
+        &start,
+        &held,
+        cfg.refine_window,
+        cfg.refine_min_lines,
+        true,
+        true,
+    );
+    for r in [&whole, &local] {
+        assert_eq!(r.lambdas[1], start[1]);
+        assert!(r.std_f_zeta[1].is_none());
+        assert!(r.std_f_zeta[0].is_some() && r.std_f_zeta[2].is_some());
+    }
+    for i in [0, 2] {
+        let (fi, zi) = pole_f_zeta(local.lambdas[i]);
+        assert!(
+            (fi - modes[i].0).abs() / modes[i].0 < 1e-4,
+            "{fi} vs {}",
+            modes[i].0
+        );
+        assert!(
+            (zi - modes[i].1).abs() / modes[i].1 < 1e-2,
+            "{zi} vs {}",
+            modes[i].1
+        );
+    }
 }
