@@ -749,3 +749,39 @@ fn a_held_pole_keeps_its_value() {
         );
     }
 }
+
+/// A mode seen by only some channels (its shape is zero elsewhere): found with the others, and
+/// its residues are near zero where it is not seen.
+#[test]
+fn a_mode_on_only_some_channels_is_found() {
+    let modes = [(4.0, 0.01), (6.0, 0.01), (9.0, 0.02), (13.0, 0.01)];
+    // Mode 2 only on output 0, mode 3 not on output 2 (residues φ_o φ_0).
+    let shapes = [
+        [1.0, 0.8, 0.6],
+        [1.0, 0.0, 0.0],
+        [0.5, 1.0, 0.0],
+        [1.0, -0.6, 0.9],
+    ];
+    let f = grid(2.0, 16.0, 0.02);
+    let h = pole_residue_frf(&modes, &shapes, &f);
+    let (noisy, w) = add_noise(&h, 0.01, 17);
+    let cfg = PolesConfig {
+        band_hz: Some((2.0, 16.0)),
+        ..PolesConfig::default()
+    };
+    let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &cfg).unwrap();
+    check_modes(&est, &modes, "modes on some channels, 1 % noise");
+    for (p, phi) in est.poles.iter().zip(&shapes) {
+        let largest = p.residues.iter().map(|r| r.norm()).fold(0.0, f64::max);
+        for (o, r) in p.residues.iter().enumerate() {
+            if phi[o] == 0.0 {
+                assert!(
+                    r.norm() < 0.05 * largest,
+                    "{} Hz: output {o} has residue {} of {largest}",
+                    p.f_hz,
+                    r.norm()
+                );
+            }
+        }
+    }
+}
