@@ -129,6 +129,8 @@ struct View {
     measured_colour: String,
     synthesis_colour: String,
     stable_colour: String,
+    /// The stability rules of the diagram, as a phrase ("within 1 % in frequency, …").
+    stability_rules: String,
 }
 
 #[derive(Serialize)]
@@ -423,8 +425,20 @@ impl View {
             measured_colour: plots::band_css(0),
             synthesis_colour: plots::css(plots::SYNTHESIS),
             stable_colour: plots::css(plots::STABLE),
+            stability_rules: stability_rules(&identify::PolesConfig::default()),
         })
     }
+}
+
+/// The stability rules of the stabilisation diagram as the report states them. The measured
+/// modes are estimated with the defaults of [`identify::PolesConfig`].
+fn stability_rules(cfg: &identify::PolesConfig) -> String {
+    format!(
+        "within {} % in frequency, {} % in damping and a MAC of at least {} in shape",
+        100.0 * cfg.stable_df_rel,
+        100.0 * cfg.stable_dzeta_rel,
+        cfg.stable_mac
+    )
 }
 
 fn channel_view(d: &ReportData, ch: &ChannelPlot) -> Result<ChannelView, Error> {
