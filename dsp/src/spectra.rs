@@ -140,7 +140,7 @@ impl FrfEstimate {
         }
     }
 
-    /// [`AveragedFrf::input_share`] of a period-locked run, `None` otherwise.
+    /// `AveragedFrf::input_share` of a period-locked run, `None` otherwise.
     pub fn input_share(&self) -> Option<&[f64]> {
         self.averaged.as_ref().map(|a| a.input_share.as_slice())
     }
@@ -303,7 +303,7 @@ const TASK_SAMPLES: usize = 1 << 13;
 /// [`Averaging::Median`], which keeps every segment's spectra). Each segment of each channel is
 /// transformed once and all spectra accumulate together.
 ///
-/// The segments of a block are taken in batches (as many as fit in [`BATCH_SAMPLES`] samples,
+/// The segments of a block are taken in batches (as many as fit in `BATCH_SAMPLES` samples,
 /// at least one) whose transforms, one per segment and channel, run on the rayon thread pool
 /// (`RAYON_NUM_THREADS` threads; one per core by default). Every line of every spectrum is then
 /// summed in segment order, one channel per task, so the result has the same bits for any

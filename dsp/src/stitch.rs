@@ -22,7 +22,7 @@ pub struct BandEstimate {
     /// Coherence at each line.
     pub coherence: Vec<f64>,
     /// Share of each line's random error due to noise on the input
-    /// ([`crate::AveragedFrf::input_share`]); empty when not known.
+    /// (`AveragedFrf::input_share`); empty when not known.
     pub input_share: Vec<f64>,
     /// Whether the estimate is leakage-free (period-locked).
     pub leakage_free: bool,

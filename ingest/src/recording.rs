@@ -103,7 +103,7 @@ pub struct RecordingInfo {
     /// The integer full scale of each channel in calibrated units, `(lo, hi)`; `None` for
     /// floating-point channels.
     pub full_scale: Vec<Option<(f64, f64)>>,
-    /// Sample rate [Hz].
+    /// Sample rate in Hz.
     pub sample_rate_hz: f64,
     /// The sample index of the first sample (MCAP: from the first block; tables: 0).
     pub start_index: u64,

@@ -6,8 +6,8 @@ use crate::format::{percent, percent_std};
 /// The largest relative stiffness deviation |k_fit/k_pred − 1| for which a link "holds": 5 %.
 ///
 /// 5 % is the scale below which a stiffness correction is within the usual spread of the material
-/// constants and wire diameters of the design ([GRAIL] Table A.2 gives E to two or three digits),
-/// whereas the unmodelled clamp compliance of the [GRAIL] experiment made the wires about 30 %
+/// constants and wire diameters of the design (\[GRAIL\] Table A.2 gives E to two or three digits),
+/// whereas the unmodelled clamp compliance of the \[GRAIL\] experiment made the wires about 30 %
 /// softer (docs/physics.md, "Stiffness of physical elements").
 pub const MODEL_TOLERANCE: f64 = 0.05;
 

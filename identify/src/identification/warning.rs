@@ -41,7 +41,7 @@ pub enum IdentificationWarning {
     ViolinFailed(FitError),
     /// The refit with violin coupling failed; the first fit stands.
     ViolinRefitFailed(FitError),
-    /// The fitted model does not describe the data ([`super::acceptance`]).
+    /// The fitted model does not describe the data (`identification::acceptance`).
     ModelRejected {
         /// Why.
         reason: String,

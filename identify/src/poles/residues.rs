@@ -26,7 +26,7 @@ impl ResidueFit {
     /// The pole-residue model of every output at the lines `f_hz` (Hz):
     /// `Ĥ_o(ω) = Σ_r [R_or/(iω − λ_r) + R_or*/(iω − λ_r*)] + U_o − L_o/ω²`, with the poles
     /// `lambdas` the residues were fitted for (residual terms not fitted are zero), evaluated
-    /// with the basis the fit used ([`basis_row`]).
+    /// with the basis the fit used (`basis_row`).
     pub fn synthesize(&self, lambdas: &[Complex64], f_hz: &[f64]) -> Vec<Vec<Complex64>> {
         let mut row = Vec::new();
         let rows: Vec<Vec<Complex64>> = f_hz

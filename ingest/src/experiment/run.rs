@@ -46,9 +46,9 @@ pub struct RunSpec {
     pub kind: RunKind,
     /// Excitation band `[lo, hi]` in Hz (not for free decays).
     pub band_hz: Option<[f64; 2]>,
-    /// Excitation period [s], when known.
+    /// Excitation period in s, when known.
     pub period_s: Option<f64>,
-    /// Sample rate [Hz] for tables without `time_s`.
+    /// Sample rate in Hz for tables without `time_s`.
     pub sample_rate_hz: Option<f64>,
 }
 
