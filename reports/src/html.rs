@@ -434,7 +434,7 @@ impl View {
 /// modes are estimated with the defaults of [`identify::PolesConfig`].
 fn stability_rules(cfg: &identify::PolesConfig) -> String {
     format!(
-        "within {} % in frequency, {} % in damping and a MAC of at least {} in shape",
+        "within {:.0} % in frequency, {:.0} % in damping and a MAC of at least {:.2} in shape",
         100.0 * cfg.stable_df_rel,
         100.0 * cfg.stable_dzeta_rel,
         cfg.stable_mac

@@ -92,16 +92,17 @@
 //! re-solved at every step, the poles follow Gauss–Newton/Levenberg–Marquardt steps with analytic
 //! derivatives), each on the lines around it: `f ± max(k ζ f, m/2 line spacings)` with
 //! `k =` [`PolesConfig::refine_window`] (5) and `m =` [`PolesConfig::refine_min_lines`] (16),
-//! windows that overlap refined together, with their own residual terms for every mode outside.
-//! A whole-band refinement is pulled by whatever the selected poles do not describe (a weak mode
+//! windows that overlap refined together, with their own residual terms for the modes far away
+//! and, held where they are, the other poles whose peaks reach into the window. A whole-band refinement is pulled by whatever the selected poles do not describe (a weak mode
 //! the selection missed, nonlinear distortion): on the F-16 it halved or doubled the torsion
 //! mode's damping against local fits made by hand. The covariance of the refined poles,
 //! `s² (JᵀJ)⁻¹` with `s²` the residual variance per degree of freedom of the window, gives
 //! `f_std` and `ζ_std`. The relative RMS misfit of the final model over the band on each output is
-//! reported as the reconstruction error. A pole that its refinement takes out of its cluster is
-//! held at its stabilisation value and its window refined again without moving it
-//! (`refinement-held`); a window whose refinement does not lower the cost keeps its values
-//! (`refinement-failed`); both keep the scatter across orders as their spread.
+//! reported as the reconstruction error. A pole that its refinement takes out of its cluster (out
+//! of the band, ζ outside `(0, ζ_max)`, or more than 4 × [`PolesConfig::cluster_df_rel`] off) is
+//! held at its stabilisation value and the others refined again with it held, until none leaves
+//! (`refinement-held`); a window with fewer data than unknowns or a singular covariance keeps its
+//! values (`refinement-failed`); both keep the scatter across orders as their spread.
 //!
 //! [`peak_pick`] finds local maxima of the summed `|H|` for seeding and for finding peaks that a
 //! model does not explain.
@@ -201,10 +202,10 @@ pub struct PolesConfig {
     pub order_step: usize,
     /// Stability tolerance in frequency, relative (default 0.01).
     pub stable_df_rel: f64,
-    /// Stability tolerance in damping ratio, relative (default 0.1).
+    /// Stability tolerance in damping ratio, relative (default 0.3).
     pub stable_dzeta_rel: f64,
     /// Stability threshold of the mode shape: the smallest modal assurance criterion between a
-    /// pole's shape and that of the nearest pole of the previous order (default 0.9).
+    /// pole's shape and that of the nearest pole of the previous order (default 0.85).
     pub stable_mac: f64,
     /// Largest accepted damping ratio (default 0.5); poles with ζ ≤ 0 are always rejected.
     pub zeta_max: f64,
@@ -228,7 +229,8 @@ pub struct PolesConfig {
     /// Half-width of the window a pole is refined on, in units of its half-power half-bandwidth
     /// `ζ f` (default 5).
     pub refine_window: f64,
-    /// The fewest lines a refinement window holds (default 16).
+    /// The fewest lines a refinement window spans, at the line spacing of the band (default 16;
+    /// fewer at a band edge, at least 4).
     pub refine_min_lines: usize,
     /// The smallest [`ResidueFit::significance`] of a pole reported as a mode: how many times
     /// the RMS noise of the fit its term must reach at its peak (default 1: on pure noise the
@@ -355,6 +357,16 @@ pub(crate) struct BandData {
     pub w: Vec<Vec<f64>>,
     /// Weights of the LSCF equation error (`|H|/σ` when weights were given, else `w`).
     pub w_lscf: Vec<Vec<f64>>,
+}
+
+impl BandData {
+    /// The mean line spacing, Hz (0 for fewer than two lines).
+    pub(crate) fn spacing(&self) -> f64 {
+        match self.f_hz.len() {
+            0 | 1 => 0.0,
+            n => (self.f_hz[n - 1] - self.f_hz[0]) / (n - 1) as f64,
+        }
+    }
 }
 
 /// Checks the inputs and restricts them to the band.
@@ -533,32 +545,6 @@ pub fn estimate_poles(
         .filter(|c| c.members.len() as f64 >= cfg.min_stable_fraction * n_orders as f64)
         .collect();
     selected.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
-    // A mode's frequency scatters over the orders by much less than its bandwidth (or, for a
-    // peak narrower than a line, than the line spacing); a pole that drifts across its own
-    // bandwidth (typically one at a band edge standing for what lies outside) is not a mode.
-    let spacing = (band.1 - band.0) / (lines - 1) as f64;
-    selected.retain(|c| {
-        let drift = c.f_std / (c.zeta * c.f_hz).max(spacing);
-        if drift <= cfg.max_drift {
-            return true;
-        }
-        warnings.push(PolesWarning {
-            code: "drifting-pole".into(),
-            f_hz: Some(c.f_hz),
-            message: format!(
-                "a pole near {:.4} Hz (ζ = {:.4}, stable in {} of {} orders) scatters by {:.2} \
-                 of its half-power bandwidth from order to order (at most {} for a mode); it is \
-                 not reported as a mode",
-                c.f_hz,
-                c.zeta,
-                c.members.len(),
-                n_orders,
-                drift,
-                cfg.max_drift
-            ),
-        });
-        false
-    });
     if selected.is_empty() {
         warnings.push(PolesWarning {
             code: "no-stable-pole".into(),
@@ -574,6 +560,32 @@ pub fn estimate_poles(
             ),
         });
     }
+    // A mode's frequency scatters over the orders by much less than its bandwidth (or, for a
+    // peak narrower than a line, than the line spacing); a pole that drifts across its own
+    // bandwidth (typically one at a band edge standing for what lies outside) is not a mode.
+    let spacing = data.spacing();
+    selected.retain(|c| {
+        let drift = c.f_std / (c.zeta * c.f_hz).max(spacing);
+        if drift <= cfg.max_drift {
+            return true;
+        }
+        warnings.push(PolesWarning {
+            code: "drifting-pole".into(),
+            f_hz: Some(c.f_hz),
+            message: format!(
+                "a pole near {:.4} Hz (ζ = {:.4}, stable in {} of {} orders) scatters by {:.2} \
+                 of its half-power half-bandwidth ζf from order to order (at most {} for a \
+                 mode); it is not reported as a mode",
+                c.f_hz,
+                c.zeta,
+                c.members.len(),
+                n_orders,
+                drift,
+                cfg.max_drift
+            ),
+        });
+        false
+    });
     let mut lambdas = cluster_poles(&selected);
     let mut fit = residues::fit_band(&data, &lambdas, cfg.upper_residual, cfg.lower_residual);
     // A pole whose term does not stand above the noise of the fit is not a mode: each such pole
@@ -609,18 +621,19 @@ pub fn estimate_poles(
         .map(|c| Some((c.f_std, c.zeta_std)))
         .collect();
     if cfg.refine && !lambdas.is_empty() {
-        // A pole the refinement takes out of its cluster (out of the band, to ζ ≤ 0, or far
-        // off) is one its window's output-error fit does not want there, typically a weak mode
-        // among nonlinear distortion: it is held at its stabilisation-diagram value and its
-        // group is refined again without moving it.
+        // A pole the refinement takes out of its cluster (out of the band, to ζ outside
+        // (0, ζ_max), or more than 4 × cluster_df_rel off) is one its window's output-error fit
+        // does not want there, typically a weak mode among nonlinear distortion: it is held at
+        // its stabilisation-diagram value, in the model of the windows it reaches into, and the
+        // others are refined again, until no pole leaves its cluster.
         let out_of_cluster = |lambdas: &[Complex64]| -> Vec<bool> {
             lambdas
                 .iter()
                 .zip(&selected)
                 .map(|(l, c)| {
                     let (f, z) = pole_f_zeta(*l);
-                    !(f.is_finite() && z > 0.0 && z < cfg.zeta_max)
-                        || (f - c.f_hz).abs() > 4.0 * cfg.cluster_df_rel * c.f_hz
+                    !(f.is_finite() && f >= band.0 && f <= band.1 && z > 0.0 && z < cfg.zeta_max)
+                        || (f - c.f_hz).abs() > MOVED_REL * cfg.cluster_df_rel * c.f_hz
                 })
                 .collect()
         };
@@ -637,25 +650,24 @@ pub fn estimate_poles(
         };
         let mut fixed = vec![false; lambdas.len()];
         let mut refined = refine_with(&fixed);
-        let moved = out_of_cluster(&refined.lambdas);
-        if moved.contains(&true) {
-            fixed = moved;
-            refined = refine_with(&fixed);
-            // Holding one pole of a group changes the others' fit: any that leave their cluster
-            // now are held too, at their diagram values.
-            for (r, out) in out_of_cluster(&refined.lambdas).into_iter().enumerate() {
-                if out {
-                    refined.lambdas[r] = lambdas[r];
-                    refined.std_f_zeta[r] = None;
-                    fixed[r] = true;
-                }
+        loop {
+            let moved = out_of_cluster(&refined.lambdas);
+            if !moved.contains(&true) {
+                break;
             }
+            for (held, m) in fixed.iter_mut().zip(moved) {
+                *held |= m;
+            }
+            refined = refine_with(&fixed);
         }
         for (r, c) in selected.iter().enumerate() {
             let (code, what) = if fixed[r] {
                 ("refinement-held", "took it out of its cluster")
             } else if refined.std_f_zeta[r].is_none() {
-                ("refinement-failed", "did not lower the cost of its window")
+                (
+                    "refinement-failed",
+                    "could not be made (its window holds fewer data than unknowns, or the covariance is singular)",
+                )
             } else {
                 continue;
             };
@@ -712,8 +724,8 @@ pub fn estimate_poles(
 }
 
 /// Drops the warnings about a rejected pole (`weak-pole`, `drifting-pole`) that lies on a
-/// reported one (within 4 × [`PolesConfig::cluster_df_rel`]): a second, poorer cluster of a mode
-/// that was found.
+/// reported one (within [`PolesConfig::cluster_df_rel`]): a second, poorer cluster of a mode
+/// that was found, not a close mode beside it.
 fn drop_warnings_about_reported(est: &mut ModalEstimate, cfg: &PolesConfig) {
     let poles = &est.poles;
     est.warnings.retain(|w| {
@@ -722,10 +734,14 @@ fn drop_warnings_about_reported(est: &mut ModalEstimate, cfg: &PolesConfig) {
             || w.f_hz.is_none_or(|f| {
                 !poles
                     .iter()
-                    .any(|p| (p.f_hz - f).abs() <= 4.0 * cfg.cluster_df_rel * p.f_hz)
+                    .any(|p| (p.f_hz - f).abs() <= cfg.cluster_df_rel * p.f_hz)
             })
     });
 }
+
+/// How far, in units of [`PolesConfig::cluster_df_rel`], the refinement may move a pole from its
+/// cluster's frequency before the pole is held (see [`estimate_poles`]).
+const MOVED_REL: f64 = 4.0;
 
 /// The pole of each cluster, from its median frequency and damping.
 fn cluster_poles(clusters: &[stabilise::Cluster]) -> Vec<Complex64> {
@@ -836,14 +852,13 @@ pub fn estimate_poles_over(
             .collect()
     };
     for (i, est) in estimates.into_iter().enumerate() {
-        let est = match est {
+        let mut est = match est {
             Ok(e) => e,
             Err(e) => {
                 first_err.get_or_insert(e);
                 continue;
             }
         };
-        let mut est = est;
         let kept: Vec<PhysicalPole> = std::mem::take(&mut est.poles)
             .into_iter()
             .filter(|p| nearest_segment(segments, p.f_hz) == Some(i))

@@ -140,15 +140,16 @@ pub(crate) fn refine(
     upper: bool,
     lower: bool,
 ) -> Option<Refined> {
+    debug_assert_eq!(fixed.len(), lambdas.len());
     let free: Vec<usize> = (0..lambdas.len()).filter(|&r| !fixed[r]).collect();
-    let np = free.len();
+    let nfree = free.len();
     let mut l = lambdas.to_vec();
     let mut st = solve_linear(data, &l, upper, lower);
     let cost0 = st.cost;
     let mut mu = 1e-3;
     for _ in 0..60 {
         let (j, e) = jacobian(data, &l, &free, &st, upper, lower);
-        let (jtj, g, scale) = normal(&j, &e, 2 * np, data.h.len());
+        let (jtj, g, scale) = normal(&j, &e, 2 * nfree, data.h.len());
         let mut improved = false;
         for _ in 0..12 {
             let mut a = jtj.clone();
@@ -192,10 +193,12 @@ pub(crate) fn refine(
 
 /// [`refine`] pole group by pole group, each on the lines around it: a pole's window is
 /// `f ± max(k ζ f, min_lines/2 line spacings)`, and windows that overlap make one group. A
-/// group's poles are refined with the residual terms beside them standing for every other
-/// mode, so that a mode far away, nonlinear distortion elsewhere in the band or a mode the
-/// selection missed does not pull them. Poles held `fixed`, and those of a group whose
-/// refinement does not lower its cost, keep their values and have no standard deviation.
+/// group's poles are refined with the residual terms beside them standing for the modes far
+/// away, so that a mode far off, nonlinear distortion elsewhere in the band or a mode the
+/// selection missed does not pull them; the other poles whose peaks reach into the window
+/// (their own windows, widened to twice, overlap it) are in its model too, held where they are.
+/// Poles held `fixed`, and those of a group with fewer data than unknowns or a singular
+/// covariance, keep their values and have no standard deviation.
 pub(crate) fn refine_local(
     data: &BandData,
     lambdas: &[Complex64],
@@ -205,6 +208,7 @@ pub(crate) fn refine_local(
     upper: bool,
     lower: bool,
 ) -> Refined {
+    debug_assert_eq!(fixed.len(), lambdas.len());
     let mut out = Refined {
         lambdas: lambdas.to_vec(),
         std_f_zeta: vec![None; lambdas.len()],
@@ -213,27 +217,50 @@ pub(crate) fn refine_local(
     if n < 2 {
         return out;
     }
-    let spacing = (data.f_hz[n - 1] - data.f_hz[0]) / (n - 1) as f64;
-    let f_zeta: Vec<(f64, f64)> = lambdas.iter().map(|&l| super::pole_f_zeta(l)).collect();
+    let spacing = data.spacing();
+    let windows: Vec<(f64, f64)> = lambdas
+        .iter()
+        .map(|&l| {
+            let (f, zeta) = super::pole_f_zeta(l);
+            let half = (k * zeta * f).max(0.5 * min_lines.max(4) as f64 * spacing);
+            (f - half, f + half)
+        })
+        .collect();
+    // The free poles' windows by their lower edge, merged where they overlap: (lo, hi, poles).
     let mut free: Vec<usize> = (0..lambdas.len()).filter(|&r| !fixed[r]).collect();
-    free.sort_by(|&a, &b| f_zeta[a].0.total_cmp(&f_zeta[b].0));
-    // (lowest line, highest line, poles), merged where the windows overlap.
+    free.sort_by(|&a, &b| windows[a].0.total_cmp(&windows[b].0));
     let mut groups: Vec<(f64, f64, Vec<usize>)> = Vec::new();
     for &r in &free {
-        let (f, zeta) = f_zeta[r];
-        let half = (k * zeta * f).max(0.5 * min_lines as f64 * spacing);
+        let (lo, hi) = windows[r];
         match groups.last_mut() {
-            Some(g) if f - half <= g.1 => {
-                g.1 = g.1.max(f + half);
+            Some(g) if lo <= g.1 => {
+                g.1 = g.1.max(hi);
                 g.2.push(r);
             }
-            _ => groups.push((f - half, f + half, vec![r])),
+            _ => groups.push((lo, hi, vec![r])),
         }
     }
+    let n_lin = 2 * usize::from(upper) + 2 * usize::from(lower);
     for (lo, hi, members) in groups {
+        // The other poles reaching into the window, held.
+        let reaching = (0..lambdas.len())
+            .filter(|r| !members.contains(r))
+            .filter(|&r| {
+                let (a, b) = windows[r];
+                let half = 0.5 * (b - a);
+                a - half <= hi && b + half >= lo
+            });
+        let poles: Vec<usize> = members.iter().copied().chain(reaching).collect();
         let lines: Vec<usize> = (0..n)
             .filter(|&i| data.f_hz[i] >= lo && data.f_hz[i] <= hi)
             .collect();
+        // Real data values against the unknowns (every pole's residue, the residual terms, the
+        // free poles): a window that does not determine them keeps its values.
+        let values = 2 * lines.len() * data.h.len();
+        let unknowns = data.h.len() * (2 * poles.len() + n_lin) + 2 * members.len();
+        if values <= unknowns {
+            continue;
+        }
         let pick = |v: &[f64]| lines.iter().map(|&i| v[i]).collect::<Vec<f64>>();
         let window = BandData {
             f_hz: pick(&data.f_hz),
@@ -245,9 +272,9 @@ pub(crate) fn refine_local(
             w: data.w.iter().map(|w| pick(w)).collect(),
             w_lscf: Vec::new(),
         };
-        let start: Vec<Complex64> = members.iter().map(|&r| lambdas[r]).collect();
-        let none_fixed = vec![false; start.len()];
-        if let Some(r) = refine(&window, &start, &none_fixed, upper, lower) {
+        let start: Vec<Complex64> = poles.iter().map(|&r| lambdas[r]).collect();
+        let held: Vec<bool> = (0..poles.len()).map(|q| q >= members.len()).collect();
+        if let Some(r) = refine(&window, &start, &held, upper, lower) {
             for (q, &m) in members.iter().enumerate() {
                 out.lambdas[m] = r.lambdas[q];
                 out.std_f_zeta[m] = r.std_f_zeta[q];

@@ -785,3 +785,33 @@ fn a_mode_on_only_some_channels_is_found() {
         }
     }
 }
+
+/// A held pole whose peak lies in a free pole's window is in that window's model (held): next
+/// to a neighbour 4 % away, held at its true value, the free pole comes back to the truth;
+/// left out of the model, the neighbour's peak would pull it.
+#[test]
+fn a_held_neighbour_is_modelled_in_the_window() {
+    let modes = [(8.0, 0.01), (8.3, 0.01)];
+    let shapes = [[1.0, -0.5, 0.9], [0.8, 1.0, -0.6]];
+    let f = grid(6.0, 10.0, 0.01);
+    let h = pole_residue_frf(&modes, &shapes, &f);
+    let data = band_data(&f, &refs(&h), None, None).unwrap();
+    let start = [
+        pole_from_f_zeta(8.0 * 1.002, 0.011),
+        pole_from_f_zeta(8.3, 0.01),
+    ];
+    let cfg = PolesConfig::default();
+    let r = refine::refine_local(
+        &data,
+        &start,
+        &[false, true],
+        cfg.refine_window,
+        cfg.refine_min_lines,
+        true,
+        true,
+    );
+    assert_eq!(r.lambdas[1], start[1]);
+    let (f0, z0) = pole_f_zeta(r.lambdas[0]);
+    assert!((f0 - 8.0).abs() / 8.0 < 1e-6, "{f0}");
+    assert!((z0 - 0.01).abs() / 0.01 < 1e-4, "{z0}");
+}
