@@ -132,8 +132,8 @@ fn normal(
 }
 
 /// Refines the poles, those with `fixed[r]` held where they are (their residues are still
-/// fitted); `None` when the covariance is singular (a fit no step improved keeps the starting poles,
-/// with their covariance).
+/// fitted); `None` when the covariance is singular (a fit that no step improved keeps the
+/// starting poles, with their covariance).
 pub(crate) fn refine(
     data: &BandData,
     lambdas: &[Complex64],
