@@ -367,6 +367,22 @@ impl BandData {
             n => (self.f_hz[n - 1] - self.f_hz[0]) / (n - 1) as f64,
         }
     }
+
+    /// The data at the given lines only (the LSCF weights left out: only the output-error fits
+    /// use such a subset).
+    pub(crate) fn lines(&self, lines: &[usize]) -> BandData {
+        let pick = |v: &[f64]| lines.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        BandData {
+            f_hz: pick(&self.f_hz),
+            h: self
+                .h
+                .iter()
+                .map(|h| lines.iter().map(|&i| h[i]).collect())
+                .collect(),
+            w: self.w.iter().map(|w| pick(w)).collect(),
+            w_lscf: Vec::new(),
+        }
+    }
 }
 
 /// Checks the inputs and restricts them to the band.

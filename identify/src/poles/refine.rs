@@ -262,17 +262,7 @@ pub(crate) fn refine_local(
         if values <= unknowns {
             continue;
         }
-        let pick = |v: &[f64]| lines.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-        let window = BandData {
-            f_hz: pick(&data.f_hz),
-            h: data
-                .h
-                .iter()
-                .map(|h| lines.iter().map(|&i| h[i]).collect())
-                .collect(),
-            w: data.w.iter().map(|w| pick(w)).collect(),
-            w_lscf: Vec::new(),
-        };
+        let window = data.lines(&lines);
         let start: Vec<Complex64> = poles.iter().map(|&r| lambdas[r]).collect();
         let held: Vec<bool> = (0..poles.len()).map(|q| q >= members.len()).collect();
         if let Some(r) = refine(&window, &start, &held, upper, lower) {

@@ -518,6 +518,20 @@ fn segmented_estimate_finds_a_low_sharp_mode_on_three_decades() {
     check_modes(&over, &sys.modes, "3-dof, over two bands");
 }
 
+/// [`refine::refine_local`] with the default window, both residual terms.
+fn refine_local_default(data: &BandData, start: &[Complex64], fixed: &[bool]) -> refine::Refined {
+    let cfg = PolesConfig::default();
+    refine::refine_local(
+        data,
+        start,
+        fixed,
+        cfg.refine_window,
+        cfg.refine_min_lines,
+        true,
+        true,
+    )
+}
+
 /// A pole-residue FRF at three outputs: mode `r` at `modes[r] = (f, ζ)` with real shape
 /// `shapes[r]`, unit modal mass, driven at output 0.
 fn pole_residue_frf(modes: &[(f64, f64)], shapes: &[[f64; 3]], f: &[f64]) -> Vec<Vec<Complex64>> {
@@ -666,17 +680,8 @@ fn local_refinement_is_not_pulled_by_a_mode_it_does_not_model() {
         .iter()
         .map(|&(fr, z)| pole_from_f_zeta(fr * 1.003, z * 1.2))
         .collect();
-    let cfg = PolesConfig::default();
     let free = [false; 3];
-    let local = refine::refine_local(
-        &data,
-        &start,
-        &free,
-        cfg.refine_window,
-        cfg.refine_min_lines,
-        true,
-        true,
-    );
+    let local = refine_local_default(&data, &start, &free);
     let whole = refine::refine(&data, &start, &free, true, true).unwrap();
     let error = |lambdas: &[Complex64]| -> (f64, f64) {
         lambdas
@@ -719,17 +724,8 @@ fn a_held_pole_keeps_its_value() {
         .map(|&(fr, z)| pole_from_f_zeta(fr * 1.002, z * 1.1))
         .collect();
     let held = [false, true, false];
-    let cfg = PolesConfig::default();
     let whole = refine::refine(&data, &start, &held, true, true).unwrap();
-    let local = refine::refine_local(
-        &data,
-        &start,
-        &held,
-        cfg.refine_window,
-        cfg.refine_min_lines,
-        true,
-        true,
-    );
+    let local = refine_local_default(&data, &start, &held);
     for r in [&whole, &local] {
         assert_eq!(r.lambdas[1], start[1]);
         assert!(r.std_f_zeta[1].is_none());
@@ -800,16 +796,7 @@ fn a_held_neighbour_is_modelled_in_the_window() {
         pole_from_f_zeta(8.0 * 1.002, 0.011),
         pole_from_f_zeta(8.3, 0.01),
     ];
-    let cfg = PolesConfig::default();
-    let r = refine::refine_local(
-        &data,
-        &start,
-        &[false, true],
-        cfg.refine_window,
-        cfg.refine_min_lines,
-        true,
-        true,
-    );
+    let r = refine_local_default(&data, &start, &[false, true]);
     assert_eq!(r.lambdas[1], start[1]);
     let (f0, z0) = pole_f_zeta(r.lambdas[0]);
     assert!((f0 - 8.0).abs() / 8.0 < 1e-6, "{f0}");
