@@ -252,3 +252,65 @@ fn init_recognises_the_real_excitations() {
     let text = std::fs::read_to_string(dir.join("experiment.toml")).unwrap();
     assert!(text.contains("the input is 3 impulse(s)"), "{text}");
 }
+
+/// The odd random-grid multisine at level 2: three periods of 16 384 samples, every excited line
+/// odd and one in four odd lines left out (the README of the data). The FRF at the excited lines
+/// gives the six modes of the full-grid data sets, and the unexcited lines show the distortion
+/// the source describes: present at every level of this series, largest at the torsion mode.
+#[test]
+fn f16_odd_multisine_gives_the_modes_and_the_distortion_at_the_torsion_mode() {
+    let Some(data) = data_dir() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let s = run_real(
+        &data,
+        "f16-oddmsine-l2",
+        "f16_specialoddmsine_L2_validation.csv",
+        tmp.path(),
+    );
+    // Level 2 is below level 3, and the modes move with level by less than the tolerances
+    // (level 5 moves the torsion mode by 0.6 % and ζ by 2.5 times; see the test above).
+    let modes = measured(&s);
+    for (f, zeta) in reference(Some("local_fit"), "f16_fullmsine_L3") {
+        assert!(
+            matching(&modes, f, zeta).is_some(),
+            "level 3's mode {f:.3} Hz, ζ {zeta:.4} not among {modes:?}"
+        );
+    }
+    for ch in s["frf"].as_array().unwrap() {
+        let e = ch["synthesis_error"].as_f64().unwrap();
+        assert!(e <= SYNTHESIS_ERROR, "synthesis error {e} of {ch}");
+    }
+    // The grid: the odd lines 83..=613 of the 2-15 Hz range (0.0244 Hz apart), one in four
+    // left out, so about 200 of its 533 lines excited.
+    let d = &s["runs"][0]["distortion"];
+    assert_eq!(d["odd_grid"], true, "{d}");
+    let excited = d["excited_lines"].as_u64().unwrap();
+    assert!((190..=210).contains(&excited), "{excited} excited lines");
+    assert_eq!(excited + d["detection_lines"].as_u64().unwrap(), 533);
+    let warned: Vec<&str> = s["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|w| w["code"] == "nonlinear-distortion")
+        .map(|w| w["message"].as_str().unwrap())
+        .collect();
+    for c in d["channels"].as_array().unwrap() {
+        let name = c["channel"].as_str().unwrap();
+        assert!(
+            warned.iter().any(|m| m.contains(&format!("`{name}`"))),
+            "no nonlinear-distortion warning for {name}: {warned:?}"
+        );
+        let odd = c["levels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["class"] == "odd")
+            .unwrap();
+        assert_eq!(odd["exceeds_noise"], true, "{odd}");
+        let peak = odd["peak_hz"].as_f64().unwrap();
+        assert!(
+            (7.0..7.7).contains(&peak),
+            "{name}: odd-line distortion strongest at {peak} Hz, not at the torsion mode"
+        );
+    }
+}

@@ -91,8 +91,10 @@
 mod analytic;
 mod config;
 mod decimate;
+mod distortion;
 mod error;
 mod excitation;
+mod excited;
 mod fft;
 #[cfg(test)]
 mod golden_tests;
@@ -114,9 +116,15 @@ mod window;
 pub use analytic::{BandPass, analytic_signal, band_pass, envelope, instantaneous_frequency_hz};
 pub use config::{AnalysisConfig, Averaging, Detrend, Overlap, Scaling};
 pub use decimate::{MAX_BUCKETS, MinMaxDecimator};
+pub use distortion::{
+    ChannelDistortion, DISTORTION_FALSE_ALARM, DetectionLevel, LineClass, NonlinearDistortion,
+};
 pub use error::Error;
 pub use excitation::{
     BandLimitedChirp, BandNoise, ChirpShape, Excitation, LogSweep, PeriodicChirp, generate,
+};
+pub use excited::{
+    EXCITED_OVER_NOISE, ExcitationGrid, PERIODIC_BAND_DB, SPARSE_FRACTION, excited_floor,
 };
 pub use fft::{irfft, irfft_unnormalised, rfft};
 pub use measurement::{
@@ -127,10 +135,9 @@ pub use null_coherence::{NULL_COHERENCE_FALSE_ALARM, coherence_threshold, withou
 pub use num_complex::Complex64;
 pub use plan::{SegmentScratch, SpectralPlan};
 pub use recognise::{
-    BAND_DB, DECAY_RATIO, EXCITED_OVER_NOISE, HIT_GAP_S, HIT_THRESHOLD, IMPULSIVE_OCCUPANCY,
-    MIN_PERIODS, PERIODIC_BAND_DB, PERIODIC_FRACTION, RecogniseConfig, RecognisedExcitation,
-    SWEEP_BLOCKS, SWEEP_CONCENTRATION, SWEEP_FRAMES, SWEEP_MONOTONIC, SWEEP_SPAN,
-    recognise_excitation,
+    BAND_DB, DECAY_RATIO, HIT_GAP_S, HIT_THRESHOLD, IMPULSIVE_OCCUPANCY, MIN_PERIODS,
+    PERIODIC_FRACTION, RecogniseConfig, RecognisedExcitation, SWEEP_BLOCKS, SWEEP_CONCENTRATION,
+    SWEEP_FRAMES, SWEEP_MONOTONIC, SWEEP_SPAN, recognise_excitation,
 };
 pub use settings::{AnalysisSettings, DEFAULT_SEGMENT, MIN_DEFAULT_SEGMENT, MIN_SEGMENTS};
 pub use spectra::{CrossSpectra, FrfEstimate, Method, WelchAccumulator, estimate};

@@ -7,6 +7,10 @@
 //! or detected from the first [`DETECT_SAMPLES`] input samples (the blocks read meanwhile are
 //! kept and replayed, so nothing is read twice); otherwise, and for noise and sweeps, Welch.
 //!
+//! **Excited lines.** A period-locked run whose input leaves lines of its band unexcited (an odd
+//! or random-grid multisine, [`ExcitationGrid`]) gives its FRF at the excited lines alone, and
+//! its [`NonlinearDistortion`] at the others.
+//!
 //! **Stitching.** When any run is leakage-free (period-locked), the stitched FRF is made of the
 //! leakage-free runs alone: a windowed estimate of a lightly damped structure is biased at every
 //! peak and antiresonance by more than its random error says, and a Welch estimate over a sine
@@ -15,7 +19,9 @@
 //! its own estimate for comparison.
 
 use crate::config::AnalysisConfig;
+use crate::distortion::NonlinearDistortion;
 use crate::error::Error;
+use crate::excited::ExcitationGrid;
 use crate::null_coherence::without_null_coherence;
 use crate::plan::SpectralPlan;
 use crate::spectra::{CrossSpectra, FrfEstimate, WelchAccumulator};
@@ -76,11 +82,53 @@ pub struct RunFrfs {
     pub n_samples: u64,
     /// Per output channel, in [`Measurement::outputs`] order.
     pub frfs: Vec<FrfEstimate>,
-    /// Estimator warnings.
+    /// The lines the input excites (period-locked runs): the stitched FRF of a sparse grid is
+    /// made of its excited lines alone.
+    pub excitation: Option<ExcitationGrid>,
+    /// The nonlinear distortion at the detection lines of a sparse grid.
+    pub distortion: Option<NonlinearDistortion>,
+    /// Estimator warnings, then the distortion's.
     pub warnings: Vec<Warning>,
 }
 
 impl RunFrfs {
+    /// A run's FRFs from its `spectra` (the outputs named `outputs`), with the excitation grid
+    /// over `band_hz` and the distortion of a period-locked run.
+    pub fn new(
+        name: impl Into<String>,
+        band_hz: (f64, f64),
+        sample_rate_hz: f64,
+        n_samples: u64,
+        spectra: &CrossSpectra,
+        outputs: &[String],
+    ) -> RunFrfs {
+        let excitation = ExcitationGrid::of(spectra, band_hz);
+        let distortion = excitation
+            .as_ref()
+            .and_then(|g| NonlinearDistortion::of(spectra, g, outputs));
+        let mut warnings = spectra.warnings.clone();
+        warnings.extend(distortion.iter().flat_map(NonlinearDistortion::warnings));
+        RunFrfs {
+            name: name.into(),
+            band_hz,
+            sample_rate_hz,
+            n_samples,
+            frfs: spectra.frfs(),
+            excitation,
+            distortion,
+            warnings,
+        }
+    }
+
+    /// The lines the stitched FRF takes from the run: its excited lines when its grid is
+    /// sparse, else `None` (every line of its band).
+    pub fn excited_lines(&self) -> Option<&[usize]> {
+        self.excitation
+            .as_ref()
+            .filter(|g| g.is_sparse())
+            .map(|g| g.excited.as_slice())
+    }
+
     /// Whether the run's estimates are leakage-free (period-locked).
     pub fn is_leakage_free(&self) -> bool {
         self.frfs
@@ -88,8 +136,12 @@ impl RunFrfs {
             .is_some_and(|f| f.method.is_leakage_free())
     }
 
-    /// Its analysis lines ([`lines_within`] its band), on its own grid.
+    /// Its analysis lines, on its own grid: its excited lines when its grid is sparse, else
+    /// [`lines_within`] its band.
     pub fn lines(&self) -> Vec<usize> {
+        if let Some(lines) = self.excited_lines() {
+            return lines.to_vec();
+        }
         self.frfs
             .first()
             .map_or_else(Vec::new, |f| lines_within(&f.f_hz, self.band_hz))
@@ -129,11 +181,15 @@ impl Measurement {
             let bands: Vec<BandEstimate> = used
                 .iter()
                 .map(|r| {
-                    BandEstimate::from_frf(
+                    let band = BandEstimate::from_frf(
                         r.name.clone(),
                         r.band_hz,
                         &without_null_coherence(&r.frfs[i], r.band_hz),
-                    )
+                    );
+                    match r.excited_lines() {
+                        Some(lines) => band.at_lines(lines),
+                        None => band,
+                    }
                 })
                 .collect();
             stitched.push(stitch(&bands).map_err(|source| StitchError {

@@ -20,8 +20,8 @@
 //! 5. Otherwise **noise**.
 //!
 //! The band of a periodic excitation spans the lines of its mean period that stand
-//! [`EXCITED_OVER_NOISE`] times above the noise of the mean (estimated from the spread of the
-//! periods) and within [`PERIODIC_BAND_DB`] of the strongest; of a sweep, the lowest and highest instantaneous frequency (averaged over [`SWEEP_BLOCKS`]
+//! [`EXCITED_OVER_NOISE`](crate::EXCITED_OVER_NOISE) times above the noise of the mean (estimated from the spread of the
+//! periods) and within [`PERIODIC_BAND_DB`](crate::PERIODIC_BAND_DB) of the strongest; of a sweep, the lowest and highest instantaneous frequency (averaged over [`SWEEP_BLOCKS`]
 //! blocks); of
 //! noise and hits, the lines of the input's Welch PSD (Hann, segments of at most 8192 samples)
 //! within [`BAND_DB`] of the strongest, DC left out. Bands are rounded outwards to three
@@ -29,6 +29,7 @@
 
 use crate::config::{AnalysisConfig, Averaging, Detrend, Overlap, Scaling};
 use crate::error::Error;
+use crate::excited::excited_floor;
 use crate::fft::rfft;
 use crate::spectra::estimate;
 use crate::synchronous::{PeriodSearch, detect_period};
@@ -56,13 +57,6 @@ pub const SWEEP_SPAN: f64 = 1.5;
 pub const SWEEP_BLOCKS: usize = 256;
 /// First-tenth over last-tenth RMS of an output in a free decay.
 pub const DECAY_RATIO: f64 = 10.0;
-/// The band of a periodic excitation: its lines at most this many dB below the strongest (a
-/// measured force also carries the structure's harmonics, 40 dB down on the F-16)...
-pub const PERIODIC_BAND_DB: f64 = 30.0;
-/// ...and at least this factor above the noise power of the mean period (the median over the
-/// lines of the period-to-period variance over the number of periods): a line of noise alone
-/// exceeds it with probability e⁻³⁰.
-pub const EXCITED_OVER_NOISE: f64 = 30.0;
 /// The band of noise and hits: the PSD within this many dB of its strongest line.
 pub const BAND_DB: f64 = 20.0;
 
@@ -282,7 +276,7 @@ fn periodic(x: &[f64], fs: f64) -> Result<Option<RecognisedExcitation>, Error> {
     let power: Vec<f64> = mean.iter().map(|c| c.norm_sqr()).collect();
     let noise = crate::statistics::median(&mut spread);
     let top = power.iter().skip(1).copied().fold(0.0, f64::max);
-    let floor = (EXCITED_OVER_NOISE * noise).max(top * 10f64.powf(-PERIODIC_BAND_DB / 10.0));
+    let floor = excited_floor(top, noise);
     let df = fs / p as f64;
     let Some(band) = band_above(&power, df, floor) else {
         return Ok(None);

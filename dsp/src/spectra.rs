@@ -439,12 +439,14 @@ impl WelchAccumulator {
         }
         let block_start = self.total;
         self.total += len as u64;
-        // Only whole batches are transformed here: a block that completes fewer segments (a
-        // recording read message by message) waits in the carry-over for the next one, so that
-        // the pool gets a batch's work at a time whatever the block length; `finish`
-        // transforms the rest. Each segment is transformed alone and the sums run in segment
-        // order, so where the batches split does not change a bit.
-        while self.ready_segments() >= self.batch_segments {
+        // Segments are transformed here once at least a quarter of a batch is ready: a block
+        // that completes fewer (a recording read message by message) waits in the carry-over
+        // for the next one, so that the pool gets enough work at a time whatever the block
+        // length, while a large block is transformed where it lies instead of being copied
+        // into the carry-over first; `finish` transforms the rest. Each segment is transformed
+        // alone and the sums run in segment order, so where the batches split does not change
+        // a bit.
+        while self.ready_segments() >= self.batch_segments.div_ceil(4) {
             self.transform_ready(block, block_start);
         }
         // Keep the samples from the next segment start on.

@@ -13,8 +13,11 @@ pub struct BandEstimate {
     pub name: String,
     /// Excitation band `(low, high)`, Hz: lines outside are not used.
     pub band_hz: (f64, f64),
-    /// Frequency of each line, Hz (strictly increasing, uniform spacing).
+    /// Frequency of each line, Hz (strictly increasing; multiples of `line_spacing_hz` apart:
+    /// a sparse excitation grid keeps only its excited lines).
     pub f_hz: Vec<f64>,
+    /// The spacing of the estimate's lines, Hz.
+    pub line_spacing_hz: f64,
     /// FRF at each line.
     pub h: Vec<Complex64>,
     /// Normalised random error of |H| at each line.
@@ -40,6 +43,7 @@ impl BandEstimate {
             name: name.into(),
             band_hz,
             f_hz: frf.f_hz.clone(),
+            line_spacing_hz: frf.line_spacing_hz(),
             h: h.to_vec(),
             rel_err: rel_err.to_vec(),
             coherence: frf.coherence.clone(),
@@ -56,8 +60,30 @@ impl BandEstimate {
         }
     }
 
+    /// The estimate at `lines` alone (indices of its lines, increasing): the excited lines of
+    /// a sparse excitation grid.
+    pub fn at_lines(&self, lines: &[usize]) -> BandEstimate {
+        let pick = |v: &[f64]| lines.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+        BandEstimate {
+            name: self.name.clone(),
+            band_hz: self.band_hz,
+            f_hz: pick(&self.f_hz),
+            line_spacing_hz: self.line_spacing_hz,
+            h: lines.iter().map(|&k| self.h[k]).collect(),
+            rel_err: pick(&self.rel_err),
+            coherence: pick(&self.coherence),
+            input_share: if self.input_share.is_empty() {
+                Vec::new()
+            } else {
+                pick(&self.input_share)
+            },
+            leakage_free: self.leakage_free,
+            resolution_bandwidth_hz: self.resolution_bandwidth_hz,
+        }
+    }
+
     fn spacing(&self) -> f64 {
-        self.f_hz[1] - self.f_hz[0]
+        self.line_spacing_hz
     }
 }
 

@@ -45,6 +45,17 @@ pub enum Warning {
         /// Lower edge of the band above the gap, Hz.
         f_hi_hz: f64,
     },
+    /// An output's nonlinear distortion at the detection lines of a sparse periodic excitation
+    /// exceeds the noise ([`crate::NonlinearDistortion`]).
+    NonlinearDistortion {
+        /// The output channel.
+        channel: String,
+        /// Each class of detection lines whose distortion exceeds the noise, with the
+        /// distortion over the output at the excited lines, dB.
+        levels: Vec<(crate::LineClass, f64)>,
+        /// The noise over the output at the excited lines, dB (the lowest of those classes).
+        noise_db: f64,
+    },
     /// A channel's stitched FRF has a median coherence below the threshold: noise dominates.
     LowCoherence {
         /// The median coherence over the analysis lines.
@@ -62,6 +73,7 @@ impl Warning {
             Warning::PartialPeriod { .. } => "partial-period",
             Warning::BandMismatch { .. } => "band-mismatch",
             Warning::BandGap { .. } => "band-gap",
+            Warning::NonlinearDistortion { .. } => "nonlinear-distortion",
             Warning::LowCoherence { .. } => "low-coherence",
         }
     }
@@ -106,6 +118,24 @@ impl fmt::Display for Warning {
                 "no run excites the range {f_lo_hz:.3}..{f_hi_hz:.3} Hz, so the stitched FRF has \
                  a gap there; add a run covering it or widen the excitation bands"
             ),
+            Warning::NonlinearDistortion {
+                channel,
+                levels,
+                noise_db,
+            } => {
+                let levels: Vec<String> = levels
+                    .iter()
+                    .map(|(class, db)| format!("{class} lines {db:.1} dB"))
+                    .collect();
+                write!(
+                    f,
+                    "output `{channel}` is not linear: its unexcited lines hold distortion above \
+                     the noise ({}, noise {noise_db:.1} dB, relative to the output at the \
+                     excited lines); the FRF is the best linear approximation at this excitation \
+                     level: compare runs at other levels",
+                    levels.join(", ")
+                )
+            }
             Warning::LowCoherence {
                 median_coherence,
                 threshold,

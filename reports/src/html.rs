@@ -120,6 +120,11 @@ struct View {
     channels: Vec<ChannelView>,
     decays: Vec<DecayRowView>,
     decay_plots: Vec<DecayPlotView>,
+    distortion: Vec<DistortionView>,
+    excited_colour: String,
+    odd_colour: String,
+    even_colour: String,
+    noise_colour: String,
     violin: Vec<ViolinView>,
     fit: Option<FitView>,
     params: Vec<FitParamView>,
@@ -131,6 +136,13 @@ struct View {
     stable_colour: String,
     /// The stability rules of the diagram, as a phrase ("within 1 % in frequency, …").
     stability_rules: String,
+}
+
+#[derive(Serialize)]
+struct DistortionView {
+    run: String,
+    channel: String,
+    svg: String,
 }
 
 #[derive(Serialize)]
@@ -373,6 +385,18 @@ impl View {
             .iter()
             .map(decay_view)
             .collect::<Result<Vec<_>, Error>>()?;
+        let distortion = d
+            .distortion
+            .iter()
+            .map(|p| {
+                let what = format!("distortion plot of {}/{}", p.run, p.channel);
+                Ok(DistortionView {
+                    run: p.run.clone(),
+                    channel: p.channel.clone(),
+                    svg: plots::distortion_svg(p).map_err(|e| plot_error(FILE, &what, e))?,
+                })
+            })
+            .collect::<Result<Vec<_>, Error>>()?;
         let violin = s
             .violin
             .iter()
@@ -416,6 +440,11 @@ impl View {
             channels,
             decays,
             decay_plots,
+            distortion,
+            excited_colour: plots::css(plots::DISTORTION_COLOURS[0]),
+            odd_colour: plots::css(plots::DISTORTION_COLOURS[1]),
+            even_colour: plots::css(plots::DISTORTION_COLOURS[2]),
+            noise_colour: plots::css(plots::DISTORTION_COLOURS[3]),
             violin,
             fit,
             params,

@@ -84,8 +84,8 @@ pub use prediction::{
     prediction_text,
 };
 pub use report_data::{
-    ChannelPlot, DecayEstimateRow, DecayPlot, ExperimentHeader, MeasuredCurve, ModelCurve,
-    ReportData, RunHeader, TimeSeries,
+    ChannelPlot, DecayEstimateRow, DecayPlot, DistortionPlot, ExperimentHeader, MeasuredCurve,
+    ModelCurve, ReportData, RunHeader, TimeSeries,
 };
 #[cfg(feature = "rerun")]
 pub use rerun::{FILE_NAME as RERUN_FILE, RerunRecording};
@@ -99,7 +99,7 @@ pub use json::JsonFile;
 pub use output::OutputDir;
 pub use parquet::{FrfCurve, FrfTable, ParquetFrf, read_frf_parquet};
 pub use summary::{
-    ChannelFrfSummary, DecayResult, FitParamResult, FitSummary, FrfSummary, LinkResult,
-    MeasuredModeResult, ModeResult, RunSummary, SCHEMA, ShapeEntry, Summary, ViolinResult,
-    WarningEntry,
+    ChannelDistortionSummary, ChannelFrfSummary, DecayResult, DistortionSummary, FitParamResult,
+    FitSummary, FrfSummary, LinkResult, MeasuredModeResult, ModeResult, RunSummary, SCHEMA,
+    ShapeEntry, Summary, ViolinResult, WarningEntry,
 };

@@ -9,7 +9,9 @@ use plotters::prelude::*;
 
 use identify::StabilisationOrder;
 
-use crate::report_data::{ChannelPlot, DecayPlot, ModelCurve};
+use dsp::LineClass;
+
+use crate::report_data::{ChannelPlot, DecayPlot, DistortionPlot, ModelCurve};
 
 /// A plotting failure, with the backend's message.
 #[derive(Debug)]
@@ -727,6 +729,83 @@ pub(crate) fn decay_svg(d: &DecayPlot) -> Plot<String> {
             env.iter().map(|(t, e)| (*t, -e)),
             FITTED.stroke_width(2),
         ))?;
+        root.present()?;
+    }
+    Ok(finish(buf))
+}
+
+/// The colours of a distortion plot's classes of lines: the excited lines, the odd and even
+/// detection lines (the other unexcited lines as the odd ones), and the noise.
+pub(crate) const DISTORTION_COLOURS: [RGBColor; 4] = [
+    BAND_COLOURS[0],
+    FITTED,
+    BAND_COLOURS[1],
+    RGBColor(150, 150, 150),
+];
+
+/// A sparse run's output at each line in dB against frequency: the excited lines, the odd and
+/// even detection lines and the noise, as dots (Pintelon & Schoukens' figure).
+pub(crate) fn distortion_svg(d: &DistortionPlot) -> Plot<String> {
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (760, 340)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (f_lo, f_hi) = finite_range(d.f_hz.iter().copied()).unwrap_or((0.0, 1.0));
+        let (y_lo, y_hi) = pad(
+            finite_range(d.level_db.iter().chain(&d.noise_db).copied()).unwrap_or((-60.0, 0.0))
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .margin_right(24)
+            .x_label_area_size(44)
+            .y_label_area_size(72)
+            .build_cartesian_2d(f_lo..f_hi.max(f_lo + 1e-9), y_lo..y_hi)?;
+        chart
+            .configure_mesh()
+            .bold_line_style(GRID_BOLD)
+            .light_line_style(GRID_LIGHT)
+            .x_label_formatter(&lin_tick)
+            .y_label_formatter(&span_ticks(y_lo, y_hi))
+            .x_desc("frequency (Hz)")
+            .y_desc(format!("{} (dB)", d.channel))
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .draw()?;
+        let dots = |values: &[f64], keep: &dyn Fn(LineClass) -> bool| -> Vec<(f64, f64)> {
+            d.f_hz
+                .iter()
+                .zip(values)
+                .zip(&d.class)
+                .filter(|((_, v), c)| v.is_finite() && keep(**c))
+                .map(|((f, v), _)| (*f, *v))
+                .collect()
+        };
+        let series = [
+            (dots(&d.noise_db, &|_| true), DISTORTION_COLOURS[3], 2),
+            (
+                dots(&d.level_db, &|c| c == LineClass::Excited),
+                DISTORTION_COLOURS[0],
+                2,
+            ),
+            (
+                dots(&d.level_db, &|c| {
+                    matches!(c, LineClass::Odd | LineClass::Unexcited)
+                }),
+                DISTORTION_COLOURS[1],
+                3,
+            ),
+            (
+                dots(&d.level_db, &|c| c == LineClass::Even),
+                DISTORTION_COLOURS[2],
+                3,
+            ),
+        ];
+        for (pts, colour, size) in series {
+            chart.draw_series(
+                pts.into_iter()
+                    .map(|p| Circle::new(p, size, colour.filled())),
+            )?;
+        }
         root.present()?;
     }
     Ok(finish(buf))

@@ -30,12 +30,23 @@ fn svgs(html: &str) -> Vec<&str> {
 fn every_channel_has_a_bode_and_coherence_figure() {
     let (s, html) = render();
     let figures = svgs(&html);
-    // The sample's stabilisation diagram (one band), one Bode figure per channel, then the
-    // decay time history and ζ(amplitude).
+    // The sample's stabilisation diagram (one band), one Bode figure per channel, one
+    // distortion figure per channel of a sparse run, then the decay time history and
+    // ζ(amplitude).
     assert_eq!(
         figures.len(),
-        1 + s.data.channels.len() + 2 * s.data.decays.len()
+        1 + s.data.channels.len() + s.data.distortion.len() + 2 * s.data.decays.len()
     );
+    let first_distortion = 1 + s.data.channels.len();
+    for (d, svg) in s.data.distortion.iter().zip(&figures[first_distortion..]) {
+        assert!(html.contains(&format!("<h3>{} · {}</h3>", d.run, d.channel)));
+        assert!(
+            svg.contains(&format!("{} (dB)", d.channel)),
+            "distortion axis label"
+        );
+        // Every line is a dot: the excited, odd and even lines and the noise of each.
+        assert_eq!(svg.matches("<circle").count(), 2 * d.f_hz.len());
+    }
     assert!(html.contains("id=\"stabilisation\""));
     for (ch, svg) in s.data.channels.iter().zip(&figures[1..]) {
         assert!(html.contains(&format!("<h3 id=\"frf-{0}\">{0} / base</h3>", ch.channel)));

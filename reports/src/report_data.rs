@@ -23,6 +23,52 @@ pub struct ReportData {
     /// (`band_hz` of each order says which; one figure per band).
     #[serde(default)]
     pub stabilisation: Vec<identify::StabilisationOrder>,
+    /// One entry per output of every run with a sparse periodic excitation: its output at
+    /// the excited and the detection lines, and the noise.
+    #[serde(default)]
+    pub distortion: Vec<DistortionPlot>,
+}
+
+/// One output's spectrum over a sparse periodic run's band, relative to its mean power at the
+/// excited lines (`dsp::NonlinearDistortion`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DistortionPlot {
+    /// The run name.
+    pub run: String,
+    /// The output channel.
+    pub channel: String,
+    /// The lines, Hz.
+    pub f_hz: Vec<f64>,
+    /// What each line is.
+    pub class: Vec<dsp::LineClass>,
+    /// |Ȳ|² at each line, dB relative to the mean over the excited lines.
+    pub level_db: Vec<f64>,
+    /// The noise σ² of Ȳ at each line, on the same scale.
+    pub noise_db: Vec<f64>,
+}
+
+impl DistortionPlot {
+    /// The plots of every output of `d`, a distortion found in run `run`.
+    pub fn of(run: &str, d: &dsp::NonlinearDistortion) -> Vec<DistortionPlot> {
+        d.channels
+            .iter()
+            .map(|c| {
+                let db = |v: &[f64]| -> Vec<f64> {
+                    v.iter()
+                        .map(|p| 10.0 * (p / c.output_power).log10())
+                        .collect()
+                };
+                DistortionPlot {
+                    run: run.to_string(),
+                    channel: c.channel.clone(),
+                    f_hz: d.f_hz.clone(),
+                    class: d.class.clone(),
+                    level_db: db(&c.power),
+                    noise_db: db(&c.noise),
+                }
+            })
+            .collect()
+    }
 }
 
 /// The experiment header: what was run, and on what.

@@ -375,6 +375,7 @@ mod tests {
             channels: vec![channel],
             decays: vec![decay(1000), decay(300_000)],
             stabilisation: Vec::new(),
+            distortion: Vec::new(),
         }
     }
 

@@ -297,6 +297,7 @@ pub fn three_mass() -> Sample {
             n_samples: (dur * rate) as u64,
             channels: all_channels.clone(),
             input_rms: Some(0.8),
+            distortion: None,
         });
     }
     s.frf = frf_summary;
@@ -417,6 +418,7 @@ pub fn three_mass() -> Sample {
             channels,
             decays,
             stabilisation: stabilisation(&modes_fit),
+            distortion: vec![distortion()],
         },
         table,
     }
@@ -454,4 +456,37 @@ fn stabilisation(f_hz: &[f64]) -> Vec<identify::StabilisationOrder> {
             }
         })
         .collect()
+}
+
+/// A distortion plot of an odd multisine on 40 lines: odd lines excited at 0 dB (one in four
+/// left out), the unexcited odd lines at -30 dB, the even lines at -45 dB, noise at -60 dB.
+fn distortion() -> crate::DistortionPlot {
+    use dsp::LineClass;
+    let class: Vec<LineClass> = (1..=80)
+        .map(|k| match (k % 2, (k / 2) % 4) {
+            (0, _) => LineClass::Even,
+            (_, 2) => LineClass::Odd,
+            _ => LineClass::Excited,
+        })
+        .collect();
+    let level_db = class
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let ripple = (i as f64 * 0.7).sin();
+            match c {
+                LineClass::Excited => ripple,
+                LineClass::Odd | LineClass::Unexcited => -30.0 + 3.0 * ripple,
+                LineClass::Even => -45.0 + 3.0 * ripple,
+            }
+        })
+        .collect();
+    crate::DistortionPlot {
+        run: "msine".into(),
+        channel: CHANNELS[0].into(),
+        f_hz: (1..=80).map(|k| 0.25 * k as f64).collect(),
+        class,
+        level_db,
+        noise_db: (0..80).map(|i| -60.0 + (i as f64 * 1.3).cos()).collect(),
+    }
 }

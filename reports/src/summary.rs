@@ -74,6 +74,65 @@ pub struct RunSummary {
     /// The RMS of the input channel over the run, in its unit: the run's level.
     #[serde(default)]
     pub input_rms: Option<f64>,
+    /// The nonlinear distortion of a run whose periodic input leaves lines of its band
+    /// unexcited (odd and random-grid multisines); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distortion: Option<DistortionSummary>,
+}
+
+/// `runs[].distortion`: the excitation grid of a sparse periodic run and each output's
+/// distortion at its detection lines (`dsp::NonlinearDistortion`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DistortionSummary {
+    /// Periods averaged (after the dropped transient).
+    pub n_periods: usize,
+    /// Every excited line is an odd harmonic of the period.
+    pub odd_grid: bool,
+    /// Excited lines in the analysed band.
+    pub excited_lines: usize,
+    /// Unexcited (detection) lines in the analysed band.
+    pub detection_lines: usize,
+    /// Per output channel.
+    pub channels: Vec<ChannelDistortionSummary>,
+}
+
+/// One output's distortion.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChannelDistortionSummary {
+    /// The output channel.
+    pub channel: String,
+    /// The noise at the excited lines relative to the output there, dB.
+    pub noise_db: f64,
+    /// One entry per class of detection lines.
+    pub levels: Vec<dsp::DetectionLevel>,
+}
+
+impl DistortionSummary {
+    /// The summary of `d`.
+    pub fn of(d: &dsp::NonlinearDistortion) -> DistortionSummary {
+        let count = |excited: bool| {
+            d.class
+                .iter()
+                .filter(|c| (**c == dsp::LineClass::Excited) == excited)
+                .count()
+        };
+        DistortionSummary {
+            n_periods: d.n_periods,
+            odd_grid: d.class.contains(&dsp::LineClass::Odd)
+                || d.class.contains(&dsp::LineClass::Even),
+            excited_lines: count(true),
+            detection_lines: count(false),
+            channels: d
+                .channels
+                .iter()
+                .map(|c| ChannelDistortionSummary {
+                    channel: c.channel.clone(),
+                    noise_db: c.noise_db,
+                    levels: c.levels.clone(),
+                })
+                .collect(),
+        }
+    }
 }
 
 /// The measured FRF of one output channel.

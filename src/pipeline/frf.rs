@@ -20,7 +20,7 @@ pub fn run(args: &FrfArgs) -> anyhow::Result<()> {
     let summary = reports::FrfSummary {
         schema: "ident.frf-summary/1".into(),
         experiment: exp.name.clone(),
-        runs: results::run_summaries(&exp, &s.runs),
+        runs: results::run_summaries(&exp, &s.runs, Some(&s.measured)),
         channels: results::channel_summaries(&s.measured),
         warnings,
     };

@@ -52,6 +52,16 @@ pub fn report_data(r: &RunResults) -> anyhow::Result<reports::ReportData> {
         },
         decays: r.decays.modes.iter().map(decay_plot).collect(),
         stabilisation: r.ident.stabilisation.clone(),
+        distortion: r
+            .spectra
+            .iter()
+            .flat_map(|s| &s.measured.runs)
+            .flat_map(|run| {
+                run.distortion
+                    .iter()
+                    .flat_map(|d| reports::DistortionPlot::of(&run.name, d))
+            })
+            .collect(),
     })
 }
 

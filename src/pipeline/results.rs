@@ -28,7 +28,7 @@ pub fn frf_table(m: &dsp::Measurement) -> reports::FrfTable {
         for run in &m.runs {
             let frf = &run.frfs[i];
             let (h, rel_err) = frf.best();
-            let keep = dsp::lines_within(&frf.f_hz, run.band_hz);
+            let keep = run.lines();
             curves.push(reports::FrfCurve {
                 channel: channel.clone(),
                 band: run.name.clone(),
@@ -54,11 +54,18 @@ pub fn frf_table(m: &dsp::Measurement) -> reports::FrfTable {
     reports::FrfTable { curves }
 }
 
-/// The analysed runs, in manifest order.
+/// The analysed runs, in manifest order, with the distortion `measured` found in each.
 pub fn run_summaries<'a>(
     exp: &Experiment,
     runs: impl IntoIterator<Item = &'a RunRead>,
+    measured: Option<&dsp::Measurement>,
 ) -> Vec<reports::RunSummary> {
+    let distortion = |name: &str| {
+        measured
+            .and_then(|m| m.runs.iter().find(|r| r.name == name))
+            .and_then(|r| r.distortion.as_ref())
+            .map(reports::DistortionSummary::of)
+    };
     let mut out: Vec<reports::RunSummary> = runs
         .into_iter()
         .map(|r| reports::RunSummary {
@@ -70,6 +77,7 @@ pub fn run_summaries<'a>(
             n_samples: r.n_samples,
             channels: r.channels.clone(),
             input_rms: r.input_rms,
+            distortion: distortion(&r.run),
         })
         .collect();
     out.sort_by_key(|r| exp.runs.iter().position(|m| m.name == r.name));

@@ -203,6 +203,7 @@ fn summary(
             .into_iter()
             .flat_map(|s| &s.runs)
             .chain(&decays.runs),
+        spectra.map(|s| &s.measured),
     );
     if let Some(sp) = spectra {
         s.frf = results::channel_summaries(&sp.measured);

@@ -134,14 +134,7 @@ fn measure_run(
         n_samples += block.len() as u64;
     }
     let spectra = estimator.finish().map_err(explain)?;
-    let frfs = dsp::RunFrfs {
-        name: run.name.clone(),
-        band_hz,
-        sample_rate_hz: fs,
-        n_samples,
-        frfs: spectra.frfs(),
-        warnings: spectra.warnings.clone(),
-    };
+    let frfs = dsp::RunFrfs::new(run.name.clone(), band_hz, fs, n_samples, &spectra, outputs);
     let read = RunRead {
         run: run.name.clone(),
         sample_rate_hz: fs,

@@ -71,8 +71,10 @@ pub(super) enum Decoded {
     },
 }
 
-/// Decodes one block message of a group laid out as `layout`.
-pub(super) fn decode_block(layout: &Layout, data: &[u8]) -> Decoded {
+/// Decodes one block message of a group laid out as `layout`, its channel vectors with room
+/// for `extra` samples more than the block's (for blocks appended by [`append_block`]; the
+/// caller holds the bytes of that many samples, so the room is bounded by the file).
+pub(super) fn decode_block(layout: &Layout, data: &[u8], extra: usize) -> Decoded {
     let Some(header) = BlockHeader::decode(data) else {
         return Decoded::Short { len: data.len() };
     };
@@ -94,9 +96,8 @@ pub(super) fn decode_block(layout: &Layout, data: &[u8]) -> Decoded {
     let body = &data[BLOCK_HEADER_BYTES..];
     // The body's length was checked against the header, so this allocation is bounded by the
     // message the file holds.
-    let mut channels: Vec<Vec<f64>> = (0..n_ch)
-        .map(|_| Vec::with_capacity(header.n_samples as usize))
-        .collect();
+    let room = (header.n_samples as usize).saturating_add(extra);
+    let mut channels: Vec<Vec<f64>> = (0..n_ch).map(|_| Vec::with_capacity(room)).collect();
     decode_interleaved(layout.dtype, body, &layout.factor, &mut channels);
     let mut non_finite = None;
     if !layout.dtype.is_integer() {
@@ -115,6 +116,57 @@ pub(super) fn decode_block(layout: &Layout, data: &[u8]) -> Decoded {
         channels,
         non_finite,
     }
+}
+
+/// Appends the samples of block message `data` to `channels`, the samples of the block
+/// `header` describes, when the message is a well-formed block of finite samples that starts
+/// where `header`'s block ends (and the two together hold at most `u32::MAX` samples);
+/// `header` then describes both. Otherwise nothing changes and the message is left to
+/// [`decode_block`], which says what is wrong with it.
+pub(super) fn append_block(
+    layout: &Layout,
+    data: &[u8],
+    header: &mut BlockHeader,
+    channels: &mut [Vec<f64>],
+) -> bool {
+    let Some(next) = BlockHeader::decode(data) else {
+        return false;
+    };
+    let n_ch = layout.factor.len();
+    let size = layout.dtype.size();
+    let contiguous =
+        header.first_index.checked_add(u64::from(header.n_samples)) == Some(next.first_index);
+    let total = header.n_samples.checked_add(next.n_samples);
+    let expected = (next.n_samples as usize)
+        .checked_mul(n_ch * size)
+        .and_then(|n| n.checked_add(BLOCK_HEADER_BYTES));
+    if !contiguous
+        || next.n_samples == 0
+        || total.is_none()
+        || next.n_channels as usize != n_ch
+        || expected != Some(data.len())
+    {
+        return false;
+    }
+    let start = channels.first().map_or(0, Vec::len);
+    decode_interleaved(
+        layout.dtype,
+        &data[BLOCK_HEADER_BYTES..],
+        &layout.factor,
+        channels,
+    );
+    if !layout.dtype.is_integer()
+        && channels
+            .iter()
+            .any(|c| c[start..].iter().any(|x| !x.is_finite()))
+    {
+        for c in channels.iter_mut() {
+            c.truncate(start);
+        }
+        return false;
+    }
+    header.n_samples = total.expect("checked");
+    true
 }
 
 /// Splits sample-major `body` into channel-major `out`, multiplying by `factor`.

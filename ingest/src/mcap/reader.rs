@@ -347,9 +347,11 @@ impl McapSource {
     }
 
     /// The next block: the samples of consecutive messages joined up to `block_samples`, so
-    /// that a recording written in small messages is still handed on in large blocks. A gap
-    /// (with gaps allowed) starts a new block; an error found while joining is returned by the
-    /// next call, after the samples before it.
+    /// that a recording written in small messages is still handed on in large blocks. A piece
+    /// of at least half a block (a chunk's messages, decoded into one) is handed on as it is:
+    /// joining it would copy every sample again for little gain. A gap (with gaps allowed)
+    /// starts a new block; an error found while joining is returned by the next call, after
+    /// the samples before it.
     fn step(&mut self) -> Result<Option<SampleBlock>> {
         if let Some(e) = self.deferred.take() {
             return Err(e);
@@ -362,6 +364,9 @@ impl McapSource {
             },
         };
         let mut block = first;
+        if 2 * block.len() >= self.block_samples {
+            return Ok(Some(block));
+        }
         while block.len() < self.block_samples {
             let want = self.block_samples - block.len();
             match self.step_one(want) {

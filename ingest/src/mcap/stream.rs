@@ -28,7 +28,7 @@ use mcap::records::{Record, op};
 use mcap::sans_io::{LinearReadEvent, LinearReader};
 use mcap::{McapError, McapResult};
 
-use super::block::{Decoded, Layout, decode_block};
+use super::block::{Decoded, Layout, append_block, decode_block};
 use super::validate::{RECORD_LENGTH_LIMIT, reader_options};
 use super::{READ_BUFFER_BYTES, open_file, read_retrying};
 use crate::error::{Error, Result};
@@ -234,7 +234,7 @@ impl BlockStream {
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     let mut events = Vec::new();
-                    let parsed = record_event(opcode, data, &self.layout, self.channel_id);
+                    let parsed = record_event(opcode, data, &self.layout, self.channel_id, 0);
                     match parsed {
                         Ok(Some(event)) => events.push(event),
                         Ok(None) => {}
@@ -372,19 +372,42 @@ fn decode_content(
         if opcode == op::DATA_END {
             continue;
         }
-        if let Some(event) = record_event(opcode, body, layout, channel_id)? {
+        // Consecutive messages of the group that continue one another are decoded into one
+        // block, so that the chunk's samples reach the reader in one piece, not copied again
+        // to be joined; the first is given room for as many more samples as the chunk's
+        // remaining bytes could hold.
+        if opcode == op::MESSAGE
+            && let Some(Event::Block {
+                decoded:
+                    Decoded::Samples {
+                        header,
+                        channels,
+                        non_finite: None,
+                    },
+                ..
+            }) = events.last_mut()
+            && let Ok(Record::Message { header: m, data }) = mcap::parse_record(opcode, body)
+            && m.channel_id == channel_id
+            && append_block(layout, &data, header, channels)
+        {
+            continue;
+        }
+        let extra = rest.len() / (layout.factor.len() * layout.dtype.size()).max(1);
+        if let Some(event) = record_event(opcode, body, layout, channel_id, extra)? {
             events.push(event);
         }
     }
     Ok(events)
 }
 
-/// What one record outside the summary means to the reader, if anything.
+/// What one record outside the summary means to the reader, if anything (a block message's
+/// channel vectors with room for `extra` more samples, see [`decode_block`]).
 fn record_event(
     opcode: u8,
     body: &[u8],
     layout: &Layout,
     channel_id: u16,
+    extra: usize,
 ) -> McapResult<Option<Event>> {
     if !matches!(opcode, op::SCHEMA | op::CHANNEL | op::MESSAGE) {
         return Ok(None);
@@ -394,7 +417,7 @@ fn record_event(
         Record::Channel(channel) => Some(Event::Channel(channel)),
         Record::Message { header, data } if header.channel_id == channel_id => Some(Event::Block {
             sequence: header.sequence,
-            decoded: decode_block(layout, &data),
+            decoded: decode_block(layout, &data, extra),
         }),
         Record::Message { header, .. } => Some(Event::Other {
             channel_id: header.channel_id,
@@ -489,6 +512,36 @@ mod tests {
         let chunk = 17 + header_len;
         assert_eq!(bytes[chunk], op::CHUNK, "a chunk follows the header");
         chunk + 9 + 16
+    }
+
+    #[test]
+    fn a_chunks_consecutive_messages_arrive_as_one_block() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("merged.mcap");
+        let data = many_chunks(&path, true);
+        // Blocks of up to 400 samples: a chunk's two or three 100-sample messages come as
+        // one piece of at least half a block only if they were decoded into one.
+        let opts = ReadOptions {
+            block_samples: 400,
+            ..ReadOptions::default()
+        };
+        let mut source = super::super::McapSource::open(&path, &opts).unwrap();
+        let mut lengths = Vec::new();
+        let mut got: Vec<Vec<f64>> = vec![Vec::new(); 2];
+        while let Some(block) = crate::BlockSource::next_block(&mut source).unwrap() {
+            lengths.push(block.len());
+            for (g, c) in got.iter_mut().zip(block.channels) {
+                g.extend(c);
+            }
+        }
+        assert_eq!(got, data);
+        let (last, rest) = lengths.split_last().unwrap();
+        assert!(*last <= 400);
+        assert!(
+            rest.iter()
+                .all(|&n| n % 100 == 0 && (200..400).contains(&n)),
+            "{lengths:?}"
+        );
     }
 
     #[test]
