@@ -18,7 +18,8 @@
 //! the same scale. Without distortion the ratio `R = mean|Ȳ|² / mean σ²` follows Fisher's F
 //! with `(2L, 2L(M − 1))` degrees of freedom (each line's Ȳ is complex Gaussian, its σ² a
 //! χ² of 2(M − 1) degrees over as many): the distortion **exceeds the noise** when `D̂` is above
-//! the noise (R > 2) and R is above the F quantile at [`DISTORTION_FALSE_ALARM`].
+//! the noise (R > 2), R is above the F quantile at [`DISTORTION_FALSE_ALARM`] and `D̂` is above
+//! [`DISTORTION_FLOOR_DB`].
 
 use statrs::distribution::{ContinuousCDF, FisherSnedecor};
 
@@ -29,6 +30,12 @@ use crate::warning::Warning;
 /// Probability that noise alone makes a class of detection lines of one channel exceed the
 /// significance threshold of [`NonlinearDistortion`].
 pub const DISTORTION_FALSE_ALARM: f64 = 1e-3;
+
+/// A distortion this many dB below the output at the excited lines is not reported as
+/// exceeding the noise whatever its ratio: it lies below the dynamic range of any measurement
+/// chain (a 24-bit converter gives about 120 dB in practice), and in noise-free simulated data
+/// it is rounding.
+pub const DISTORTION_FLOOR_DB: f64 = -120.0;
 
 /// What a line of a sparse grid's band is.
 #[derive(
@@ -220,7 +227,9 @@ fn channel(
                     distortion_db: (p > s2).then(|| db(p - s2)),
                     noise_db: db(s2),
                     ratio,
-                    exceeds_noise: ratio > 2.0 && ratio > threshold,
+                    exceeds_noise: ratio > 2.0
+                        && ratio > threshold
+                        && p - s2 > output_power * 10f64.powf(DISTORTION_FLOOR_DB / 10.0),
                     peak_hz: f_hz.get(peak).copied().unwrap_or(f64::NAN),
                     peak_db: db(peak_power),
                 }

@@ -117,7 +117,8 @@ pub use analytic::{BandPass, analytic_signal, band_pass, envelope, instantaneous
 pub use config::{AnalysisConfig, Averaging, Detrend, Overlap, Scaling};
 pub use decimate::{MAX_BUCKETS, MinMaxDecimator};
 pub use distortion::{
-    ChannelDistortion, DISTORTION_FALSE_ALARM, DetectionLevel, LineClass, NonlinearDistortion,
+    ChannelDistortion, DISTORTION_FALSE_ALARM, DISTORTION_FLOOR_DB, DetectionLevel, LineClass,
+    NonlinearDistortion,
 };
 pub use error::Error;
 pub use excitation::{

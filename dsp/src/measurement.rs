@@ -381,3 +381,63 @@ impl Detecting {
         Ok(sync)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synchronous::{PeriodSpec, SyncConfig, synchronous_estimate};
+    use crate::testutil::filter_circular;
+    use num_complex::Complex64;
+    use std::f64::consts::PI;
+
+    /// A 20 Hz resonance (ζ 0.02).
+    fn resonance(f: f64) -> Complex64 {
+        let r = f / 20.0;
+        Complex64::new(1.0, 0.0) / Complex64::new(1.0 - r * r, 0.04 * r)
+    }
+
+    #[test]
+    fn a_sparse_run_is_stitched_at_its_excited_lines_alone() {
+        // Odd harmonics 5..=99 of a 1 s period at 256 Hz, every fourth one left out; four
+        // periods (the first dropped), noise-free through a linear resonance.
+        let (fs, p) = (256.0, 256);
+        let lines: Vec<usize> = (5..=99).step_by(2).filter(|k| k % 8 != 7).collect();
+        let one: Vec<f64> = (0..p)
+            .map(|n| {
+                lines
+                    .iter()
+                    .map(|&k| (2.0 * PI * (k * n) as f64 / p as f64 + 0.3 * k as f64).cos())
+                    .sum()
+            })
+            .collect();
+        let x: Vec<f64> = one.iter().copied().cycle().take(4 * p).collect();
+        let y = filter_circular(&x, fs, resonance);
+        let cfg = SyncConfig {
+            period: PeriodSpec::Samples(p as f64),
+            sample_rate_hz: fs,
+            ..SyncConfig::default()
+        };
+        let spectra = synchronous_estimate(&cfg, &x, &[&y]).unwrap();
+        let band = (5.0, 99.0);
+        let outputs = vec!["y".to_string()];
+        let run = RunFrfs::new("msine", band, fs, x.len() as u64, &spectra, &outputs);
+        assert_eq!(run.lines(), lines);
+        // A linear system: the detection lines hold nothing but rounding.
+        let d = run.distortion.as_ref().unwrap();
+        assert!(
+            d.channels[0].levels.iter().all(|l| !l.exceeds_noise),
+            "{d:?}"
+        );
+        assert!(run.warnings.is_empty(), "{:?}", run.warnings);
+        let m = Measurement::stitch(outputs, vec![run], band).unwrap();
+        let expected: Vec<f64> = lines.iter().map(|&k| k as f64).collect();
+        assert_eq!(m.grid.f_hz(), expected.as_slice());
+        for (&f, h) in m.grid.f_hz().iter().zip(&m.stitched[0].h) {
+            let truth = resonance(f);
+            assert!(
+                (h - truth).norm() <= 1e-9 * truth.norm(),
+                "{f} Hz: {h} vs {truth}"
+            );
+        }
+    }
+}
