@@ -164,6 +164,44 @@ fn f16_multisine_modes_match_the_source_and_the_peer() {
         torsion5.0 < torsion3.0 && torsion5.1 > torsion3.1,
         "the torsion mode softens and gains damping with the level: {torsion3:?} → {torsion5:?}"
     );
+
+    // `ident compare` of the two levels follows every mode by frequency and shape and says what
+    // the source describes of the torsion mode: softening, and more damping with level.
+    let out = tmp.path().join("compare");
+    let reports = |name: &str| tmp.path().join(format!("{name}-report"));
+    let o = ident(&[
+        "compare",
+        reports("f16-fullmsine-l5").to_str().unwrap(),
+        reports("f16-fullmsine-l3").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("compare.json")).unwrap()).unwrap();
+    let tracks = c["level_dependence"].as_array().unwrap();
+    let torsion = tracks
+        .iter()
+        .find(|t| (t["points"][0]["f_hz"].as_f64().unwrap() - torsion3.0).abs() < 1e-9)
+        .expect("the torsion mode is followed");
+    let points = torsion["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2, "{torsion}");
+    // Ordered by level, whatever the order given.
+    assert_eq!(points[0]["experiment"], "f16-fullmsine-l3");
+    assert!((points[1]["f_hz"].as_f64().unwrap() - torsion5.0).abs() < 1e-9);
+    assert_eq!(
+        torsion["trends"],
+        serde_json::json!(["softening", "more-damping-with-level"])
+    );
+    let warned = c["warnings"].as_array().unwrap().iter().any(|w| {
+        w["code"] == "level-dependent"
+            && w["message"]
+                .as_str()
+                .unwrap()
+                .contains("softening, more damping with level")
+    });
+    assert!(warned, "{}", c["warnings"]);
 }
 
 /// `ident init` on every real recording recognises what the source says was done: the

@@ -55,6 +55,7 @@ mod element;
 mod error;
 mod fit;
 mod identification;
+mod level;
 mod material;
 mod mck;
 mod model;
@@ -103,6 +104,10 @@ pub use identification::{
     MeasuredModeResult, ModalSynthesis, ModeResult, REJECT_REDUCED_CHI2, ShapeEntry,
     VIOLIN_FALSE_ALARM, VIOLIN_GUARD, VIOLIN_ORDERS, VIOLIN_SAME_PEAK, ViolinResult,
     attachment_stiffness, identify, identify_model_free, synthesis_agreement,
+};
+pub use level::{
+    LEVEL_MATCH_F_REL, LEVEL_MATCH_MAC, LEVEL_SIGMA, LevelModes, LevelPoint, LevelTrend, ModeTrack,
+    level_dependence,
 };
 pub use material::Material;
 pub use mck::{DynamicSystem, Input, Mck, MckModel};

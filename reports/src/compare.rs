@@ -47,6 +47,28 @@ pub struct Comparison {
     pub modes: Vec<ModeComparison>,
     /// Every free-decay damping estimate.
     pub decays: Vec<DecayComparison>,
+    /// Each measured mode of the lowest-level experiment followed through the others by
+    /// increasing excitation level (`identify::level_dependence`); empty with fewer than two
+    /// experiments that state a level (`runs[].input_rms`).
+    #[serde(default)]
+    pub level_dependence: Vec<identify::ModeTrack>,
+    /// Quality problems of the comparison: `level-dependent` for every mode that moves with
+    /// level by more than 3σ.
+    #[serde(default)]
+    pub warnings: Vec<crate::WarningEntry>,
+}
+
+/// The excitation level of an experiment: the mean of its FRF runs' input RMS (`None` when no
+/// FRF run states one).
+pub fn excitation_level(s: &Summary) -> Option<f64> {
+    let levels: Vec<f64> = s
+        .runs
+        .iter()
+        .filter(|r| r.kind != "free-decay")
+        .filter_map(|r| r.input_rms)
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    (!levels.is_empty()).then(|| levels.iter().sum::<f64>() / levels.len() as f64)
 }
 
 /// One experiment's headline.
@@ -241,6 +263,25 @@ impl Comparison {
                 })
             })
             .collect();
+        let levels: Vec<identify::LevelModes> = exps
+            .iter()
+            .filter_map(|e| {
+                Some(identify::LevelModes {
+                    name: &e.name,
+                    level: excitation_level(&e.summary)?,
+                    modes: &e.summary.measured_modes,
+                })
+            })
+            .collect();
+        let level_dependence = identify::level_dependence(&levels);
+        let warnings = level_dependence
+            .iter()
+            .filter_map(identify::ModeTrack::warning)
+            .map(|message| crate::WarningEntry {
+                code: "level-dependent".into(),
+                message,
+            })
+            .collect();
         Comparison {
             schema: COMPARE_SCHEMA.to_string(),
             experiments: exps
@@ -256,6 +297,8 @@ impl Comparison {
             unshared_links,
             modes,
             decays,
+            level_dependence,
+            warnings,
         }
     }
 }
@@ -353,6 +396,18 @@ struct CompareView {
     modes: Vec<ModeRowView>,
     damping: Vec<RowView>,
     decays: Vec<DecayView>,
+    warnings: Vec<crate::WarningEntry>,
+    /// The modes followed across levels, with their colours.
+    level_modes: Vec<LevelModeView>,
+    svg_level_f: String,
+    svg_level_zeta: String,
+}
+
+#[derive(Serialize)]
+struct LevelModeView {
+    index: usize,
+    f: String,
+    colour: String,
 }
 
 fn values_as_link(v: &LinkValues) -> LinkResult {
@@ -452,7 +507,35 @@ impl Exporter for CompareHtml<'_> {
                     .collect(),
             });
         }
+        let followed: Vec<&identify::ModeTrack> = c
+            .level_dependence
+            .iter()
+            .filter(|t| t.points.len() >= 2)
+            .collect();
+        let (svg_level_f, svg_level_zeta) = if followed.is_empty() {
+            (String::new(), String::new())
+        } else {
+            (
+                plots::level_svg(&followed, plots::LevelQuantity::Frequency)
+                    .map_err(|e| plot_error(HTML_FILE, "frequency against level", e))?,
+                plots::level_svg(&followed, plots::LevelQuantity::Damping)
+                    .map_err(|e| plot_error(HTML_FILE, "damping against level", e))?,
+            )
+        };
+        let level_modes = followed
+            .iter()
+            .enumerate()
+            .map(|(i, t)| LevelModeView {
+                index: t.index,
+                f: crate::format::sig(t.points[0].f_hz, 5),
+                colour: plots::experiment_css(i),
+            })
+            .collect();
         let view = CompareView {
+            warnings: c.warnings.clone(),
+            level_modes,
+            svg_level_f,
+            svg_level_zeta,
             version: self.version.to_string(),
             tolerance: tolerance_text(),
             experiments: c

@@ -75,7 +75,7 @@ mod verdict;
 pub use compare::{
     COMPARE_SCHEMA, CompareData, CompareHtml, CompareJson, ComparedExperiment, Comparison,
     DecayComparison, LinkComparison, LinkValues, ModeComparison, ModeValues, NamedSummary,
-    UnsharedLink,
+    UnsharedLink, excitation_level,
 };
 pub use format::MISSING;
 pub use html::HtmlReport;

@@ -856,6 +856,87 @@ pub(crate) fn zeta_amplitude_svg(d: &DecayPlot) -> Plot<String> {
     Ok(finish(buf))
 }
 
+/// What [`level_svg`] draws against the excitation level.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum LevelQuantity {
+    /// The frequency change from the lowest level, %.
+    Frequency,
+    /// The damping ratio.
+    Damping,
+}
+
+/// Each followed mode's frequency change (%, from its lowest level) or damping ratio against
+/// the excitation level, ±1σ error bars, one colour per mode (in the order given).
+pub(crate) fn level_svg(tracks: &[&identify::ModeTrack], q: LevelQuantity) -> Plot<String> {
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (560, 360)).into_drawing_area();
+        root.fill(&WHITE)?;
+        // (level, value, one standard deviation) per point of each track.
+        let series: Vec<Vec<(f64, f64, f64)>> = tracks
+            .iter()
+            .map(|t| {
+                let f0 = t.points[0].f_hz;
+                t.points
+                    .iter()
+                    .map(|p| match q {
+                        LevelQuantity::Frequency => (
+                            p.level,
+                            100.0 * (p.f_hz / f0 - 1.0),
+                            100.0 * p.f_std_hz.unwrap_or(0.0) / f0,
+                        ),
+                        LevelQuantity::Damping => (p.level, p.zeta, p.zeta_std.unwrap_or(0.0)),
+                    })
+                    .collect()
+            })
+            .collect();
+        let all = || series.iter().flatten();
+        let (x_lo, x_hi) = finite_range(all().map(|p| p.0)).unwrap_or((0.0, 1.0));
+        let span = (x_hi - x_lo).max(x_hi.abs() * 1e-3).max(1e-12);
+        let (x_lo, x_hi) = (x_lo - 0.08 * span, x_hi + 0.08 * span);
+        let (y_lo, y_hi) =
+            pad(finite_range(all().flat_map(|p| [p.1 - p.2, p.1 + p.2])).unwrap_or((0.0, 1.0)));
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .margin_right(24)
+            .x_label_area_size(44)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)?;
+        chart
+            .configure_mesh()
+            .bold_line_style(GRID_BOLD)
+            .light_line_style(GRID_LIGHT)
+            .x_label_formatter(&lin_tick)
+            .y_label_formatter(&span_ticks(y_lo, y_hi))
+            .x_desc("excitation level (input RMS)")
+            .y_desc(match q {
+                LevelQuantity::Frequency => "f change from lowest level (%)",
+                LevelQuantity::Damping => "damping ratio ζ",
+            })
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .draw()?;
+        for (i, pts) in series.iter().enumerate() {
+            let colour = band_colour(i);
+            chart.draw_series(LineSeries::new(
+                pts.iter().map(|p| (p.0, p.1)),
+                colour.mix(0.6).stroke_width(1),
+            ))?;
+            for &(x, y, s) in pts {
+                if s.is_finite() && s > 0.0 {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        [(x, y - s), (x, y + s)],
+                        colour.stroke_width(2),
+                    )))?;
+                }
+                chart.draw_series(std::iter::once(Circle::new((x, y), 4, colour.filled())))?;
+            }
+        }
+        root.present()?;
+    }
+    Ok(finish(buf))
+}
+
 /// One experiment's stiffness correction of one link, for [`corrections_svg`].
 pub(crate) struct CorrectionPoint {
     /// Index of the link on the x axis.

@@ -62,6 +62,9 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
             };
             println!("{}: {} [{from}]", e.name, verdict.text);
         }
+        for w in &reports::Comparison::new(&data).warnings {
+            println!("  warning [{}]: {}", w.code, w.message);
+        }
         println!("report: {}", args.out.join("compare.html").display());
     }
     Ok(())

@@ -120,6 +120,7 @@ use serde::{Deserialize, Serialize};
 
 pub use peaks::{Peak, peak_pick};
 pub use residues::{ResidueFit, fit_residues};
+pub(crate) use stabilise::mac;
 
 /// Errors of the nonparametric modal estimation.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
