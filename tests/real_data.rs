@@ -352,3 +352,46 @@ fn f16_odd_multisine_gives_the_modes_and_the_distortion_at_the_torsion_mode() {
         );
     }
 }
+
+/// The sine sweep at level 3 (15 → 2 Hz at 0.05 Hz/s), deconvolved from its whole record: the
+/// modes of the level-3 multisine, which Welch segments over the sweep do not give (a coherence
+/// of 0.53 at the torsion mode, erratic shapes).
+#[test]
+fn f16_sine_sweep_is_deconvolved_into_the_multisine_modes() {
+    let Some(data) = data_dir() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let s = run_real(&data, "f16-sinesw-l3", "f16_sinesw_L3.csv", tmp.path());
+    let modes = measured(&s);
+    for (f, zeta) in reference(Some("local_fit"), "f16_fullmsine_L3") {
+        // The weak mode near 6.5 Hz stands out of the sweep's noise in no estimate here.
+        if (f - 6.5).abs() < 0.2 {
+            continue;
+        }
+        let found = modes
+            .iter()
+            .copied()
+            .find(|&(fm, _)| ((fm - f) / f).abs() <= F_REL)
+            .unwrap_or_else(|| panic!("no mode within 1.5 % of {f:.3} Hz: {modes:?}"));
+        // The sweep dwells on each resonance with a sine of 28.8 N: the torsion mode, where the
+        // joint's nonlinearity is largest, is more damped than under the multisine's 36.8 N RMS
+        // spread over all lines; the others agree within the usual factor.
+        if (f - 7.3).abs() < 0.2 {
+            assert!(
+                found.1 > zeta,
+                "torsion ζ {} vs the multisine's {zeta}",
+                found.1
+            );
+        } else {
+            assert!(
+                found.1 / zeta <= ZETA_FACTOR && zeta / found.1 <= ZETA_FACTOR,
+                "{f:.3} Hz: ζ {} vs {zeta}",
+                found.1
+            );
+        }
+    }
+    for ch in s["frf"].as_array().unwrap() {
+        let e = ch["synthesis_error"].as_f64().unwrap();
+        assert!(e <= SYNTHESIS_ERROR_L5, "synthesis error {e} of {ch}");
+        assert!(ch["median_coherence"].as_f64().unwrap() > 0.9, "{ch}");
+    }
+}

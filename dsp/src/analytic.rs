@@ -44,6 +44,38 @@ pub fn envelope(x: &[f64]) -> Vec<f64> {
     analytic_signal(x).iter().map(|c| c.norm()).collect()
 }
 
+/// The tone of each of `n_blocks` equal blocks of `x`'s analytic signal (the first and last
+/// 0.1 % of the record, the transform's wrap-around, left out): `(middle time s, energy,
+/// frequency Hz)`, the frequency the mean phase increment over the block (weighted by
+/// amplitude, so a block's value is its tone's frequency at its middle). `None` when a block
+/// would hold fewer than 4 samples.
+pub(crate) fn block_tones(
+    x: &[f64],
+    sample_rate_hz: f64,
+    n_blocks: usize,
+) -> Option<Vec<(f64, f64, f64)>> {
+    let fs = sample_rate_hz;
+    let z = analytic_signal(x);
+    let skip = z.len() / 1000;
+    let inner = &z[skip..z.len() - skip];
+    let block = inner.len() / n_blocks.max(1);
+    if block < 4 {
+        return None;
+    }
+    Some(
+        inner
+            .chunks_exact(block)
+            .enumerate()
+            .map(|(i, b)| {
+                let turn: Complex64 = b.windows(2).map(|w| w[1] * w[0].conj()).sum();
+                let energy: f64 = b.iter().map(|c| c.norm_sqr()).sum();
+                let t = (skip + i * block) as f64 / fs + 0.5 * block as f64 / fs;
+                (t, energy, turn.arg() * fs / (2.0 * PI))
+            })
+            .collect(),
+    )
+}
+
 /// Instantaneous frequency in Hz from the unwrapped phase of the analytic signal, by central
 /// differences (one-sided at the ends); same length as `x`.
 pub fn instantaneous_frequency_hz(x: &[f64], sample_rate_hz: f64) -> Vec<f64> {

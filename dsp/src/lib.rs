@@ -130,7 +130,7 @@ pub use excited::{
 pub use fft::{irfft, irfft_unnormalised, rfft};
 pub use measurement::{
     DETECT_SAMPLES, Detecting, FrequencyGrid, LOW_COHERENCE, Measurement, RunEstimator, RunFrfs,
-    StitchError, lines_within,
+    StitchError, SweepRecord, lines_within,
 };
 pub use null_coherence::{NULL_COHERENCE_FALSE_ALARM, coherence_threshold, without_null_coherence};
 pub use num_complex::Complex64;
@@ -144,7 +144,7 @@ pub use settings::{AnalysisSettings, DEFAULT_SEGMENT, MIN_DEFAULT_SEGMENT, MIN_S
 pub use spectra::{CrossSpectra, FrfEstimate, Method, WelchAccumulator, estimate};
 pub use statistics::{RunningRms, finite_median, median, upper_median};
 pub use stitch::{BandEstimate, OverlapReport, Peak, StitchConfig, Stitched, stitch, stitch_with};
-pub use sweep::{SweepFrf, SweepFrfConfig, sweep_frf};
+pub use sweep::{SweepFrf, SweepFrfConfig, SweepLaw, sweep_frf, sweep_run_frfs};
 pub use synchronous::{
     PeriodEstimate, PeriodSearch, PeriodSpec, SyncAccumulator, SyncConfig, detect_period,
     synchronous_estimate,

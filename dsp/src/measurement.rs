@@ -5,7 +5,8 @@
 //! **Estimators.** A periodic excitation (chirps, multisines) is averaged period by period with
 //! no window ([`RunEstimator::Synchronous`]) when its period is a whole number of samples, given
 //! or detected from the first [`DETECT_SAMPLES`] input samples (the blocks read meanwhile are
-//! kept and replayed, so nothing is read twice); otherwise, and for noise and sweeps, Welch.
+//! kept and replayed, so nothing is read twice); otherwise, and for noise, Welch. A sine sweep
+//! is deconvolved from its whole record ([`RunEstimator::Sweep`], [`sweep_run_frfs`]).
 //!
 //! **Excited lines.** A period-locked run whose input leaves lines of its band unexcited (an odd
 //! or random-grid multisine, [`ExcitationGrid`]) gives its FRF at the excited lines alone, and
@@ -24,9 +25,10 @@ use crate::error::Error;
 use crate::excited::ExcitationGrid;
 use crate::null_coherence::without_null_coherence;
 use crate::plan::SpectralPlan;
-use crate::spectra::{CrossSpectra, FrfEstimate, WelchAccumulator};
+use crate::spectra::{CrossSpectra, FrfEstimate, Method, WelchAccumulator};
 use crate::statistics::finite_median;
 use crate::stitch::{BandEstimate, Stitched, stitch};
+use crate::sweep::{SweepLaw, sweep_run_frfs};
 use crate::synchronous::{PeriodSearch, PeriodSpec, SyncAccumulator, SyncConfig, detect_period};
 use crate::warning::Warning;
 
@@ -87,6 +89,8 @@ pub struct RunFrfs {
     pub excitation: Option<ExcitationGrid>,
     /// The nonlinear distortion at the detection lines of a sparse grid.
     pub distortion: Option<NonlinearDistortion>,
+    /// A sweep run's law, read off its input.
+    pub sweep: Option<SweepLaw>,
     /// Estimator warnings, then the distortion's.
     pub warnings: Vec<Warning>,
 }
@@ -116,8 +120,37 @@ impl RunFrfs {
             frfs: spectra.frfs(),
             excitation,
             distortion,
+            sweep: None,
             warnings,
         }
+    }
+
+    /// Adds a [`Warning::AnalysisSettingsUnused`] when `settings` give Welch keys and the run
+    /// was not analysed by Welch (period-locked runs, sweeps).
+    pub fn note_unused_settings(&mut self, settings: &crate::AnalysisSettings) {
+        let keys = settings.welch_keys_given();
+        let method = match self.frfs.first().map(|f| f.method) {
+            Some(Method::Synchronous { .. }) => "period-locked averaging",
+            Some(Method::Sweep { .. }) => "deconvolution of the whole sweep",
+            _ => return,
+        };
+        if !keys.is_empty() {
+            self.warnings
+                .push(Warning::AnalysisSettingsUnused { keys, method });
+        }
+    }
+
+    /// A [`Warning::SweepTooFast`] for every mode `(f_hz, zeta)` inside the run's band that its
+    /// sweep crosses too fast; empty for other runs.
+    pub fn sweep_warnings(&self, modes: impl IntoIterator<Item = (f64, f64)>) -> Vec<Warning> {
+        let Some(law) = &self.sweep else {
+            return Vec::new();
+        };
+        modes
+            .into_iter()
+            .filter(|(f, _)| *f >= self.band_hz.0 && *f <= self.band_hz.1)
+            .filter_map(|(f, zeta)| law.check(f, zeta))
+            .collect()
     }
 
     /// The lines the stitched FRF takes from the run: its excited lines when its grid is
@@ -273,6 +306,17 @@ pub enum RunEstimator {
     /// [`DETECT_SAMPLES`] input samples have been seen, then the period is detected and the
     /// kept blocks are replayed into the synchronous estimate.
     Detecting(Box<Detecting>),
+    /// A sine sweep: the whole record is kept and deconvolved when it ends
+    /// ([`sweep_run_frfs`]).
+    Sweep(Box<SweepRecord>),
+}
+
+/// The state of a [`RunEstimator::Sweep`]: the record so far, channel 0 the input.
+#[derive(Debug)]
+pub struct SweepRecord {
+    sample_rate_hz: f64,
+    band_hz: (f64, f64),
+    kept: Vec<Vec<f64>>,
 }
 
 /// The state of a [`RunEstimator::Detecting`].
@@ -323,11 +367,32 @@ impl RunEstimator {
         }
     }
 
+    /// A sweep over `band_hz` at `sample_rate_hz`, deconvolved from the whole record.
+    pub fn sweep(sample_rate_hz: f64, band_hz: (f64, f64), n_outputs: usize) -> RunEstimator {
+        RunEstimator::Sweep(Box::new(SweepRecord {
+            sample_rate_hz,
+            band_hz,
+            kept: vec![Vec::new(); n_outputs + 1],
+        }))
+    }
+
     /// Consumes one block: channel 0 the input, then the outputs, all of one length.
     pub fn push(&mut self, block: &[&[f64]]) -> Result<(), Error> {
         match self {
             RunEstimator::Welch(a) => a.push(block),
             RunEstimator::Synchronous(a) => a.push(block),
+            RunEstimator::Sweep(r) => {
+                if block.len() != r.kept.len() {
+                    return Err(Error::ChannelCount {
+                        expected: r.kept.len(),
+                        got: block.len(),
+                    });
+                }
+                for (kept, ch) in r.kept.iter_mut().zip(block) {
+                    kept.extend_from_slice(ch);
+                }
+                Ok(())
+            }
             RunEstimator::Detecting(d) => {
                 if block.len() != d.kept.len() {
                     return Err(Error::ChannelCount {
@@ -354,12 +419,53 @@ impl RunEstimator {
         }
     }
 
-    /// The spectra of everything pushed.
+    /// The spectra of everything pushed (a sweep has none: see [`RunEstimator::finish_run`]).
     pub fn finish(self) -> Result<CrossSpectra, Error> {
         match self {
             RunEstimator::Welch(a) => a.finish(),
             RunEstimator::Synchronous(a) => a.finish(),
             RunEstimator::Detecting(mut d) => d.detect()?.finish(),
+            RunEstimator::Sweep(_) => Err(Error::invalid(
+                "estimator",
+                "an averaging estimator (a sweep gives FRFs, not spectra)",
+                "a sweep",
+            )),
+        }
+    }
+
+    /// The run's FRFs from everything pushed ([`RunFrfs::new`] from the spectra, or the sweep's
+    /// deconvolution).
+    pub fn finish_run(
+        self,
+        name: impl Into<String>,
+        band_hz: (f64, f64),
+        n_samples: u64,
+        sample_rate_hz: f64,
+        outputs: &[String],
+    ) -> Result<RunFrfs, Error> {
+        match self {
+            RunEstimator::Sweep(r) => {
+                let ys: Vec<&[f64]> = r.kept[1..].iter().map(Vec::as_slice).collect();
+                Ok(RunFrfs {
+                    name: name.into(),
+                    band_hz,
+                    sample_rate_hz,
+                    n_samples,
+                    frfs: sweep_run_frfs(&r.kept[0], &ys, r.sample_rate_hz, r.band_hz)?,
+                    excitation: None,
+                    distortion: None,
+                    sweep: SweepLaw::detect(&r.kept[0], r.sample_rate_hz),
+                    warnings: Vec::new(),
+                })
+            }
+            other => Ok(RunFrfs::new(
+                name,
+                band_hz,
+                sample_rate_hz,
+                n_samples,
+                &other.finish()?,
+                outputs,
+            )),
         }
     }
 }
@@ -394,6 +500,36 @@ mod tests {
     fn resonance(f: f64) -> Complex64 {
         let r = f / 20.0;
         Complex64::new(1.0, 0.0) / Complex64::new(1.0 - r * r, 0.04 * r)
+    }
+
+    #[test]
+    fn welch_settings_given_to_a_period_locked_run_are_noted_as_unused() {
+        let (fs, p) = (64.0, 64);
+        let x: Vec<f64> = (0..4 * p)
+            .map(|n| (2.0 * PI * (5 * n) as f64 / p as f64).cos())
+            .collect();
+        let cfg = SyncConfig {
+            period: PeriodSpec::Samples(p as f64),
+            sample_rate_hz: fs,
+            ..SyncConfig::default()
+        };
+        let spectra = synchronous_estimate(&cfg, &x, &[&x]).unwrap();
+        let outputs = vec!["y".to_string()];
+        let mut run = RunFrfs::new("chirp", (1.0, 20.0), fs, 256, &spectra, &outputs);
+        run.note_unused_settings(&crate::AnalysisSettings::default());
+        assert!(run.warnings.is_empty());
+        run.note_unused_settings(&crate::AnalysisSettings {
+            segment_samples: Some(1024),
+            window: Some(crate::Window::Hann),
+            ..Default::default()
+        });
+        assert_eq!(run.warnings.len(), 1);
+        let w = run.warnings[0].to_string();
+        assert_eq!(run.warnings[0].code(), "analysis-settings-unused");
+        assert!(
+            w.contains("segment_samples, window are for Welch") && w.contains("period-locked"),
+            "{w}"
+        );
     }
 
     #[test]

@@ -365,31 +365,15 @@ fn sweep(x: &[f64], fs: f64) -> Option<RecognisedExcitation> {
     })
 }
 
-/// The lowest and highest frequency a sweep passes through: the mean phase increment of the
-/// analytic signal over [`SWEEP_BLOCKS`] blocks (weighted by amplitude, so a block's value is
-/// its tone's frequency at its middle), over the blocks holding at least 1 % of the largest
-/// block's energy, the first and last 0.1 % of the record (the transform's wrap-around) left
-/// out.
+/// The lowest and highest frequency a sweep passes through: the tones of [`SWEEP_BLOCKS`]
+/// blocks of the analytic signal (`analytic::block_tones`), over the blocks holding at least
+/// 1 % of the largest block's energy.
 fn swept_band(x: &[f64], fs: f64) -> Option<(f64, f64)> {
-    let z = crate::analytic::analytic_signal(x);
-    let skip = z.len() / 1000;
-    let inner = &z[skip..z.len() - skip];
-    let block = inner.len() / SWEEP_BLOCKS;
-    if block < 4 {
-        return None;
-    }
-    let blocks: Vec<(f64, f64)> = inner
-        .chunks_exact(block)
-        .map(|b| {
-            let turn: num_complex::Complex64 = b.windows(2).map(|w| w[1] * w[0].conj()).sum();
-            let energy: f64 = b.iter().map(|c| c.norm_sqr()).sum();
-            (energy, turn.arg() * fs / (2.0 * std::f64::consts::PI))
-        })
-        .collect();
-    let loudest = blocks.iter().map(|b| b.0).fold(0.0, f64::max);
-    let active = blocks.iter().filter(|b| b.0 >= 0.01 * loudest && b.1 > 0.0);
+    let blocks = crate::analytic::block_tones(x, fs, SWEEP_BLOCKS)?;
+    let loudest = blocks.iter().map(|b| b.1).fold(0.0, f64::max);
+    let active = blocks.iter().filter(|b| b.1 >= 0.01 * loudest && b.2 > 0.0);
     let (lo, hi) = active.fold((f64::INFINITY, 0.0f64), |(lo, hi), b| {
-        (lo.min(b.1), hi.max(b.1))
+        (lo.min(b.2), hi.max(b.2))
     });
     (lo.is_finite() && hi > lo).then_some((lo, hi))
 }

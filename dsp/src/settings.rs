@@ -39,6 +39,21 @@ pub struct AnalysisSettings {
 }
 
 impl AnalysisSettings {
+    /// The `[analysis]` keys given that only a Welch estimate uses (segments, overlap, window,
+    /// detrending, averaging), in that order.
+    pub fn welch_keys_given(&self) -> Vec<&'static str> {
+        [
+            ("segment_samples", self.segment_samples.is_some()),
+            ("overlap", self.overlap.is_some()),
+            ("window", self.window.is_some()),
+            ("detrend", self.detrend.is_some()),
+            ("averaging", self.averaging.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(k, given)| given.then_some(k))
+        .collect()
+    }
+
     /// The Welch configuration of a record of `n_samples` (when known) at `sample_rate_hz`,
     /// with the defaults above, validated ([`AnalysisConfig::validate`]).
     pub fn welch_config(

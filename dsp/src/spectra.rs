@@ -29,6 +29,12 @@ pub enum Method {
         /// Period, samples.
         period_samples: usize,
     },
+    /// The deconvolution of a whole sweep record ([`crate::sweep_run_frfs`]): no averages; the
+    /// random error comes from the noise of the deconvolved impulse response.
+    Sweep {
+        /// Samples of impulse response kept (the lines are `fs / ir_samples` apart).
+        ir_samples: usize,
+    },
 }
 
 impl Method {

@@ -55,7 +55,7 @@ impl BandEstimate {
                     window,
                     ..
                 } => window.enbw_bins(segment_len) * frf.line_spacing_hz(),
-                Method::Synchronous { .. } => frf.line_spacing_hz(),
+                Method::Synchronous { .. } | Method::Sweep { .. } => frf.line_spacing_hz(),
             },
         }
     }

@@ -56,6 +56,30 @@ pub enum Warning {
         /// The noise over the output at the excited lines, dB (the lowest of those classes).
         noise_db: f64,
     },
+    /// A sine sweep crosses a measured mode's half-power band in less than one of its time
+    /// constants ([`crate::SweepLaw::too_fast_for`]).
+    SweepTooFast {
+        /// The mode's frequency, Hz.
+        f_hz: f64,
+        /// Its damping ratio.
+        zeta: f64,
+        /// The sweep's rate there, Hz/s.
+        rate_hz_per_s: f64,
+        /// The fastest rate that spends one time constant in the band, Hz/s.
+        max_rate_hz_per_s: f64,
+        /// The same in the sweep's own unit, and that unit (`Hz/s` or `octaves/s`).
+        max_rate_own: f64,
+        /// `Hz/s` or `octaves/s`.
+        unit: &'static str,
+    },
+    /// `[analysis]` gives Welch settings that a run not analysed by Welch does not use.
+    AnalysisSettingsUnused {
+        /// The keys given.
+        keys: Vec<&'static str>,
+        /// How the run was analysed instead (`period-locked averaging`, `deconvolution of the
+        /// whole sweep`).
+        method: &'static str,
+    },
     /// A channel's stitched FRF has a median coherence below the threshold: noise dominates.
     LowCoherence {
         /// The median coherence over the analysis lines.
@@ -74,6 +98,8 @@ impl Warning {
             Warning::BandMismatch { .. } => "band-mismatch",
             Warning::BandGap { .. } => "band-gap",
             Warning::NonlinearDistortion { .. } => "nonlinear-distortion",
+            Warning::SweepTooFast { .. } => "sweep-too-fast",
+            Warning::AnalysisSettingsUnused { .. } => "analysis-settings-unused",
             Warning::LowCoherence { .. } => "low-coherence",
         }
     }
@@ -136,6 +162,28 @@ impl fmt::Display for Warning {
                     levels.join(", ")
                 )
             }
+            Warning::SweepTooFast {
+                f_hz,
+                zeta,
+                rate_hz_per_s,
+                max_rate_hz_per_s,
+                max_rate_own,
+                unit,
+            } => write!(
+                f,
+                "the sweep passes the mode at {f_hz:.4} Hz (ζ {zeta:.4}) at {rate_hz_per_s:.4} Hz/s, \
+                 crossing its half-power band in less than one time constant: its response never \
+                 builds up there and the FRF's error is large; sweep at most \
+                 {max_rate_hz_per_s:.4} Hz/s there ({max_rate_own:.4} {unit})"
+            ),
+            Warning::AnalysisSettingsUnused { keys, method } => write!(
+                f,
+                "[analysis] {} {} for Welch (noise) runs; this run is analysed by {method} and \
+                 does not use {}",
+                keys.join(", "),
+                if keys.len() == 1 { "is" } else { "are" },
+                if keys.len() == 1 { "it" } else { "them" }
+            ),
             Warning::LowCoherence {
                 median_coherence,
                 threshold,

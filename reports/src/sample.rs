@@ -298,6 +298,7 @@ pub fn three_mass() -> Sample {
             channels: all_channels.clone(),
             input_rms: Some(0.8),
             distortion: None,
+            sweep: None,
         });
     }
     s.frf = frf_summary;

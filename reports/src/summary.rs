@@ -78,6 +78,9 @@ pub struct RunSummary {
     /// unexcited (odd and random-grid multisines); absent otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub distortion: Option<DistortionSummary>,
+    /// A sweep run's law, direction and rate, read off its input; absent for other runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<dsp::SweepLaw>,
 }
 
 /// `runs[].distortion`: the excitation grid of a sparse periodic run and each output's

@@ -60,9 +60,9 @@ pub fn run_summaries<'a>(
     runs: impl IntoIterator<Item = &'a RunRead>,
     measured: Option<&dsp::Measurement>,
 ) -> Vec<reports::RunSummary> {
+    let frfs = |name: &str| measured.and_then(|m| m.runs.iter().find(|r| r.name == name));
     let distortion = |name: &str| {
-        measured
-            .and_then(|m| m.runs.iter().find(|r| r.name == name))
+        frfs(name)
             .and_then(|r| r.distortion.as_ref())
             .map(reports::DistortionSummary::of)
     };
@@ -78,6 +78,7 @@ pub fn run_summaries<'a>(
             channels: r.channels.clone(),
             input_rms: r.input_rms,
             distortion: distortion(&r.run),
+            sweep: frfs(&r.run).and_then(|f| f.sweep),
         })
         .collect();
     out.sort_by_key(|r| exp.runs.iter().position(|m| m.name == r.name));
@@ -131,6 +132,21 @@ pub fn spectral_warnings(m: &dsp::Measurement) -> Vec<reports::WarningEntry> {
         }
     }
     out
+}
+
+/// The rate check of every sweep run against the measured modes in its band.
+pub fn sweep_warnings(
+    m: &dsp::Measurement,
+    modes: &[identify::MeasuredModeResult],
+) -> Vec<reports::WarningEntry> {
+    m.runs
+        .iter()
+        .flat_map(|r| {
+            r.sweep_warnings(modes.iter().map(|mode| (mode.f_hz, mode.zeta)))
+                .into_iter()
+                .map(|w| warning(w.code(), format!("run `{}`: {w}", r.name)))
+        })
+        .collect()
 }
 
 /// The `decays` entries of summary.json.

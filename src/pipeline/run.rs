@@ -220,6 +220,10 @@ fn summary(
             }
         }
     }
+    if let Some(sp) = spectra {
+        s.warnings
+            .extend(results::sweep_warnings(&sp.measured, &ident.measured_modes));
+    }
     s.violin = ident.violin.clone();
     s.fit = ident.fit.clone();
     s.warnings.extend(

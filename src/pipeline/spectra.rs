@@ -102,6 +102,7 @@ fn measure_run(
         RunKind::PeriodicChirp => {
             dsp::RunEstimator::periodic(run.period_s, fs, welch, outputs.len())?
         }
+        RunKind::Sweep => dsp::RunEstimator::sweep(fs, band_hz, outputs.len()),
         _ => dsp::RunEstimator::welch(&welch, outputs.len())?,
     };
     // A period detection that fails says which run and channel, and what to set.
@@ -133,8 +134,10 @@ fn measure_run(
         estimator.push(&slices).map_err(explain)?;
         n_samples += block.len() as u64;
     }
-    let spectra = estimator.finish().map_err(explain)?;
-    let frfs = dsp::RunFrfs::new(run.name.clone(), band_hz, fs, n_samples, &spectra, outputs);
+    let mut frfs = estimator
+        .finish_run(run.name.clone(), band_hz, n_samples, fs, outputs)
+        .map_err(explain)?;
+    frfs.note_unused_settings(settings);
     let read = RunRead {
         run: run.name.clone(),
         sample_rate_hz: fs,
