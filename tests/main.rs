@@ -6,6 +6,7 @@ mod common;
 mod bad_input;
 mod cli;
 mod frf;
+mod impact;
 mod inspect;
 mod model_free;
 mod predict;

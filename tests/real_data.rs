@@ -289,6 +289,7 @@ fn init_recognises_the_real_excitations() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = std::fs::read_to_string(dir.join("experiment.toml")).unwrap();
     assert!(text.contains("the input is 3 impulse(s)"), "{text}");
+    assert!(text.contains("kind = \"impact\""), "{text}");
 }
 
 /// The odd random-grid multisine at level 2: three periods of 16 384 samples, every excited line
@@ -393,5 +394,45 @@ fn f16_sine_sweep_is_deconvolved_into_the_multisine_modes() {
         let e = ch["synthesis_error"].as_f64().unwrap();
         assert!(e <= SYNTHESIS_ERROR_L5, "synthesis error {e} of {ch}");
         assert!(ch["median_coherence"].as_f64().unwrap() > 0.9, "{ch}");
+    }
+}
+
+/// The three measured hammer hits (pyFRF's showcase data), with a manifest that gives only the
+/// kind and the file: the hits are found and all used, and the damping of the two strongest
+/// modes, with the exponential window's share removed, agrees with the ring-down envelope of
+/// each (`bench/real/impact_envelope.py`, `reference.json` `impact_envelope`) to the suite's
+/// standard (a factor 1.6); the 2.64 kHz mode within 5 %.
+#[test]
+fn impact_hits_give_the_ring_down_damping() {
+    let Some(data) = data_dir() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let s = run_real(&data, "impact-hits", "impact_hits_1-3.csv", tmp.path());
+    let codes: Vec<&str> = s["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["code"].as_str().unwrap())
+        .collect();
+    assert!(
+        !codes.iter().any(|c| c.starts_with("hit-")),
+        "every hit used: {codes:?}"
+    );
+    let modes = measured(&s);
+    let text = std::fs::read_to_string(root().join("bench/real/reference.json")).unwrap();
+    let r: Value = serde_json::from_str(&text).unwrap();
+    for m in r["impact_envelope"]["modes"].as_array().unwrap() {
+        let (f, zeta) = (m["f_hz"].as_f64().unwrap(), m["zeta"].as_f64().unwrap());
+        let (_, z) = modes
+            .iter()
+            .copied()
+            .find(|(fm, _)| (fm / f - 1.0).abs() < 0.002)
+            .unwrap_or_else(|| panic!("no mode at {f} Hz: {modes:?}"));
+        assert!(
+            z / zeta <= ZETA_FACTOR && zeta / z <= ZETA_FACTOR,
+            "{f} Hz: ζ {z} vs the envelope's {zeta}"
+        );
+        if f > 2000.0 {
+            assert!((z / zeta - 1.0).abs() < 0.05, "{f} Hz: ζ {z} vs {zeta}");
+        }
     }
 }

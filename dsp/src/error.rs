@@ -91,6 +91,21 @@ pub enum Error {
 }
 
 impl Error {
+    /// Checks that every output of `ys` has the input `x`'s length ([`Error::ChannelLength`],
+    /// channel 1 the first output).
+    pub(crate) fn check_outputs(x: &[f64], ys: &[&[f64]]) -> Result<(), Error> {
+        for (i, y) in ys.iter().enumerate() {
+            if y.len() != x.len() {
+                return Err(Error::ChannelLength {
+                    channel: i + 1,
+                    expected: x.len(),
+                    got: y.len(),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Whether the error comes from the input (a configuration, a record too short, no period)
     /// rather than from a malformed call (buffers or channels of the wrong size).
     pub fn is_bad_input(&self) -> bool {

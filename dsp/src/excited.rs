@@ -60,6 +60,9 @@ impl ExcitationGrid {
     /// Finds the excited lines of a period-locked estimate over `band_hz`; `None` for a Welch
     /// estimate, fewer than two periods, or a band without lines.
     pub fn of(spectra: &CrossSpectra, band_hz: (f64, f64)) -> Option<ExcitationGrid> {
+        if !matches!(spectra.method, crate::Method::Synchronous { .. }) {
+            return None;
+        }
         let mean = spectra.mean_spectra.as_ref()?.first()?;
         let m = spectra.n_averages;
         if m < 2 {

@@ -98,6 +98,7 @@ mod excited;
 mod fft;
 #[cfg(test)]
 mod golden_tests;
+mod impact;
 mod measurement;
 mod null_coherence;
 mod plan;
@@ -128,9 +129,13 @@ pub use excited::{
     EXCITED_OVER_NOISE, ExcitationGrid, PERIODIC_BAND_DB, SPARSE_FRACTION, excited_floor,
 };
 pub use fft::{irfft, irfft_unnormalised, rfft};
+pub use impact::{
+    CLIP_RUN, DOUBLE_HIT_FRACTION, EXP_WINDOW_END, ExponentialWindow, Hit, HitCheck,
+    ImpactEstimate, impact_estimate,
+};
 pub use measurement::{
-    DETECT_SAMPLES, Detecting, FrequencyGrid, LOW_COHERENCE, Measurement, RunEstimator, RunFrfs,
-    StitchError, SweepRecord, lines_within,
+    DETECT_SAMPLES, Detecting, FrequencyGrid, IMPACT_BAND_DB, LOW_COHERENCE, Measurement,
+    RunEstimator, RunFrfs, StitchError, WholeRecord, lines_within,
 };
 pub use null_coherence::{NULL_COHERENCE_FALSE_ALARM, coherence_threshold, without_null_coherence};
 pub use num_complex::Complex64;
@@ -144,7 +149,10 @@ pub use settings::{AnalysisSettings, DEFAULT_SEGMENT, MIN_DEFAULT_SEGMENT, MIN_S
 pub use spectra::{CrossSpectra, FrfEstimate, Method, WelchAccumulator, estimate};
 pub use statistics::{RunningRms, finite_median, median, upper_median};
 pub use stitch::{BandEstimate, OverlapReport, Peak, StitchConfig, Stitched, stitch, stitch_with};
-pub use sweep::{SweepFrf, SweepFrfConfig, SweepLaw, sweep_frf, sweep_run_frfs};
+pub use sweep::{
+    IR_FLOOR_FACTOR, LAW_BLOCKS, LAW_FIT_REL, MAX_IR_FRACTION, MIN_IR_SAMPLES, SweepFrf,
+    SweepFrfConfig, SweepLaw, sweep_frf, sweep_run_frfs,
+};
 pub use synchronous::{
     PeriodEstimate, PeriodSearch, PeriodSpec, SyncAccumulator, SyncConfig, detect_period,
     synchronous_estimate,

@@ -23,6 +23,7 @@ use crate::config::AnalysisConfig;
 use crate::distortion::NonlinearDistortion;
 use crate::error::Error;
 use crate::excited::ExcitationGrid;
+use crate::impact::impact_estimate;
 use crate::null_coherence::without_null_coherence;
 use crate::plan::SpectralPlan;
 use crate::spectra::{CrossSpectra, FrfEstimate, Method, WelchAccumulator};
@@ -132,6 +133,7 @@ impl RunFrfs {
         let method = match self.frfs.first().map(|f| f.method) {
             Some(Method::Synchronous { .. }) => "period-locked averaging",
             Some(Method::Sweep { .. }) => "deconvolution of the whole sweep",
+            Some(Method::Impact { .. }) => "averaging its hammer hits",
             _ => return,
         };
         if !keys.is_empty() {
@@ -308,16 +310,68 @@ pub enum RunEstimator {
     Detecting(Box<Detecting>),
     /// A sine sweep: the whole record is kept and deconvolved when it ends
     /// ([`sweep_run_frfs`]).
-    Sweep(Box<SweepRecord>),
+    Sweep(Box<WholeRecord>),
+    /// Hammer hits: the whole record is kept and its hits found, checked and averaged when it
+    /// ends ([`impact_estimate`]).
+    Impact(Box<WholeRecord>),
 }
 
-/// The state of a [`RunEstimator::Sweep`]: the record so far, channel 0 the input.
+/// The state of a [`RunEstimator::Sweep`] or [`RunEstimator::Impact`]: the record so far,
+/// channel 0 the input.
 #[derive(Debug)]
-pub struct SweepRecord {
+pub struct WholeRecord {
     sample_rate_hz: f64,
     band_hz: (f64, f64),
+    /// The band is to be read off the input (an impact run whose manifest gives none).
+    band_from_input: bool,
     kept: Vec<Vec<f64>>,
 }
+
+impl WholeRecord {
+    fn new(sample_rate_hz: f64, band_hz: (f64, f64), band_from_input: bool, n: usize) -> Self {
+        WholeRecord {
+            sample_rate_hz,
+            band_hz,
+            band_from_input,
+            kept: vec![Vec::new(); n + 1],
+        }
+    }
+
+    fn push(&mut self, block: &[&[f64]]) -> Result<(), Error> {
+        if block.len() != self.kept.len() {
+            return Err(Error::ChannelCount {
+                expected: self.kept.len(),
+                got: block.len(),
+            });
+        }
+        for (kept, ch) in self.kept.iter_mut().zip(block) {
+            kept.extend_from_slice(ch);
+        }
+        Ok(())
+    }
+}
+
+/// The band of an impact run read off its force: the lines of the good hits' mean force power
+/// within [`IMPACT_BAND_DB`] of the strongest (DC left out), inside `within`.
+fn impact_band(spectra: &CrossSpectra, within: (f64, f64)) -> (f64, f64) {
+    let top = spectra.sxx.iter().skip(1).copied().fold(0.0, f64::max);
+    let floor = top * 10f64.powf(-IMPACT_BAND_DB / 10.0);
+    let lines: Vec<f64> = spectra
+        .f_hz
+        .iter()
+        .zip(&spectra.sxx)
+        .skip(1)
+        .filter(|(_, p)| **p >= floor)
+        .map(|(f, _)| *f)
+        .collect();
+    let lo = lines.first().copied().unwrap_or(within.0).max(within.0);
+    let hi = lines.last().copied().unwrap_or(within.1).min(within.1);
+    (lo, hi)
+}
+
+/// An impact run without `band_hz` is analysed where its force spectrum lies within this many
+/// dB of its strongest line: a hammer's pulse rolls off above a frequency set by its tip.
+pub const IMPACT_BAND_DB: f64 = 20.0;
 
 /// The state of a [`RunEstimator::Detecting`].
 #[derive(Debug)]
@@ -369,11 +423,28 @@ impl RunEstimator {
 
     /// A sweep over `band_hz` at `sample_rate_hz`, deconvolved from the whole record.
     pub fn sweep(sample_rate_hz: f64, band_hz: (f64, f64), n_outputs: usize) -> RunEstimator {
-        RunEstimator::Sweep(Box::new(SweepRecord {
+        RunEstimator::Sweep(Box::new(WholeRecord::new(
             sample_rate_hz,
             band_hz,
-            kept: vec![Vec::new(); n_outputs + 1],
-        }))
+            false,
+            n_outputs,
+        )))
+    }
+
+    /// Hammer hits at `sample_rate_hz`, analysed over `band_hz` (`band_from_input`: over the
+    /// part of it the force excites, [`IMPACT_BAND_DB`]).
+    pub fn impact(
+        sample_rate_hz: f64,
+        band_hz: (f64, f64),
+        band_from_input: bool,
+        n_outputs: usize,
+    ) -> RunEstimator {
+        RunEstimator::Impact(Box::new(WholeRecord::new(
+            sample_rate_hz,
+            band_hz,
+            band_from_input,
+            n_outputs,
+        )))
     }
 
     /// Consumes one block: channel 0 the input, then the outputs, all of one length.
@@ -381,18 +452,7 @@ impl RunEstimator {
         match self {
             RunEstimator::Welch(a) => a.push(block),
             RunEstimator::Synchronous(a) => a.push(block),
-            RunEstimator::Sweep(r) => {
-                if block.len() != r.kept.len() {
-                    return Err(Error::ChannelCount {
-                        expected: r.kept.len(),
-                        got: block.len(),
-                    });
-                }
-                for (kept, ch) in r.kept.iter_mut().zip(block) {
-                    kept.extend_from_slice(ch);
-                }
-                Ok(())
-            }
+            RunEstimator::Sweep(r) | RunEstimator::Impact(r) => r.push(block),
             RunEstimator::Detecting(d) => {
                 if block.len() != d.kept.len() {
                     return Err(Error::ChannelCount {
@@ -425,6 +485,10 @@ impl RunEstimator {
             RunEstimator::Welch(a) => a.finish(),
             RunEstimator::Synchronous(a) => a.finish(),
             RunEstimator::Detecting(mut d) => d.detect()?.finish(),
+            RunEstimator::Impact(r) => {
+                let ys: Vec<&[f64]> = r.kept[1..].iter().map(Vec::as_slice).collect();
+                Ok(impact_estimate(&r.kept[0], &ys, r.sample_rate_hz)?.spectra)
+            }
             RunEstimator::Sweep(_) => Err(Error::invalid(
                 "estimator",
                 "an averaging estimator (a sweep gives FRFs, not spectra)",
@@ -457,6 +521,19 @@ impl RunEstimator {
                     sweep: SweepLaw::detect(&r.kept[0], r.sample_rate_hz),
                     warnings: Vec::new(),
                 })
+            }
+            RunEstimator::Impact(r) => {
+                let ys: Vec<&[f64]> = r.kept[1..].iter().map(Vec::as_slice).collect();
+                let spectra = impact_estimate(&r.kept[0], &ys, r.sample_rate_hz)?.spectra;
+                let band = if r.band_from_input {
+                    impact_band(&spectra, band_hz)
+                } else {
+                    band_hz
+                };
+                let mut run =
+                    RunFrfs::new(name, band, sample_rate_hz, n_samples, &spectra, outputs);
+                run.frfs.iter_mut().for_each(crate::impact::pool_errors);
+                Ok(run)
             }
             other => Ok(RunFrfs::new(
                 name,

@@ -31,9 +31,13 @@ pub fn coherence_threshold(n_averages: usize, n_tests: usize, false_alarm: f64) 
 /// with a large weight can dominate a stitched curve and a fit's χ². The band's own estimate is
 /// not changed.
 pub fn without_null_coherence(frf: &FrfEstimate, band_hz: (f64, f64)) -> FrfEstimate {
-    // A sweep's deconvolution has no averages: its error is measured from its own noise, not
-    // from an estimated coherence.
-    if matches!(frf.method, crate::Method::Sweep { .. }) {
+    // A sweep's deconvolution has no averages, and a few hammer hits few: their error is
+    // measured from their own noise (the residual, the hit-to-hit spread), not from an
+    // estimated coherence.
+    if matches!(
+        frf.method,
+        crate::Method::Sweep { .. } | crate::Method::Impact { .. }
+    ) {
         return frf.clone();
     }
     let n_lines = frf

@@ -208,19 +208,7 @@ fn occupancy(x: &[f64]) -> f64 {
 }
 
 fn count_hits(x: &[f64], fs: f64) -> usize {
-    let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let gap = (HIT_GAP_S * fs).ceil() as usize;
-    let mut hits = 0;
-    let mut last: Option<usize> = None;
-    for (i, v) in x.iter().enumerate() {
-        if v.abs() >= HIT_THRESHOLD * peak {
-            if last.is_none_or(|l| i > l + gap) {
-                hits += 1;
-            }
-            last = Some(i);
-        }
-    }
-    hits
+    crate::impact::hit_starts(x, fs).len()
 }
 
 fn periodic(x: &[f64], fs: f64) -> Result<Option<RecognisedExcitation>, Error> {

@@ -35,6 +35,14 @@ pub enum Method {
         /// Samples of impulse response kept (the lines are `fs / ir_samples` apart).
         ir_samples: usize,
     },
+    /// Hammer hits aligned at their starts, force- and exponentially windowed, their spectra
+    /// averaged ([`crate::impact_estimate`]).
+    Impact {
+        /// Samples per hit record (the lines are `fs / record_samples` apart).
+        record_samples: usize,
+        /// The exponential window's time constant, s: its damping is removed from the modes.
+        tau_s: f64,
+    },
 }
 
 impl Method {

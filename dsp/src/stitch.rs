@@ -55,7 +55,9 @@ impl BandEstimate {
                     window,
                     ..
                 } => window.enbw_bins(segment_len) * frf.line_spacing_hz(),
-                Method::Synchronous { .. } | Method::Sweep { .. } => frf.line_spacing_hz(),
+                Method::Synchronous { .. } | Method::Sweep { .. } | Method::Impact { .. } => {
+                    frf.line_spacing_hz()
+                }
             },
         }
     }

@@ -204,11 +204,11 @@ pub fn sweep_frf(x: &[f64], y: &[f64], config: &SweepFrfConfig) -> Result<SweepF
 }
 
 /// Blocks of the analytic signal over which a sweep's instantaneous frequency is followed.
-const LAW_BLOCKS: usize = 256;
+pub const LAW_BLOCKS: usize = 256;
 
 /// A sweep's law is told when the better of the two fits follows the instantaneous frequency
 /// within this relative RMS deviation.
-const LAW_FIT_REL: f64 = 0.05;
+pub const LAW_FIT_REL: f64 = 0.05;
 
 /// The law, direction and rate of a sine sweep, read off its input.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -306,7 +306,7 @@ impl SweepLaw {
         (self.rate_hz_per_s_at(f_hz) > max).then_some(max)
     }
 
-    /// A [`Warning::SweepTooFast`] when the sweep is too fast for the mode at `f_hz` with
+    /// A [`crate::Warning::SweepTooFast`] when the sweep is too fast for the mode at `f_hz` with
     /// damping ratio `zeta`.
     pub fn check(&self, f_hz: f64, zeta: f64) -> Option<crate::Warning> {
         let max = self.too_fast_for(f_hz, zeta)?;
@@ -337,14 +337,14 @@ impl SweepLaw {
 
 /// Raw impulse-response lengths within which a sweep run's decay is searched: the kept length
 /// is at most this fraction of the zero-padded deconvolution (the rest gives the noise).
-const MAX_IR_FRACTION: f64 = 0.25;
+pub const MAX_IR_FRACTION: f64 = 0.25;
 
 /// The impulse response is kept until its smoothed energy stays below this many times the
 /// noise floor, and then for as long again (the fade-out and a margin for the decay's tail).
-const IR_FLOOR_FACTOR: f64 = 4.0;
+pub const IR_FLOOR_FACTOR: f64 = 4.0;
 
 /// The shortest impulse response kept, samples.
-const MIN_IR_SAMPLES: usize = 256;
+pub const MIN_IR_SAMPLES: usize = 256;
 
 /// The FRFs of a sweep run from its whole record: the deconvolution of [`sweep_frf`] with the
 /// impulse response kept only as long as it stands above the noise, on the grid that length
@@ -383,15 +383,7 @@ pub fn sweep_run_frfs(
             got: x.len(),
         });
     }
-    for (i, y) in ys.iter().enumerate() {
-        if y.len() != x.len() {
-            return Err(Error::ChannelLength {
-                channel: i + 1,
-                expected: x.len(),
-                got: y.len(),
-            });
-        }
-    }
+    Error::check_outputs(x, ys)?;
     let n = (2 * x.len()).next_power_of_two();
     let xs = rfft(x, n);
     let max_x2 = xs.iter().map(|c| c.norm_sqr()).fold(0.0, f64::max);

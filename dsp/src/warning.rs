@@ -80,6 +80,33 @@ pub enum Warning {
         /// whole sweep`).
         method: &'static str,
     },
+    /// A hit of an impact run was not used ([`crate::HitCheck`]).
+    HitDropped {
+        /// The hit, 1-based.
+        hit: usize,
+        /// Its start, s.
+        t_s: f64,
+        /// Why: a double hit or an overload.
+        reason: String,
+    },
+    /// The force before a hit's trigger exceeds 5 % of its peak.
+    HitPretrigger {
+        /// The hit, 1-based.
+        hit: usize,
+        /// Its start, s.
+        t_s: f64,
+        /// The largest |force| before the trigger over the peak.
+        ratio: f64,
+    },
+    /// A hit's response has not decayed by the end of its record.
+    HitNotDecayed {
+        /// The hit, 1-based.
+        hit: usize,
+        /// Its start, s.
+        t_s: f64,
+        /// The RMS of the record's last 5 % over the response's peak.
+        ratio: f64,
+    },
     /// A channel's stitched FRF has a median coherence below the threshold: noise dominates.
     LowCoherence {
         /// The median coherence over the analysis lines.
@@ -100,6 +127,9 @@ impl Warning {
             Warning::NonlinearDistortion { .. } => "nonlinear-distortion",
             Warning::SweepTooFast { .. } => "sweep-too-fast",
             Warning::AnalysisSettingsUnused { .. } => "analysis-settings-unused",
+            Warning::HitDropped { .. } => "hit-dropped",
+            Warning::HitPretrigger { .. } => "hit-pretrigger",
+            Warning::HitNotDecayed { .. } => "hit-not-decayed",
             Warning::LowCoherence { .. } => "low-coherence",
         }
     }
@@ -183,6 +213,25 @@ impl fmt::Display for Warning {
                 keys.join(", "),
                 if keys.len() == 1 { "is" } else { "are" },
                 if keys.len() == 1 { "it" } else { "them" }
+            ),
+            Warning::HitDropped { hit, t_s, reason } => write!(
+                f,
+                "hit {hit} (at {t_s:.4} s) is {reason} and was left out of the average; hit \
+                 again, more softly or with a harder tip held firmly"
+            ),
+            Warning::HitPretrigger { hit, t_s, ratio } => write!(
+                f,
+                "hit {hit} (at {t_s:.4} s): the force before the trigger reaches {:.0} % of the \
+                 peak; the structure was moving or the hammer touched it before the hit",
+                100.0 * ratio
+            ),
+            Warning::HitNotDecayed { hit, t_s, ratio } => write!(
+                f,
+                "hit {hit} (at {t_s:.4} s): the response has not decayed by the end of its \
+                 record (its last 5 % at {:.0} % of its peak); the exponential window forces it \
+                 and its damping is removed from every ζ, but a longer record between hits \
+                 would need less of it",
+                100.0 * ratio
             ),
             Warning::LowCoherence {
                 median_coherence,

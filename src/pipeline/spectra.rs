@@ -103,6 +103,9 @@ fn measure_run(
             dsp::RunEstimator::periodic(run.period_s, fs, welch, outputs.len())?
         }
         RunKind::Sweep => dsp::RunEstimator::sweep(fs, band_hz, outputs.len()),
+        RunKind::Impact => {
+            dsp::RunEstimator::impact(fs, band_hz, run.band_hz.is_none(), outputs.len())
+        }
         _ => dsp::RunEstimator::welch(&welch, outputs.len())?,
     };
     // A period detection that fails says which run and channel, and what to set.

@@ -328,22 +328,41 @@ impl AnalysisFrfs {
 struct PoleBands {
     names: Vec<String>,
     segments: Vec<(f64, f64)>,
+    /// The exponential window of each band's run (impact runs), whose damping is removed from
+    /// the modes measured in it.
+    windows: Vec<Option<dsp::ExponentialWindow>>,
 }
 
 impl PoleBands {
     fn of(measured: &Measurement) -> PoleBands {
         let range_hz = measured.grid.range_hz();
+        let mut windows = Vec::new();
         let (names, segments) = measured
             .stitched_bands()
             .map(|(_, r)| {
+                let window = match r.frfs.first().map(|f| f.method) {
+                    Some(dsp::Method::Impact { tau_s, .. }) => {
+                        Some(dsp::ExponentialWindow { tau_s })
+                    }
+                    _ => None,
+                };
                 (
                     r.name.clone(),
                     (r.band_hz.0.max(range_hz.0), r.band_hz.1.min(range_hz.1)),
+                    window,
                 )
             })
-            .filter(|(_, s)| s.1 > s.0)
+            .filter(|(_, s, _)| s.1 > s.0)
+            .map(|(n, s, w)| {
+                windows.push(w);
+                (n, s)
+            })
             .unzip();
-        PoleBands { names, segments }
+        PoleBands {
+            names,
+            segments,
+            windows,
+        }
     }
 }
 
@@ -376,14 +395,18 @@ fn measured_mode_results(
                     }
                 })
                 .collect();
+            let band = crate::poles::nearest_segment(&bands.segments, p.f_hz);
+            let (f_hz, zeta) = match band.and_then(|j| bands.windows[j]) {
+                Some(w) => w.remove(p.f_hz, p.zeta),
+                None => (p.f_hz, p.zeta),
+            };
             MeasuredModeResult {
                 index: i + 1,
-                f_hz: p.f_hz,
+                f_hz,
                 f_std_hz: p.f_std,
-                zeta: p.zeta,
+                zeta,
                 zeta_std: p.zeta_std,
-                band: crate::poles::nearest_segment(&bands.segments, p.f_hz)
-                    .map(|j| bands.names[j].clone()),
+                band: band.map(|j| bands.names[j].clone()),
                 stable_orders: p.stable_orders,
                 shape,
             }
@@ -508,6 +531,7 @@ mod tests {
         let bands = PoleBands {
             names: vec!["low".into(), "high".into()],
             segments: vec![(5.0, 400.0), (300.0, 2000.0)],
+            windows: vec![None, None],
         };
         let outputs = ["a".to_string(), "b".to_string()];
         let poles = [

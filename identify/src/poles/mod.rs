@@ -819,7 +819,9 @@ pub fn estimate_poles_segmented(
         segments.push((a, b));
         a *= step;
     }
-    estimate_poles_over(f_hz, frfs, weights, cfg, &segments)
+    // The segments made here are estimated as they are: split again, a segment widened to
+    // hold enough lines (or one whose ratio rounds past R) would be cut the same way for ever.
+    estimate_over(f_hz, frfs, weights, cfg, &segments, false)
 }
 
 /// The segment of `segments` that [`estimate_poles_over`] keeps a pole at `f_hz` from: among
@@ -846,6 +848,19 @@ pub fn estimate_poles_over(
     cfg: &PolesConfig,
     segments: &[(f64, f64)],
 ) -> Result<ModalEstimate, PolesError> {
+    estimate_over(f_hz, frfs, weights, cfg, segments, true)
+}
+
+/// [`estimate_poles_over`], each segment split by [`estimate_poles_segmented`] when `split`,
+/// else estimated whole by [`estimate_poles`].
+fn estimate_over(
+    f_hz: &[f64],
+    frfs: &[&[Complex64]],
+    weights: Option<&[&[f64]]>,
+    cfg: &PolesConfig,
+    segments: &[(f64, f64)],
+    split: bool,
+) -> Result<ModalEstimate, PolesError> {
     let lo = segments.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
     let hi = segments
         .iter()
@@ -864,7 +879,11 @@ pub fn estimate_poles_over(
                     band_hz: Some(*seg),
                     ..cfg.clone()
                 };
-                estimate_poles_segmented(f_hz, frfs, weights, &seg_cfg)
+                if split {
+                    estimate_poles_segmented(f_hz, frfs, weights, &seg_cfg)
+                } else {
+                    estimate_poles(f_hz, frfs, weights, &seg_cfg)
+                }
             })
             .collect()
     };

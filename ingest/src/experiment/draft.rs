@@ -10,9 +10,8 @@
 //!   first channel.
 //! - **The run kind and band** from the signals (`dsp::recognise_excitation`), mapped by
 //!   [`DraftRun::recognised`]: periodic → `periodic-chirp` with `period_s`, sweep → `sweep`,
-//!   free decay → `free-decay`, noise → `noise`; impulsive records (hammer hits) have no kind
-//!   of their own yet and are written as `noise`, with a comment that says why that is only a
-//!   stand-in.
+//!   free decay → `free-decay`, impulsive records (hammer hits) → `impact` (its band read off
+//!   the force when the run is analysed), noise → `noise`.
 //!
 //! The text is written line by line so that every guess carries its comment; values go through
 //! `toml`'s own encoder, so any channel or file name is quoted correctly.
@@ -135,12 +134,11 @@ impl DraftRun {
                 ),
             ),
             RecognisedExcitation::Impulsive { hits, .. } => (
-                RunKind::Noise,
+                RunKind::Impact,
                 None,
                 format!(
-                    "the input is {hits} impulse(s) (hammer hits?); ident has no impact runs \
-                     yet, and `noise` is a stand-in: Welch segments over hits leak on lightly \
-                     damped modes"
+                    "the input is {hits} impulse(s) (hammer hits); each is checked, windowed and \
+                     averaged when the run is analysed"
                 ),
             ),
             RecognisedExcitation::FreeDecay { decay_ratio } => (
@@ -163,7 +161,11 @@ impl DraftRun {
             name,
             file,
             kind,
-            band_hz: if kind.gives_frf() { band } else { None },
+            band_hz: if kind.gives_frf() && kind != RunKind::Impact {
+                band
+            } else {
+                None
+            },
             period_s,
             sample_rate_hz: None,
             guessed: vec![guessed],

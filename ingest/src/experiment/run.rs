@@ -22,6 +22,8 @@ pub enum RunKind {
     Noise,
     /// A sine sweep.
     Sweep,
+    /// Hammer hits (one or several in the record).
+    Impact,
     /// A free decay (no excitation band).
     FreeDecay,
 }
@@ -73,7 +75,8 @@ pub(crate) fn parse_runs(t: Tbl<'_>, dir: &Path) -> Result<Vec<RunSpec>> {
         let file = PathBuf::from(r.req_str("file")?);
         let kind: RunKind = r.req_choice("kind")?;
         let band_hz = r.opt_band("band_hz")?;
-        if band_hz.is_none() && kind.gives_frf() {
+        // An impact run's band is read off its force when not given.
+        if band_hz.is_none() && kind.gives_frf() && kind != RunKind::Impact {
             return Err(r.missing(
                 "band_hz",
                 Some(format!(

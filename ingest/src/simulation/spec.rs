@@ -417,7 +417,15 @@ fn parse_run(t: Tbl<'_>, seed: u64, index: usize, model: &ModelDef) -> Result<Si
         ));
     }
     let kind: RunKind = t.req_choice("kind")?;
+    if kind == RunKind::Impact {
+        return Err(t.invalid(
+            "kind",
+            "periodic-chirp, noise, sweep or free-decay (impact runs are not simulated)",
+            "\"impact\"",
+        ));
+    }
     let specific: &[&str] = match kind {
+        RunKind::Impact => unreachable!("refused above"),
         RunKind::PeriodicChirp => &[
             "band_hz",
             "amplitude",
@@ -458,6 +466,7 @@ fn parse_run(t: Tbl<'_>, seed: u64, index: usize, model: &ModelDef) -> Result<Si
     };
     let amplitude = t.opt_f64("amplitude", Rule::Positive)?.unwrap_or(1.0);
     let excitation = match kind {
+        RunKind::Impact => unreachable!("refused above"),
         RunKind::PeriodicChirp => {
             let b = band()?;
             let shape = match t.opt_str("shape")?.as_deref() {
