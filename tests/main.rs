@@ -8,6 +8,7 @@ mod cli;
 mod frf;
 mod impact;
 mod inspect;
+mod levels;
 mod model_free;
 mod predict;
 mod real_data;
