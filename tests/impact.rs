@@ -157,4 +157,15 @@ fn hammer_hits_give_the_damping_with_the_window_removed_and_bad_hits_named() {
         !warnings.iter().any(|(c, _)| *c == "hit-pretrigger"),
         "{warnings:?}"
     );
+    // Every hit in summary.json, with what it was found to be.
+    let checks: Vec<&str> = s["runs"][0]["hits"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h["check"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        checks,
+        ["good", "good", "double-hit", "good", "overload", "good"]
+    );
 }

@@ -61,7 +61,8 @@ impl ExponentialWindow {
 }
 
 /// What a hit is found to be.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "check")]
 pub enum HitCheck {
     /// Used in the average.
     Good,
@@ -78,8 +79,8 @@ pub enum HitCheck {
     },
 }
 
-/// One hit.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+/// One hit (also the entries of `summary.json`'s `runs[].hits`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Hit {
     /// 1-based, in time order.
     pub index: usize,
@@ -88,6 +89,7 @@ pub struct Hit {
     /// The largest |force| of the hit.
     pub peak: f64,
     /// Whether it is used.
+    #[serde(flatten)]
     pub check: HitCheck,
 }
 

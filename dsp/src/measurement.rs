@@ -92,6 +92,8 @@ pub struct RunFrfs {
     pub distortion: Option<NonlinearDistortion>,
     /// A sweep run's law, read off its input.
     pub sweep: Option<SweepLaw>,
+    /// An impact run's hits, each with what it was found to be; empty for other runs.
+    pub hits: Vec<crate::Hit>,
     /// Estimator warnings, then the distortion's.
     pub warnings: Vec<Warning>,
 }
@@ -122,6 +124,7 @@ impl RunFrfs {
             excitation,
             distortion,
             sweep: None,
+            hits: Vec::new(),
             warnings,
         }
     }
@@ -519,12 +522,14 @@ impl RunEstimator {
                     excitation: None,
                     distortion: None,
                     sweep: SweepLaw::detect(&r.kept[0], r.sample_rate_hz),
+                    hits: Vec::new(),
                     warnings: Vec::new(),
                 })
             }
             RunEstimator::Impact(r) => {
                 let ys: Vec<&[f64]> = r.kept[1..].iter().map(Vec::as_slice).collect();
-                let spectra = impact_estimate(&r.kept[0], &ys, r.sample_rate_hz)?.spectra;
+                let estimate = impact_estimate(&r.kept[0], &ys, r.sample_rate_hz)?;
+                let spectra = estimate.spectra;
                 let band = if r.band_from_input {
                     impact_band(&spectra, band_hz)
                 } else {
@@ -533,6 +538,7 @@ impl RunEstimator {
                 let mut run =
                     RunFrfs::new(name, band, sample_rate_hz, n_samples, &spectra, outputs);
                 run.frfs.iter_mut().for_each(crate::impact::pool_errors);
+                run.hits = estimate.hits;
                 Ok(run)
             }
             other => Ok(RunFrfs::new(

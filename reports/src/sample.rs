@@ -299,6 +299,7 @@ pub fn three_mass() -> Sample {
             input_rms: Some(0.8),
             distortion: None,
             sweep: None,
+            hits: Vec::new(),
         });
     }
     s.frf = frf_summary;

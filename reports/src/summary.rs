@@ -81,6 +81,9 @@ pub struct RunSummary {
     /// A sweep run's law, direction and rate, read off its input; absent for other runs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<dsp::SweepLaw>,
+    /// An impact run's hits and what each was found to be; absent for other runs.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hits: Vec<dsp::Hit>,
 }
 
 /// `runs[].distortion`: the excitation grid of a sparse periodic run and each output's

@@ -79,6 +79,7 @@ pub fn run_summaries<'a>(
             input_rms: r.input_rms,
             distortion: distortion(&r.run),
             sweep: frfs(&r.run).and_then(|f| f.sweep),
+            hits: frfs(&r.run).map_or_else(Vec::new, |f| f.hits.clone()),
         })
         .collect();
     out.sort_by_key(|r| exp.runs.iter().position(|m| m.name == r.name));
