@@ -324,17 +324,15 @@ pub enum RunEstimator {
 #[derive(Debug)]
 pub struct WholeRecord {
     sample_rate_hz: f64,
-    band_hz: (f64, f64),
     /// The band is to be read off the input (an impact run whose manifest gives none).
     band_from_input: bool,
     kept: Vec<Vec<f64>>,
 }
 
 impl WholeRecord {
-    fn new(sample_rate_hz: f64, band_hz: (f64, f64), band_from_input: bool, n: usize) -> Self {
+    fn new(sample_rate_hz: f64, band_from_input: bool, n: usize) -> Self {
         WholeRecord {
             sample_rate_hz,
-            band_hz,
             band_from_input,
             kept: vec![Vec::new(); n + 1],
         }
@@ -424,27 +422,18 @@ impl RunEstimator {
         }
     }
 
-    /// A sweep over `band_hz` at `sample_rate_hz`, deconvolved from the whole record.
-    pub fn sweep(sample_rate_hz: f64, band_hz: (f64, f64), n_outputs: usize) -> RunEstimator {
-        RunEstimator::Sweep(Box::new(WholeRecord::new(
-            sample_rate_hz,
-            band_hz,
-            false,
-            n_outputs,
-        )))
+    /// A sweep at `sample_rate_hz`, deconvolved from the whole record over the band given to
+    /// [`RunEstimator::finish_run`].
+    pub fn sweep(sample_rate_hz: f64, n_outputs: usize) -> RunEstimator {
+        RunEstimator::Sweep(Box::new(WholeRecord::new(sample_rate_hz, false, n_outputs)))
     }
 
-    /// Hammer hits at `sample_rate_hz`, analysed over `band_hz` (`band_from_input`: over the
-    /// part of it the force excites, [`IMPACT_BAND_DB`]).
-    pub fn impact(
-        sample_rate_hz: f64,
-        band_hz: (f64, f64),
-        band_from_input: bool,
-        n_outputs: usize,
-    ) -> RunEstimator {
+    /// Hammer hits at `sample_rate_hz`, analysed over the band given to
+    /// [`RunEstimator::finish_run`] (`band_from_input`: over the part of it the force excites,
+    /// [`IMPACT_BAND_DB`]).
+    pub fn impact(sample_rate_hz: f64, band_from_input: bool, n_outputs: usize) -> RunEstimator {
         RunEstimator::Impact(Box::new(WholeRecord::new(
             sample_rate_hz,
-            band_hz,
             band_from_input,
             n_outputs,
         )))
@@ -518,7 +507,7 @@ impl RunEstimator {
                     band_hz,
                     sample_rate_hz,
                     n_samples,
-                    frfs: sweep_run_frfs(&r.kept[0], &ys, r.sample_rate_hz, r.band_hz)?,
+                    frfs: sweep_run_frfs(&r.kept[0], &ys, r.sample_rate_hz, band_hz)?,
                     excitation: None,
                     distortion: None,
                     sweep: SweepLaw::detect(&r.kept[0], r.sample_rate_hz),

@@ -47,11 +47,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
         ],
     };
+    let comparison = Comparison::new(&compare);
     OutputDir::new(&out).write(&[
         &HtmlReport::new(&s.data),
         &UffFrf::new(&s.table, &meta),
-        &CompareHtml::new(&compare, "ident 0.1.0"),
-        &CompareJson::new(&compare),
+        &CompareHtml::new(&comparison, "ident 0.1.0"),
+        &CompareJson::new(&comparison),
     ])?;
     Ok(())
 }

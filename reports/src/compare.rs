@@ -305,13 +305,13 @@ impl Comparison {
 
 /// `compare.json`.
 pub struct CompareJson<'a> {
-    data: &'a CompareData,
+    comparison: &'a Comparison,
 }
 
 impl<'a> CompareJson<'a> {
-    /// The exporter of `data`.
-    pub fn new(data: &'a CompareData) -> Self {
-        CompareJson { data }
+    /// The exporter of `comparison`.
+    pub fn new(comparison: &'a Comparison) -> Self {
+        CompareJson { comparison }
     }
 }
 
@@ -321,20 +321,23 @@ impl Exporter for CompareJson<'_> {
     }
 
     fn serialize(&self) -> Result<Vec<u8>, Error> {
-        crate::JsonFile::new("compare.json", &Comparison::new(self.data)).serialize()
+        crate::JsonFile::new("compare.json", self.comparison).serialize()
     }
 }
 
 /// `compare.html`: verdicts, a corrections plot with error bars, and the aligned tables.
 pub struct CompareHtml<'a> {
-    data: &'a CompareData,
+    comparison: &'a Comparison,
     version: &'a str,
 }
 
 impl<'a> CompareHtml<'a> {
-    /// The exporter of `data`; `version` is shown in the page footer (e.g. `ident 0.1.0`).
-    pub fn new(data: &'a CompareData, version: &'a str) -> Self {
-        CompareHtml { data, version }
+    /// The exporter of `comparison`; `version` is shown in the page footer (e.g. `ident 0.1.0`).
+    pub fn new(comparison: &'a Comparison, version: &'a str) -> Self {
+        CompareHtml {
+            comparison,
+            version,
+        }
     }
 }
 
@@ -427,7 +430,7 @@ impl Exporter for CompareHtml<'_> {
     }
 
     fn serialize(&self) -> Result<Vec<u8>, Error> {
-        let c = Comparison::new(self.data);
+        let c = self.comparison;
         let link_names: Vec<String> = c.shared_links.iter().map(|l| l.name.clone()).collect();
         let points: Vec<CorrectionPoint> = c
             .shared_links
@@ -686,13 +689,19 @@ mod tests {
     #[test]
     fn json_round_trips_and_html_shows_every_experiment() {
         let data = data();
-        let json = CompareJson::new(&data).serialize().unwrap();
+        let json = CompareJson::new(&Comparison::new(&data))
+            .serialize()
+            .unwrap();
         let back: Comparison = serde_json::from_slice(&json).unwrap();
         assert_eq!(back, Comparison::new(&data));
         let v: serde_json::Value = serde_json::from_slice(&json).unwrap();
         assert_eq!(v["schema"], COMPARE_SCHEMA);
-        let html =
-            String::from_utf8(CompareHtml::new(&data, "ident 0.1.0").serialize().unwrap()).unwrap();
+        let html = String::from_utf8(
+            CompareHtml::new(&Comparison::new(&data), "ident 0.1.0")
+                .serialize()
+                .unwrap(),
+        )
+        .unwrap();
         for needle in [
             "0.700 ± 0.002 ✗",
             "0.9800 ± 0.0010",

@@ -5,8 +5,9 @@
 //! frequency line: `channel, band, f_hz, re, im, coherence, rel_err`), `frf-summary.json`,
 //! `report.html` ([`HtmlReport`] of a [`ReportData`]), `frf.uff` ([`UffFrf`], universal file
 //! dataset 58) and, for `ident compare`, `compare.html` / `compare.json` ([`CompareHtml`],
-//! [`CompareJson`] of a [`CompareData`]). The crate depends on no other workspace crate: the caller
-//! fills plain structs.
+//! [`CompareJson`] of a [`Comparison`], aligned once from a [`CompareData`]). The caller fills
+//! plain structs; the crate formats them (it uses `dsp` and `identify` types, never their
+//! algorithms, but for the level tracking of a comparison).
 //!
 //! Nothing is computed here: every number is taken from the result structs as given. The only
 //! arithmetic is presentation: |H| in dB and phase in degrees for the plots, the ±1σ band

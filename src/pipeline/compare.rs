@@ -46,11 +46,12 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
         }
     }
     let data = reports::CompareData { experiments };
+    let comparison = reports::Comparison::new(&data);
     let version = report::version();
     reports::OutputDir::new(&args.out)
         .write(&[
-            &reports::CompareHtml::new(&data, &version),
-            &reports::CompareJson::new(&data),
+            &reports::CompareHtml::new(&comparison, &version),
+            &reports::CompareJson::new(&comparison),
         ])
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     if !args.quiet {
@@ -62,7 +63,7 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<()> {
             };
             println!("{}: {} [{from}]", e.name, verdict.text);
         }
-        for w in &reports::Comparison::new(&data).warnings {
+        for w in &comparison.warnings {
             println!("  warning [{}]: {}", w.code, w.message);
         }
         println!("report: {}", args.out.join("compare.html").display());

@@ -102,10 +102,8 @@ fn measure_run(
         RunKind::PeriodicChirp => {
             dsp::RunEstimator::periodic(run.period_s, fs, welch, outputs.len())?
         }
-        RunKind::Sweep => dsp::RunEstimator::sweep(fs, band_hz, outputs.len()),
-        RunKind::Impact => {
-            dsp::RunEstimator::impact(fs, band_hz, run.band_hz.is_none(), outputs.len())
-        }
+        RunKind::Sweep => dsp::RunEstimator::sweep(fs, outputs.len()),
+        RunKind::Impact => dsp::RunEstimator::impact(fs, run.band_hz.is_none(), outputs.len()),
         _ => dsp::RunEstimator::welch(&welch, outputs.len())?,
     };
     // A period detection that fails says which run and channel, and what to set.
