@@ -29,10 +29,12 @@
 //!   the random errors ([`FrfEstimate`]). Hot paths can drive
 //!   [`SpectralPlan::process_segment_with_scratch`] with [`SpectralPlan::make_scratch`].
 //! - **Streaming:** [`SpectralPlan::accumulator`] gives a [`WelchAccumulator`] that takes blocks
-//!   of any length (`push(&[x, y1, ..])`); segments spanning blocks are assembled from a carry-over
-//!   of fewer than `segment_len` samples per channel. Memory is
-//!   `O((1 + m) · segment_len)`, independent of the record length, except with
-//!   [`Averaging::Median`], which keeps `K × (n/2 + 1) × (1 + 3m)` values for `K` segments.
+//!   of any length (`push(&[x, y1, ..])`, or `push_owned` to hand over the vectors); groups of
+//!   consecutive segments are transformed and summed on the rayon pool while the caller reads on,
+//!   and their sums added in group order, so the bits do not depend on the threads or the blocks.
+//!   Memory is a few groups' samples and spectra per thread, independent of the record length,
+//!   except with [`Averaging::Median`], which keeps `K × (n/2 + 1) × (1 + 3m)` values for `K`
+//!   segments.
 //! - **Periodic excitation:** [`synchronous_estimate`] / [`SyncAccumulator`] average whole
 //!   periods without a window (leakage-free at the harmonics of the period), after dropping the
 //!   leading transient period; [`detect_period`] finds the period by autocorrelation. A period

@@ -471,6 +471,18 @@ impl RunEstimator {
         }
     }
 
+    /// Consumes one block as [`RunEstimator::push`] does, taking its vectors: a Welch
+    /// estimator keeps them instead of copying them.
+    pub fn push_owned(&mut self, block: Vec<Vec<f64>>) -> Result<(), Error> {
+        match self {
+            RunEstimator::Welch(a) => a.push_owned(block),
+            _ => {
+                let slices: Vec<&[f64]> = block.iter().map(Vec::as_slice).collect();
+                self.push(&slices)
+            }
+        }
+    }
+
     /// The spectra of everything pushed (a sweep has none: see [`RunEstimator::finish_run`]).
     pub fn finish(self) -> Result<CrossSpectra, Error> {
         match self {

@@ -200,6 +200,44 @@ impl SpectralPlan {
             .expect("buffer lengths are fixed by the plan");
     }
 
+    /// Transforms the segment made of `pieces` (consecutive stretches of the record, as many
+    /// samples in all as a segment) into `out`, as [`SpectralPlan::transform_loaded`] does; with
+    /// constant detrending the mean is taken from the pieces and the windowed samples written
+    /// in the same pass that copies them (the same bits as loading them first).
+    pub(crate) fn transform_pieces(
+        &self,
+        scratch: &mut SegmentScratch,
+        pieces: &[&[f64]],
+        out: &mut [Complex64],
+    ) {
+        let buf = &mut scratch.input;
+        debug_assert_eq!(pieces.iter().map(|p| p.len()).sum::<usize>(), buf.len());
+        if self.config.detrend != Detrend::Constant {
+            let mut at = 0;
+            for p in pieces {
+                buf[at..at + p.len()].copy_from_slice(p);
+                at += p.len();
+            }
+            return self.transform_loaded(scratch, out);
+        }
+        let mut sum = LaneSum::default();
+        for p in pieces {
+            sum.add(p);
+        }
+        let mean = sum.total() / buf.len() as f64;
+        let mut at = 0;
+        for p in pieces {
+            let (b, w) = (&mut buf[at..at + p.len()], &self.window[at..at + p.len()]);
+            for ((b, v), w) in b.iter_mut().zip(p.iter()).zip(w) {
+                *b = (v - mean) * w;
+            }
+            at += p.len();
+        }
+        self.fft
+            .process_with_scratch(buf, out, &mut scratch.fft)
+            .expect("buffer lengths are fixed by the plan");
+    }
+
     /// One-sided doubling factor of line `k`: 1 at DC and (even `n`) Nyquist, else 2.
     pub(crate) fn one_sided_factor(&self, k: usize) -> f64 {
         let n = self.config.segment_len;
@@ -211,23 +249,47 @@ impl SpectralPlan {
     }
 }
 
-/// `Σ x` in eight interleaved partial sums (element `i` into sum `i mod 8`, the tail of fewer
-/// than eight elements into the first ones), combined pairwise: one fixed order, so the same
-/// bits on every run, and vectorised, unlike a plain sum whose order the compiler must keep.
+/// `Σ x` in eight interleaved partial sums (element `i` into sum `i mod 8`), combined pairwise:
+/// one fixed order, so the same bits on every run, and vectorised, unlike a plain sum whose
+/// order the compiler must keep.
 fn lane_sum(x: &[f64]) -> f64 {
-    let mut lanes = [0.0f64; 8];
-    let chunks = x.chunks_exact(8);
-    let tail = chunks.remainder();
-    for c in chunks {
-        for (l, v) in lanes.iter_mut().zip(c) {
+    let mut sum = LaneSum::default();
+    sum.add(x);
+    sum.total()
+}
+
+/// [`lane_sum`] of a sequence given in consecutive pieces: the same lanes, so the same bits
+/// however the sequence is divided.
+#[derive(Debug, Default)]
+struct LaneSum {
+    lanes: [f64; 8],
+    n: usize,
+}
+
+impl LaneSum {
+    fn add(&mut self, x: &[f64]) {
+        let lane = self.n % 8;
+        let head = ((8 - lane) % 8).min(x.len());
+        for (i, v) in x[..head].iter().enumerate() {
+            self.lanes[lane + i] += v;
+        }
+        let chunks = x[head..].chunks_exact(8);
+        let tail = chunks.remainder();
+        for c in chunks {
+            for (l, v) in self.lanes.iter_mut().zip(c) {
+                *l += v;
+            }
+        }
+        for (l, v) in self.lanes.iter_mut().zip(tail) {
             *l += v;
         }
+        self.n += x.len();
     }
-    for (l, v) in lanes.iter_mut().zip(tail) {
-        *l += v;
+
+    fn total(&self) -> f64 {
+        let [a, b, c, d, e, f, g, h] = self.lanes;
+        ((a + b) + (c + d)) + ((e + f) + (g + h))
     }
-    let [a, b, c, d, e, f, g, h] = lanes;
-    ((a + b) + (c + d)) + ((e + f) + (g + h))
 }
 
 /// Removes the mean or the least-squares line from `x` in place.
@@ -289,6 +351,41 @@ mod tests {
         // Rounding error of a sum is bounded by n·ε·Σ|x|; the two orders differ by far less.
         let abs: f64 = x.iter().map(|v| v.abs()).sum();
         assert!((lane_sum(&x) - s).abs() <= 1e-13 * abs, "random");
+    }
+
+    #[test]
+    fn a_segment_in_pieces_transforms_to_the_bits_of_the_loaded_one() {
+        let x = random_signal(1000, 13);
+        for detrend in [Detrend::None, Detrend::Constant, Detrend::Linear] {
+            let plan = SpectralPlan::new(&AnalysisConfig {
+                segment_len: 1000,
+                detrend,
+                ..AnalysisConfig::default()
+            })
+            .unwrap();
+            let mut scratch = plan.make_scratch();
+            let mut loaded = plan.make_output_vec();
+            scratch.input.copy_from_slice(&x);
+            plan.transform_loaded(&mut scratch, &mut loaded);
+            for cuts in [vec![], vec![1], vec![3, 500], vec![7, 8, 9, 993]] {
+                let mut parts = Vec::new();
+                let mut at = 0;
+                for &c in cuts.iter().chain(std::iter::once(&1000)) {
+                    parts.push(&x[at..c]);
+                    at = c;
+                }
+                let mut pieced = plan.make_output_vec();
+                plan.transform_pieces(&mut scratch, &parts, &mut pieced);
+                assert!(
+                    loaded
+                        .iter()
+                        .zip(&pieced)
+                        .all(|(a, b)| a.re.to_bits() == b.re.to_bits()
+                            && a.im.to_bits() == b.im.to_bits()),
+                    "{detrend:?}, cuts {cuts:?}"
+                );
+            }
+        }
     }
 
     #[test]

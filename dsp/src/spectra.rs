@@ -2,7 +2,10 @@
 //! quantities derived from them (H1, H2, coherence, random errors).
 
 use num_complex::Complex64;
-use rayon::prelude::*;
+use std::collections::{BTreeMap, VecDeque};
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::Duration;
 
 use crate::config::{AnalysisConfig, Averaging, Scaling};
 use crate::error::Error;
@@ -295,48 +298,104 @@ struct MedianStore {
     sxy_im: Vec<Vec<f64>>,
 }
 
-/// Samples per channel that one batch of segments spans at most (at least one segment): bounds
-/// the memory of the batch's spectra (for 8192-sample segments and four channels, 4 MiB),
-/// while handing the thread pool enough work at a time that it seldom waits.
+/// Samples per channel that the in-memory estimate hands the accumulator at a time, so that it
+/// holds a bounded copy of the record, not all of it.
 const BATCH_SAMPLES: usize = 1 << 17;
 
-/// Runs of jobs per thread in a batch: more than one, so that a thread that finishes early
-/// takes over part of another's work.
-const TASKS_PER_THREAD: usize = 2;
+/// Samples per channel of one group of consecutive segments (at least one segment): the unit of
+/// work of one task, whose segments are transformed and summed together while their spectra
+/// are in cache.
+const GROUP_SAMPLES: usize = 1 << 15;
 
-/// Samples per channel a thread transforms at least at a time, so that short segments are not
-/// handed out one by one.
-const TASK_SAMPLES: usize = 1 << 13;
+/// Groups in flight per thread of the pool: enough that a thread that finishes a group finds
+/// another while the caller reads the next block, few enough to bound the samples they hold.
+const GROUPS_IN_FLIGHT_PER_THREAD: usize = 3;
 
 /// Streaming Welch accumulator for one input and `n_outputs` outputs.
 ///
 /// [`WelchAccumulator::push`] takes blocks of any length (one slice per channel, channel 0 the
-/// input); segments that span block boundaries are assembled from a carry-over buffer, which
-/// holds the samples from the next segment start on: less than one batch's span (below) plus
-/// one block per channel, so memory does not depend on the record length (except with
-/// [`Averaging::Median`], which keeps every segment's spectra). Each segment of each channel is
-/// transformed once and all spectra accumulate together.
+/// input; [`WelchAccumulator::push_owned`] takes the vectors themselves and copies nothing).
+/// The segments are taken in groups of consecutive segments (`GROUP_SAMPLES` samples, at least
+/// one segment), each group a task on the rayon thread pool (`RAYON_NUM_THREADS` threads; one
+/// per core by default) that transforms its segments channel by channel and adds each
+/// segment's products to the group's sums while the spectra are in cache. The tasks run while
+/// the caller reads on: `push` returns once a block's complete groups are handed out, waiting
+/// only when `GROUPS_IN_FLIGHT_PER_THREAD` groups per thread are in flight (and then running
+/// pool work itself if called from the pool). The group sums are added to the totals in group
+/// order, by whichever task completes the sequence.
 ///
-/// The segments of a block are taken in batches (as many as fit in `BATCH_SAMPLES` samples,
-/// at least one) whose transforms, one per segment and channel, run on the rayon thread pool
-/// (`RAYON_NUM_THREADS` threads; one per core by default). Every line of every spectrum is then
-/// summed in segment order, one channel per task, so the result has the same bits for any
-/// number of threads.
-#[derive(Debug, Clone)]
+/// Where the groups start depends only on the segment's number in the record, and a group is
+/// handed out only when complete, so the result has the same bits for any number of threads and
+/// any division of the record into blocks. The accumulator holds the samples from the next
+/// group on and those of the groups in flight (shared with their tasks, not copied), so memory
+/// does not depend on the record length (except with [`Averaging::Median`], which keeps every
+/// segment's spectra).
 pub struct WelchAccumulator {
-    plan: SpectralPlan,
+    plan: Arc<SpectralPlan>,
     n_outputs: usize,
-    /// Samples `[pending_start, total)` not yet consumed, per channel.
-    pending: Vec<Vec<f64>>,
-    pending_start: u64,
+    /// The samples from (the piece holding) the next segment start on, in record order.
+    pieces: VecDeque<Piece>,
     next_start: u64,
     total: u64,
-    /// Segments per batch.
-    batch_segments: usize,
-    /// The spectra of one batch, segment-major: `batch[s · (1 + n_outputs) + channel]`.
-    batch: Vec<Vec<Complex64>>,
-    /// One scratch buffer per run of jobs of a batch.
-    scratch: Vec<SegmentScratch>,
+    /// Segments per group.
+    group_segments: usize,
+    /// Groups handed to the pool, and their segments.
+    groups_spawned: usize,
+    segments_spawned: usize,
+    shared: Arc<Shared>,
+    median: bool,
+    sums: bool,
+    method: Method,
+}
+
+impl std::fmt::Debug for WelchAccumulator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WelchAccumulator")
+            .field("plan", &self.plan)
+            .field("n_outputs", &self.n_outputs)
+            .field("samples_pushed", &self.total)
+            .field("segments", &self.segments_spawned)
+            .field("method", &self.method)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A stretch of the record, one vector per channel, shared with the tasks that read it.
+#[derive(Debug, Clone)]
+struct Piece {
+    start: u64,
+    channels: Arc<Vec<Vec<f64>>>,
+}
+
+impl Piece {
+    fn end(&self) -> u64 {
+        self.start + self.channels[0].len() as u64
+    }
+}
+
+/// What the caller and the tasks share.
+struct Shared {
+    state: Mutex<State>,
+    /// Signalled whenever a task ends.
+    changed: Condvar,
+}
+
+struct State {
+    totals: Totals,
+    /// The next group to add to the totals.
+    next: usize,
+    /// Groups done but not added yet (a group before them is still running).
+    finished: BTreeMap<usize, GroupSlot>,
+    /// Buffers of groups added, for the next groups.
+    free: Vec<GroupSlot>,
+    in_flight: usize,
+    /// The first panic of a task, handed on to the caller.
+    panic: Option<Box<dyn std::any::Any + Send>>,
+}
+
+/// What the segments accumulated so far add up to.
+#[derive(Debug, Clone)]
+struct Totals {
     sxx: Vec<f64>,
     syy: Vec<Vec<f64>>,
     sxy: Vec<Vec<Complex64>>,
@@ -344,7 +403,29 @@ pub struct WelchAccumulator {
     /// Σ_m X_m per channel, for period-locked estimates ([`CrossSpectra::mean_spectra`]).
     sums: Option<Vec<Vec<Complex64>>>,
     n_segments: usize,
-    method: Method,
+}
+
+/// One task's buffers: its scratch, its segment's spectra and its group's sums.
+#[derive(Debug)]
+struct GroupSlot {
+    scratch: SegmentScratch,
+    /// The spectra of the segment being added, one per channel; with median averaging, of every
+    /// segment of the group (segment-major).
+    spectra: Vec<Vec<Complex64>>,
+    /// The group's sums, laid out as the totals (their median store unused).
+    sums: Totals,
+}
+
+/// One group handed to the pool.
+struct GroupTask {
+    plan: Arc<SpectralPlan>,
+    shared: Arc<Shared>,
+    group: usize,
+    starts: Vec<u64>,
+    /// The pieces that the group's segments lie in.
+    pieces: Vec<Piece>,
+    slot: GroupSlot,
+    median: bool,
 }
 
 impl SpectralPlan {
@@ -359,7 +440,22 @@ impl SpectralPlan {
         let mut channels = Vec::with_capacity(ys.len() + 1);
         channels.push(x);
         channels.extend_from_slice(ys);
-        acc.push(&channels)?;
+        // In pieces, so that the accumulator copies a bounded part of the record at a time;
+        // where the record is divided does not change a bit.
+        let len = x.len();
+        let mut at = 0;
+        loop {
+            let end = (at + BATCH_SAMPLES).min(len);
+            let block: Vec<&[f64]> = channels
+                .iter()
+                .map(|c| c.get(at..end.min(c.len())).unwrap_or(&[]))
+                .collect();
+            acc.push(&block)?;
+            if end >= len {
+                break;
+            }
+            at = end;
+        }
         acc.finish()
     }
 }
@@ -369,35 +465,215 @@ pub fn estimate(config: &AnalysisConfig, x: &[f64], ys: &[&[f64]]) -> Result<Cro
     SpectralPlan::new(config)?.estimate(x, ys)
 }
 
-impl WelchAccumulator {
-    /// A new accumulator for `plan` (cloned) with `n_outputs` outputs.
-    pub fn new(plan: &SpectralPlan, n_outputs: usize) -> WelchAccumulator {
-        let nb = plan.n_bins();
-        let nch = n_outputs + 1;
+impl Totals {
+    fn zeros(nb: usize, n_outputs: usize, median: bool, sums: bool) -> Totals {
         let zero = Complex64::new(0.0, 0.0);
-        let batch_segments = (BATCH_SAMPLES / plan.segment_len()).max(1);
-        let median = (plan.config().averaging == Averaging::Median).then(|| MedianStore {
-            sxx: Vec::new(),
-            syy: vec![Vec::new(); n_outputs],
-            sxy_re: vec![Vec::new(); n_outputs],
-            sxy_im: vec![Vec::new(); n_outputs],
-        });
-        WelchAccumulator {
-            plan: plan.clone(),
-            n_outputs,
-            pending: vec![Vec::with_capacity(plan.segment_len()); nch],
-            pending_start: 0,
-            next_start: 0,
-            total: 0,
-            batch_segments,
-            batch: Vec::new(),
-            scratch: Vec::new(),
+        Totals {
             sxx: vec![0.0; nb],
             syy: vec![vec![0.0; nb]; n_outputs],
             sxy: vec![vec![zero; nb]; n_outputs],
-            median,
-            sums: None,
+            median: median.then(|| MedianStore {
+                sxx: Vec::new(),
+                syy: vec![Vec::new(); n_outputs],
+                sxy_re: vec![Vec::new(); n_outputs],
+                sxy_im: vec![Vec::new(); n_outputs],
+            }),
+            sums: sums.then(|| vec![vec![zero; nb]; n_outputs + 1]),
             n_segments: 0,
+        }
+    }
+
+    /// Sets (`first`) or adds to the sums the products of one segment's `spectra` (input
+    /// first).
+    fn add_segment(&mut self, spectra: &[Vec<Complex64>], first: bool) {
+        let x = &spectra[0];
+        if first {
+            for (s, xk) in self.sxx.iter_mut().zip(x) {
+                *s = xk.norm_sqr();
+            }
+        } else {
+            for (s, xk) in self.sxx.iter_mut().zip(x) {
+                *s += xk.norm_sqr();
+            }
+        }
+        for ((syy, sxy), y) in self.syy.iter_mut().zip(&mut self.sxy).zip(&spectra[1..]) {
+            if first {
+                for (((a, c), xk), yk) in syy.iter_mut().zip(sxy.iter_mut()).zip(x).zip(y) {
+                    *a = yk.norm_sqr();
+                    *c = xk.conj() * yk;
+                }
+            } else {
+                for (((a, c), xk), yk) in syy.iter_mut().zip(sxy.iter_mut()).zip(x).zip(y) {
+                    *a += yk.norm_sqr();
+                    *c += xk.conj() * yk;
+                }
+            }
+        }
+        if let Some(sums) = &mut self.sums {
+            for (sum, y) in sums.iter_mut().zip(spectra) {
+                if first {
+                    sum.copy_from_slice(y);
+                } else {
+                    for (a, b) in sum.iter_mut().zip(y) {
+                        *a += b;
+                    }
+                }
+            }
+        }
+        self.n_segments += 1;
+    }
+
+    /// Adds a group's sums (mean averaging).
+    fn add_group(&mut self, group: &Totals) {
+        for (a, b) in self.sxx.iter_mut().zip(&group.sxx) {
+            *a += b;
+        }
+        for (a, b) in self.syy.iter_mut().zip(&group.syy) {
+            for (a, b) in a.iter_mut().zip(b) {
+                *a += b;
+            }
+        }
+        for (a, b) in self.sxy.iter_mut().zip(&group.sxy) {
+            for (a, b) in a.iter_mut().zip(b) {
+                *a += b;
+            }
+        }
+        if let (Some(a), Some(b)) = (&mut self.sums, &group.sums) {
+            for (a, b) in a.iter_mut().zip(b) {
+                for (a, b) in a.iter_mut().zip(b) {
+                    *a += b;
+                }
+            }
+        }
+        self.n_segments += group.n_segments;
+    }
+
+    /// Keeps the products of every segment of `spectra` (segment-major, `nch` channels each)
+    /// for the medians, in segment order.
+    fn keep_segments(&mut self, spectra: &[Vec<Complex64>], nch: usize) {
+        let store = self.median.as_mut().expect("median averaging");
+        for segment in spectra.chunks_exact(nch) {
+            let x = &segment[0];
+            store.sxx.extend(x.iter().map(|c| c.norm_sqr()));
+            for (i, y) in segment[1..].iter().enumerate() {
+                store.syy[i].extend(y.iter().map(|c| c.norm_sqr()));
+                for (xk, yk) in x.iter().zip(y) {
+                    let c = xk.conj() * yk;
+                    store.sxy_re[i].push(c.re);
+                    store.sxy_im[i].push(c.im);
+                }
+            }
+            self.n_segments += 1;
+        }
+    }
+}
+
+impl GroupTask {
+    /// Transforms the group's segments, then adds the group (and every done group after it,
+    /// when the ones before are in) to the totals.
+    fn run(self) {
+        let GroupTask {
+            plan,
+            shared,
+            group,
+            starts,
+            pieces,
+            mut slot,
+            median,
+        } = self;
+        let filled = catch_unwind(AssertUnwindSafe(|| {
+            fill_group(&plan, &mut slot, &starts, &pieces, median);
+        }));
+        // The samples are no longer needed: let the caller's memory go before the merge.
+        drop(pieces);
+        let mut state = lock(&shared.state);
+        let st = &mut *state;
+        st.in_flight -= 1;
+        match filled {
+            Ok(()) => {
+                st.finished.insert(group, slot);
+                let nch = st.totals.syy.len() + 1;
+                while let Some(slot) = st.finished.remove(&st.next) {
+                    if median {
+                        let used = slot.sums.n_segments;
+                        st.totals.keep_segments(&slot.spectra[..used * nch], nch);
+                    } else {
+                        st.totals.add_group(&slot.sums);
+                    }
+                    st.free.push(slot);
+                    st.next += 1;
+                }
+            }
+            Err(panic) => {
+                st.panic.get_or_insert(panic);
+            }
+        }
+        drop(state);
+        shared.changed.notify_all();
+    }
+}
+
+/// Transforms the segments starting at `starts` (within `pieces`) of every channel into
+/// `slot`, adding their products to its sums (mean averaging) or keeping their spectra
+/// (median).
+fn fill_group(
+    plan: &SpectralPlan,
+    slot: &mut GroupSlot,
+    starts: &[u64],
+    pieces: &[Piece],
+    median: bool,
+) {
+    let GroupSlot {
+        scratch,
+        spectra,
+        sums,
+    } = slot;
+    let nch = sums.syy.len() + 1;
+    sums.n_segments = 0;
+    for (k, &start) in starts.iter().enumerate() {
+        let spectra = if median {
+            &mut spectra[k * nch..(k + 1) * nch]
+        } else {
+            &mut spectra[..]
+        };
+        for (channel, spectrum) in spectra.iter_mut().enumerate() {
+            let parts = segment_parts(pieces, channel, start, plan.segment_len());
+            plan.transform_pieces(scratch, &parts, spectrum);
+        }
+        if median {
+            sums.n_segments += 1;
+        } else {
+            sums.add_segment(spectra, k == 0);
+        }
+    }
+}
+
+impl WelchAccumulator {
+    /// A new accumulator for `plan` (cloned) with `n_outputs` outputs.
+    pub fn new(plan: &SpectralPlan, n_outputs: usize) -> WelchAccumulator {
+        let median = plan.config().averaging == Averaging::Median;
+        WelchAccumulator {
+            plan: Arc::new(plan.clone()),
+            n_outputs,
+            pieces: VecDeque::new(),
+            next_start: 0,
+            total: 0,
+            group_segments: (GROUP_SAMPLES / plan.segment_len()).max(1),
+            groups_spawned: 0,
+            segments_spawned: 0,
+            shared: Arc::new(Shared {
+                state: Mutex::new(State {
+                    totals: Totals::zeros(plan.n_bins(), n_outputs, median, false),
+                    next: 0,
+                    finished: BTreeMap::new(),
+                    free: Vec::new(),
+                    in_flight: 0,
+                    panic: None,
+                }),
+                changed: Condvar::new(),
+            }),
+            median,
+            sums: false,
             method: Method::Welch {
                 segment_len: plan.segment_len(),
                 overlap_samples: plan.overlap_samples(),
@@ -413,9 +689,12 @@ impl WelchAccumulator {
     }
 
     pub(crate) fn with_method(mut self, method: Method) -> Self {
-        if method.is_leakage_free() && self.median.is_none() {
+        if method.is_leakage_free() && !self.median {
+            self.sums = true;
             let zero = Complex64::new(0.0, 0.0);
-            self.sums = Some(vec![vec![zero; self.plan.n_bins()]; self.n_outputs + 1]);
+            let mut st = lock(&self.shared.state);
+            st.totals.sums = Some(vec![vec![zero; self.plan.n_bins()]; self.n_outputs + 1]);
+            st.free.clear();
         }
         self.method = method;
         self
@@ -426,59 +705,98 @@ impl WelchAccumulator {
         self.total
     }
 
-    /// Segments accumulated so far.
+    /// Segments taken so far (transformed, or being transformed on the pool).
     pub fn n_segments(&self) -> usize {
-        self.n_segments
+        self.segments_spawned
+    }
+
+    /// Samples per channel the accumulator holds for segments not yet handed out.
+    pub fn samples_held(&self) -> u64 {
+        self.pieces.front().map_or(0, |p| self.total - p.start)
     }
 
     /// Consumes one block: `block[0]` is the input, `block[1..]` the outputs, all the same
-    /// length (any length, including 0).
+    /// length (any length, including 0). The samples are copied.
     pub fn push(&mut self, block: &[&[f64]]) -> Result<(), Error> {
-        let nch = self.n_outputs + 1;
-        if block.len() != nch {
-            return Err(Error::ChannelCount {
-                expected: nch,
-                got: block.len(),
-            });
+        let len = self.check_block(block.iter().map(|c| c.len()))?;
+        if len == 0 {
+            return Ok(());
         }
-        let len = block[0].len();
-        for (channel, b) in block.iter().enumerate() {
-            if b.len() != len {
-                return Err(Error::ChannelLength {
-                    channel,
-                    expected: len,
-                    got: b.len(),
-                });
-            }
+        if !self.extend_last(block, len) {
+            let channels = block.iter().map(|c| c.to_vec()).collect();
+            self.add_piece(channels, len);
         }
-        let block_start = self.total;
-        self.total += len as u64;
-        // Segments are transformed here once at least a quarter of a batch is ready: a block
-        // that completes fewer (a recording read message by message) waits in the carry-over
-        // for the next one, so that the pool gets enough work at a time whatever the block
-        // length, while a large block is transformed where it lies instead of being copied
-        // into the carry-over first; `finish` transforms the rest. Each segment is transformed
-        // alone and the sums run in segment order, so where the batches split does not change
-        // a bit.
-        while self.ready_segments() >= self.batch_segments.div_ceil(4) {
-            self.transform_ready(block, block_start);
-        }
-        // Keep the samples from the next segment start on.
-        let keep_from = self.next_start.max(self.pending_start).min(self.total);
-        for (samples, pending) in block.iter().zip(self.pending.iter_mut()) {
-            if keep_from >= block_start {
-                pending.clear();
-                pending.extend_from_slice(&samples[(keep_from - block_start) as usize..]);
-            } else {
-                pending.drain(..(keep_from - self.pending_start) as usize);
-                pending.extend_from_slice(samples);
-            }
-        }
-        self.pending_start = keep_from;
+        self.spawn_ready(false);
         Ok(())
     }
 
-    /// Segments that the samples pushed so far complete and that are not transformed yet.
+    /// Consumes one block as [`WelchAccumulator::push`] does, taking its vectors (no copy,
+    /// unless the block is shorter than a segment and follows another short one).
+    pub fn push_owned(&mut self, block: Vec<Vec<f64>>) -> Result<(), Error> {
+        let len = self.check_block(block.iter().map(Vec::len))?;
+        if len == 0 {
+            return Ok(());
+        }
+        let slices: Vec<&[f64]> = block.iter().map(Vec::as_slice).collect();
+        if len >= self.plan.segment_len() || !self.extend_last(&slices, len) {
+            self.add_piece(block, len);
+        }
+        self.spawn_ready(false);
+        Ok(())
+    }
+
+    /// The block's length, after checking its channel count and lengths.
+    fn check_block(&self, lens: impl ExactSizeIterator<Item = usize>) -> Result<usize, Error> {
+        let nch = self.n_outputs + 1;
+        if lens.len() != nch {
+            return Err(Error::ChannelCount {
+                expected: nch,
+                got: lens.len(),
+            });
+        }
+        let mut len = None;
+        for (channel, got) in lens.enumerate() {
+            let expected = *len.get_or_insert(got);
+            if got != expected {
+                return Err(Error::ChannelLength {
+                    channel,
+                    expected,
+                    got,
+                });
+            }
+        }
+        Ok(len.unwrap_or(0))
+    }
+
+    /// Appends a block to the last piece when that piece is shorter than a segment and no task
+    /// holds it (blocks read message by message then make few pieces); false otherwise.
+    fn extend_last(&mut self, block: &[&[f64]], len: usize) -> bool {
+        let n = self.plan.segment_len();
+        let Some(last) = self.pieces.back_mut() else {
+            return false;
+        };
+        if last.channels[0].len() >= n {
+            return false;
+        }
+        let Some(channels) = Arc::get_mut(&mut last.channels) else {
+            return false;
+        };
+        for (c, b) in channels.iter_mut().zip(block) {
+            c.extend_from_slice(b);
+        }
+        self.total += len as u64;
+        true
+    }
+
+    fn add_piece(&mut self, channels: Vec<Vec<f64>>, len: usize) {
+        self.pieces.push_back(Piece {
+            start: self.total,
+            channels: Arc::new(channels),
+        });
+        self.total += len as u64;
+    }
+
+    /// Segments that the samples pushed so far complete and that are not handed out yet.
     fn ready_segments(&self) -> usize {
         let n = self.plan.segment_len() as u64;
         if self.next_start + n > self.total {
@@ -487,114 +805,117 @@ impl WelchAccumulator {
         ((self.total - n - self.next_start) / self.plan.step() as u64) as usize + 1
     }
 
-    /// Transforms and accumulates the next batch of ready segments (at most
-    /// `batch_segments`), which lie in the carry-over and `block` (starting at `block_start`).
-    fn transform_ready(&mut self, block: &[&[f64]], block_start: u64) {
+    /// Hands the complete groups to the pool (and with `at_end`, the last, partial one), then
+    /// lets go of the pieces no later segment needs.
+    fn spawn_ready(&mut self, at_end: bool) {
+        let g = self.group_segments;
         let n = self.plan.segment_len() as u64;
         let step = self.plan.step() as u64;
-        let mut starts = Vec::with_capacity(self.batch_segments);
-        while starts.len() < self.batch_segments && self.next_start + n <= self.total {
-            starts.push(self.next_start);
-            self.next_start += step;
+        let limit = GROUPS_IN_FLIGHT_PER_THREAD * rayon::current_num_threads();
+        loop {
+            let ready = self.ready_segments();
+            let count = if ready >= g || (at_end && ready > 0) {
+                ready.min(g)
+            } else {
+                0
+            };
+            if count == 0 {
+                break;
+            }
+            self.wait(|st| st.in_flight < limit);
+            let starts: Vec<u64> = (0..count as u64)
+                .map(|i| self.next_start + i * step)
+                .collect();
+            let (first, end) = (starts[0], starts[count - 1] + n);
+            let pieces: Vec<Piece> = self
+                .pieces
+                .iter()
+                .filter(|p| p.end() > first && p.start < end)
+                .cloned()
+                .collect();
+            let slot = {
+                let mut st = lock(&self.shared.state);
+                st.in_flight += 1;
+                st.free.pop()
+            }
+            .unwrap_or_else(|| self.make_slot());
+            let task = GroupTask {
+                plan: Arc::clone(&self.plan),
+                shared: Arc::clone(&self.shared),
+                group: self.groups_spawned,
+                starts,
+                pieces,
+                slot,
+                median: self.median,
+            };
+            rayon::spawn(move || task.run());
+            self.groups_spawned += 1;
+            self.segments_spawned += count;
+            self.next_start += count as u64 * step;
         }
-        self.transform_batch(block, block_start, &starts);
-        self.accumulate(starts.len());
+        while self
+            .pieces
+            .front()
+            .is_some_and(|p| p.end() <= self.next_start)
+        {
+            self.pieces.pop_front();
+        }
     }
 
-    /// Transforms the segments starting at `starts` (within the carry-over and `block`, which
-    /// starts at `block_start`) of every channel into `self.batch`: the jobs (one per segment
-    /// and channel) in a few runs of consecutive jobs, one scratch buffer each, kept from batch
-    /// to batch. Each job is computed alone, so the split does not change a bit.
-    fn transform_batch(&mut self, block: &[&[f64]], block_start: u64, starts: &[u64]) {
+    fn make_slot(&self) -> GroupSlot {
         let nch = self.n_outputs + 1;
-        let jobs = starts.len() * nch;
-        if self.batch.len() < jobs {
-            self.batch
-                .resize(jobs, vec![Complex64::new(0.0, 0.0); self.plan.n_bins()]);
+        let buffers = if self.median {
+            self.group_segments * nch
+        } else {
+            nch
+        };
+        GroupSlot {
+            scratch: self.plan.make_scratch(),
+            spectra: vec![self.plan.make_output_vec(); buffers],
+            sums: Totals::zeros(self.plan.n_bins(), self.n_outputs, false, self.sums),
         }
-        let plan = &self.plan;
-        let min_len = (TASK_SAMPLES / plan.segment_len()).max(1);
-        let per_task = jobs
-            .div_ceil(TASKS_PER_THREAD * rayon::current_num_threads())
-            .max(min_len);
-        let tasks = jobs.div_ceil(per_task);
-        while self.scratch.len() < tasks {
-            self.scratch.push(plan.make_scratch());
-        }
-        let (pending, pending_start) = (&self.pending, self.pending_start);
-        self.batch[..jobs]
-            .par_chunks_mut(per_task)
-            .zip(self.scratch[..tasks].par_iter_mut())
-            .enumerate()
-            .for_each(|(task, (spectra, scratch))| {
-                for (i, spectrum) in spectra.iter_mut().enumerate() {
-                    let job = task * per_task + i;
-                    let (segment, channel) = (job / nch, job % nch);
-                    load_segment(
-                        &mut scratch.input,
-                        &pending[channel],
-                        pending_start,
-                        block[channel],
-                        block_start,
-                        starts[segment],
-                    );
-                    plan.transform_loaded(scratch, spectrum);
+    }
+
+    /// Waits until `done` holds for the shared state or a task has panicked (whose panic is
+    /// then handed on). Called from a thread of the pool, it runs the pool's work meanwhile, so
+    /// that it never waits on a task queued behind it.
+    fn wait(&self, done: impl Fn(&State) -> bool) {
+        loop {
+            {
+                let mut st = lock(&self.shared.state);
+                if let Some(panic) = st.panic.take() {
+                    drop(st);
+                    resume_unwind(panic);
                 }
-            });
-    }
-
-    /// Adds the first `count` segments of `self.batch` to the sums, in segment order.
-    fn accumulate(&mut self, count: usize) {
-        self.n_segments += count;
-        let nch = self.n_outputs + 1;
-        let batch = &self.batch[..count * nch];
-        if let Some(store) = &mut self.median {
-            for spectra in batch.chunks_exact(nch) {
-                let x = &spectra[0];
-                store.sxx.extend(x.iter().map(|c| c.norm_sqr()));
-                for i in 0..self.n_outputs {
-                    let y = &spectra[i + 1];
-                    store.syy[i].extend(y.iter().map(|c| c.norm_sqr()));
-                    for (xk, yk) in x.iter().zip(y) {
-                        let c = xk.conj() * yk;
-                        store.sxy_re[i].push(c.re);
-                        store.sxy_im[i].push(c.im);
-                    }
+                if done(&st) {
+                    return;
                 }
             }
-            return;
+            if let Some(rayon::Yield::Executed) = rayon::yield_now() {
+                continue;
+            }
+            let st = lock(&self.shared.state);
+            if st.panic.is_none() && !done(&st) {
+                // A timeout as well: a pool thread looks for work to run again.
+                let _ = self
+                    .shared
+                    .changed
+                    .wait_timeout(st, Duration::from_millis(1));
+            }
         }
-        // One task per channel: its auto-spectrum, its cross-spectrum with the input (outputs)
-        // and its spectrum sum (period-locked runs).
-        let mut sums = self.sums.as_mut().map(|sums| sums.iter_mut());
-        let mut tasks = Vec::with_capacity(nch);
-        tasks.push(ChannelSums {
-            channel: 0,
-            auto: &mut self.sxx,
-            cross: None,
-            sum: sums.as_mut().and_then(Iterator::next),
-        });
-        for (i, (syy, sxy)) in self.syy.iter_mut().zip(self.sxy.iter_mut()).enumerate() {
-            tasks.push(ChannelSums {
-                channel: i + 1,
-                auto: syy,
-                cross: Some(sxy),
-                sum: sums.as_mut().and_then(Iterator::next),
-            });
-        }
-        tasks
-            .par_iter_mut()
-            .for_each(|task| task.add(batch.chunks_exact(nch)));
     }
 
     /// Averages and scales what was accumulated (after transforming the segments still
-    /// waiting in the carry-over).
+    /// waiting).
     pub fn finish(mut self) -> Result<CrossSpectra, Error> {
-        let empty: Vec<&[f64]> = vec![&[]; self.n_outputs + 1];
-        while self.ready_segments() > 0 {
-            self.transform_ready(&empty, self.total);
-        }
-        if self.n_segments == 0 {
+        self.spawn_ready(true);
+        self.wait(|st| st.in_flight == 0);
+        let totals = {
+            let mut st = lock(&self.shared.state);
+            debug_assert_eq!(st.next, self.groups_spawned, "every group added");
+            std::mem::replace(&mut st.totals, Totals::zeros(0, 0, false, false))
+        };
+        if totals.n_segments == 0 {
             return Err(Error::TooShort {
                 what: "one segment",
                 needed: (self.next_start + self.plan.segment_len() as u64) as usize,
@@ -603,9 +924,9 @@ impl WelchAccumulator {
         }
         let plan = &self.plan;
         let nb = plan.n_bins();
-        let k = self.n_segments;
-        let (mut sxx, mut syy, mut sxy, norm) = match self.median {
-            None => (self.sxx, self.syy, self.sxy, 1.0 / k as f64),
+        let k = totals.n_segments;
+        let (mut sxx, mut syy, mut sxy, norm) = match totals.median {
+            None => (totals.sxx, totals.syy, totals.sxy, 1.0 / k as f64),
             Some(store) => {
                 let bias = median_bias(k);
                 let sxx = column_medians(&store.sxx, nb, k);
@@ -636,7 +957,7 @@ impl WelchAccumulator {
                 *b *= f;
             }
         }
-        let mean_spectra = self.sums.map(|sums| {
+        let mean_spectra = totals.sums.map(|sums| {
             let inv = 1.0 / k as f64;
             sums.into_iter()
                 .map(|sum| {
@@ -663,62 +984,32 @@ impl WelchAccumulator {
     }
 }
 
-/// The running sums of one channel, added to segment by segment.
-struct ChannelSums<'a> {
-    channel: usize,
-    /// `Σ |X|²` (input) or `Σ |Y|²` (output).
-    auto: &'a mut [f64],
-    /// `Σ conj(X)·Y` (outputs).
-    cross: Option<&'a mut [Complex64]>,
-    /// `Σ X` (period-locked runs).
-    sum: Option<&'a mut Vec<Complex64>>,
+/// Locks `m`; a task that panicked holding it left nothing half-done that matters here (the
+/// panic is handed on by the pool).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-impl ChannelSums<'_> {
-    /// Adds the channel's spectrum of each segment in turn; `segments` yields every channel's
-    /// spectra of one segment, the input first.
-    fn add<'s>(&mut self, segments: impl Iterator<Item = &'s [Vec<Complex64>]>) {
-        for spectra in segments {
-            let y = &spectra[self.channel];
-            if let Some(sum) = &mut self.sum {
-                for (a, b) in sum.iter_mut().zip(y) {
-                    *a += b;
-                }
-            }
-            for (s, yk) in self.auto.iter_mut().zip(y) {
-                *s += yk.norm_sqr();
-            }
-            if let Some(cross) = &mut self.cross {
-                for ((s, xk), yk) in cross.iter_mut().zip(&spectra[0]).zip(y) {
-                    *s += xk.conj() * yk;
-                }
-            }
+/// Channel `channel`'s samples `[start, start + n)`, as the slices of `pieces` (in record
+/// order, covering those samples) that hold them.
+fn segment_parts(pieces: &[Piece], channel: usize, start: u64, n: usize) -> Vec<&[f64]> {
+    let mut parts = Vec::with_capacity(2);
+    let mut filled = 0;
+    for p in pieces {
+        let at = start + filled as u64;
+        if p.end() <= at {
+            continue;
+        }
+        let from = (at - p.start) as usize;
+        let samples = &p.channels[channel];
+        let take = (samples.len() - from).min(n - filled);
+        parts.push(&samples[from..from + take]);
+        filled += take;
+        if filled == n {
+            return parts;
         }
     }
-}
-
-/// Copies samples `[seg_start, seg_start + out.len())` into `out` from the carry-over buffer
-/// (starting at global index `pending_start`) and the current block (at `block_start`).
-fn load_segment(
-    out: &mut [f64],
-    pending: &[f64],
-    pending_start: u64,
-    block: &[f64],
-    block_start: u64,
-    seg_start: u64,
-) {
-    let n = out.len();
-    let mut filled = 0;
-    if seg_start < block_start {
-        let from = (seg_start - pending_start) as usize;
-        let take = (pending.len() - from).min(n);
-        out[..take].copy_from_slice(&pending[from..from + take]);
-        filled = take;
-    }
-    if filled < n {
-        let from = (seg_start + filled as u64 - block_start) as usize;
-        out[filled..].copy_from_slice(&block[from..from + n - filled]);
-    }
+    unreachable!("a group's pieces cover its segments");
 }
 
 /// scipy's median bias `1 + Σ_{i=1}^{⌊(K−1)/2⌋} (1/(2i+1) − 1/(2i))`: the ratio of the median to
@@ -846,11 +1137,12 @@ mod tests {
                 .min(len - pos);
                 acc.push(&[&x[pos..pos + size], &y[pos..pos + size]])
                     .unwrap();
-                // Fewer than a batch of whole segments wait: less than the batch's span.
-                let span = (acc.batch_segments - 1) * plan.step() + n;
+                // Less than a whole group waits, in the piece that holds the next segment
+                // start and the ones after it (a piece is at most a segment plus a block).
+                let group_span = (acc.group_segments - 1) * plan.step() + n;
                 assert!(
-                    acc.pending[0].len() < span,
-                    "carry-over stays below one batch's span"
+                    acc.samples_held() < (group_span + 3 * n + 700) as u64,
+                    "the accumulator holds less than a group's span and a piece"
                 );
                 pos += size;
             }

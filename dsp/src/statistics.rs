@@ -37,23 +37,42 @@ pub fn upper_median(v: &mut [f64]) -> f64 {
 }
 
 /// The RMS of a signal pushed block by block: `√(Σx²/n)`, `None` before any sample.
+///
+/// The squares are summed in eight lanes, sample `i` of the record into lane `i mod 8`, and the
+/// lanes combined pairwise at the end: one fixed order, so the same bits however the record is
+/// split into blocks, and a sum the compiler can vectorise.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct RunningRms {
-    sum_sq: f64,
+    lanes: [f64; 8],
     n: u64,
 }
 
 impl RunningRms {
-    /// Adds a block of samples. The squares are added one by one in sample order, so the
-    /// result has the same bits however the record is split into blocks.
+    /// Adds a block of samples.
     pub fn push(&mut self, x: &[f64]) {
-        self.sum_sq = x.iter().fold(self.sum_sq, |s, v| s + v * v);
+        let lane = (self.n % 8) as usize;
+        let head = ((8 - lane) % 8).min(x.len());
+        for (i, v) in x[..head].iter().enumerate() {
+            self.lanes[lane + i] += v * v;
+        }
+        let chunks = x[head..].chunks_exact(8);
+        let tail = chunks.remainder();
+        for c in chunks {
+            for (l, v) in self.lanes.iter_mut().zip(c) {
+                *l += v * v;
+            }
+        }
+        for (l, v) in self.lanes.iter_mut().zip(tail) {
+            *l += v * v;
+        }
         self.n += x.len() as u64;
     }
 
     /// The RMS of every sample pushed so far.
     pub fn rms(&self) -> Option<f64> {
-        (self.n > 0).then(|| (self.sum_sq / self.n as f64).sqrt())
+        let [a, b, c, d, e, f, g, h] = self.lanes;
+        let sum_sq = ((a + b) + (c + d)) + ((e + f) + (g + h));
+        (self.n > 0).then(|| (sum_sq / self.n as f64).sqrt())
     }
 }
 

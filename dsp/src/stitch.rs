@@ -414,14 +414,34 @@ fn covers(b: &BandEstimate, (lo, hi): (usize, usize), f: f64) -> bool {
 /// `(Δf/B_r)² / (1 + u²)`, `u = 2 (f − f_r) / B_r`. At the peak this is `(Δf/B_r)²`; away from
 /// it, it follows the curvature `|H''|/|H| ∝ 1/(1 + u²)` of a single-mode response.
 fn resolution_ratio_sq(f: f64, df: f64, peaks: &[Peak]) -> f64 {
-    peaks
-        .iter()
-        .map(|p| {
-            let b = p.half_power_bandwidth_hz;
-            let u = 2.0 * (f - p.f_hz) / b;
-            (df / b).powi(2) / (1.0 + u * u)
-        })
-        .fold(0.0, f64::max)
+    // `(Δf/B)² / (1 + u²) = Δf² / (B² + 4 (f − f_r)²) ≤ Δf² / (4 (f − f_r)²)`: walking out
+    // from `f` through the peaks (sorted by frequency), a peak whose bound is below the best
+    // value so far cannot be the largest, nor can any farther one. The margin covers rounding,
+    // so the result is the maximum over every peak.
+    let value = |p: &Peak| {
+        let b = p.half_power_bandwidth_hz;
+        let u = 2.0 * (f - p.f_hz) / b;
+        (df / b).powi(2) / (1.0 + u * u)
+    };
+    let beyond = |p: &Peak, best: f64| {
+        let d = f - p.f_hz;
+        df * df / (4.0 * d * d) * (1.0 + 1e-9) < best
+    };
+    let split = peaks.partition_point(|p| p.f_hz < f);
+    let mut best = 0.0f64;
+    for p in peaks[split..].iter() {
+        if beyond(p, best) {
+            break;
+        }
+        best = best.max(value(p));
+    }
+    for p in peaks[..split].iter().rev() {
+        if beyond(p, best) {
+            break;
+        }
+        best = best.max(value(p));
+    }
+    best
 }
 
 fn contribution(
@@ -482,6 +502,7 @@ fn find_peaks(
     let mut found: Vec<Peak> = Vec::new();
     for (b, &(lo, hi)) in bands.iter().zip(ranges) {
         let mag: Vec<f64> = b.h.iter().map(|c| c.norm()).collect();
+        let smaller = NearestSmaller::new(&mag, lo, hi);
         for i in lo + 1..hi - 1 {
             if !(mag[i] > mag[i - 1]
                 && mag[i] >= mag[i + 1]
@@ -495,13 +516,8 @@ fn find_peaks(
                 let t = (mag[j] - half) / (mag[j] - mag[k]);
                 b.f_hz[j] + t * (b.f_hz[k] - b.f_hz[j])
             };
-            let left = (lo..i)
-                .rev()
-                .find(|&j| mag[j] < half)
-                .map(|j| crossing(j + 1, j));
-            let right = (i + 1..hi)
-                .find(|&j| mag[j] < half)
-                .map(|j| crossing(j - 1, j));
+            let left = smaller.before(&mag, i, half).map(|j| crossing(j + 1, j));
+            let right = smaller.after(&mag, i, half).map(|j| crossing(j - 1, j));
             if let (Some(l), Some(r)) = (left, right) {
                 found.push(Peak {
                     f_hz: b.f_hz[i],
@@ -526,6 +542,88 @@ fn find_peaks(
         }
     }
     merged
+}
+
+/// For each line of `lo..hi`, the nearest line before and after it (within the range) whose
+/// magnitude is smaller (`usize::MAX`: none), so that the nearest line below any threshold is
+/// found by jumping from line to smaller line: a line at or above the threshold has only lines
+/// at or above it (or NaN) between it and its smaller neighbour. A noisy FRF has a local maximum
+/// every few lines, each of whose half-power crossings a plain scan would walk to.
+struct NearestSmaller {
+    lo: usize,
+    hi: usize,
+    before: Vec<usize>,
+    after: Vec<usize>,
+}
+
+impl NearestSmaller {
+    fn new(mag: &[f64], lo: usize, hi: usize) -> NearestSmaller {
+        const NONE: usize = usize::MAX;
+        let mut before = vec![NONE; mag.len()];
+        for j in lo..hi {
+            let mut k = j.checked_sub(1).filter(|&k| k >= lo).unwrap_or(NONE);
+            if !mag[j].is_nan() {
+                while k != NONE && (mag[k] >= mag[j] || mag[k].is_nan()) {
+                    k = if mag[k].is_nan() {
+                        k.checked_sub(1).filter(|&k| k >= lo).unwrap_or(NONE)
+                    } else {
+                        before[k]
+                    };
+                }
+            }
+            before[j] = k;
+        }
+        let mut after = vec![NONE; mag.len()];
+        for j in (lo..hi).rev() {
+            let mut k = if j + 1 < hi { j + 1 } else { NONE };
+            if !mag[j].is_nan() {
+                while k != NONE && (mag[k] >= mag[j] || mag[k].is_nan()) {
+                    k = if mag[k].is_nan() {
+                        if k + 1 < hi { k + 1 } else { NONE }
+                    } else {
+                        after[k]
+                    };
+                }
+            }
+            after[j] = k;
+        }
+        NearestSmaller {
+            lo,
+            hi,
+            before,
+            after,
+        }
+    }
+
+    /// The nearest line before `i` (within the range) with a magnitude below `threshold`.
+    fn before(&self, mag: &[f64], i: usize, threshold: f64) -> Option<usize> {
+        let mut j = i.checked_sub(1).filter(|&j| j >= self.lo)?;
+        loop {
+            if mag[j] < threshold {
+                return Some(j);
+            }
+            j = if mag[j].is_nan() {
+                j.checked_sub(1).filter(|&j| j >= self.lo)?
+            } else {
+                Some(self.before[j]).filter(|&j| j != usize::MAX)?
+            };
+        }
+    }
+
+    /// The nearest line after `i` (within the range) with a magnitude below `threshold`.
+    fn after(&self, mag: &[f64], i: usize, threshold: f64) -> Option<usize> {
+        let mut j = Some(i + 1).filter(|&j| j < self.hi)?;
+        loop {
+            if mag[j] < threshold {
+                return Some(j);
+            }
+            j = if mag[j].is_nan() {
+                Some(j + 1).filter(|&j| j < self.hi)?
+            } else {
+                Some(self.after[j]).filter(|&j| j != usize::MAX)?
+            };
+        }
+    }
 }
 
 fn overlap_report(
@@ -591,6 +689,87 @@ mod tests {
     use crate::testutil::{filter_circular, random_signal};
 
     const FS: f64 = 1000.0;
+
+    #[test]
+    fn nearest_smaller_line_is_the_one_a_scan_finds() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        for case in 0..50 {
+            let n = rng.random_range(3..400);
+            // Noise on a resonance, with ties and the odd NaN.
+            let mag: Vec<f64> = (0..n)
+                .map(|i| {
+                    if case % 5 == 0 && rng.random_range(0..20) == 0 {
+                        f64::NAN
+                    } else {
+                        let u = (i as f64 - n as f64 / 2.0) / 10.0;
+                        (1.0 / (1.0 + u * u) + rng.random_range(0.0..0.3) * 20.0).round() / 20.0
+                    }
+                })
+                .collect();
+            let lo = rng.random_range(0..n / 3);
+            let hi = rng.random_range(2 * n / 3..=n);
+            let smaller = NearestSmaller::new(&mag, lo, hi);
+            for i in lo..hi {
+                for threshold in [mag[i] / 2f64.sqrt(), mag[i], rng.random_range(0.0..1.5)] {
+                    let left = (lo..i).rev().find(|&j| mag[j] < threshold);
+                    let right = (i + 1..hi).find(|&j| mag[j] < threshold);
+                    assert_eq!(
+                        smaller.before(&mag, i, threshold),
+                        left,
+                        "case {case} i {i}"
+                    );
+                    assert_eq!(
+                        smaller.after(&mag, i, threshold),
+                        right,
+                        "case {case} i {i}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn resolution_ratio_is_the_largest_over_every_peak() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut peaks: Vec<Peak> = (0..300)
+            .map(|_| Peak {
+                f_hz: rng.random_range(0.0..1000.0),
+                half_power_bandwidth_hz: 10f64.powf(rng.random_range(-3.0..1.5)),
+            })
+            .collect();
+        peaks.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+        let every = |f: f64, df: f64| {
+            peaks
+                .iter()
+                .map(|p| {
+                    let b = p.half_power_bandwidth_hz;
+                    let u = 2.0 * (f - p.f_hz) / b;
+                    (df / b).powi(2) / (1.0 + u * u)
+                })
+                .fold(0.0, f64::max)
+        };
+        for k in 0..3000 {
+            // Every third line sits on a peak.
+            let f = if k % 3 == 0 {
+                peaks[k % peaks.len()].f_hz
+            } else {
+                rng.random_range(-10.0..1010.0)
+            };
+            let df = if k % 7 == 0 {
+                0.0
+            } else {
+                rng.random_range(0.0..2.0)
+            };
+            assert_eq!(
+                resolution_ratio_sq(f, df, &peaks).to_bits(),
+                every(f, df).to_bits(),
+                "f {f}, df {df}"
+            );
+        }
+        assert_eq!(resolution_ratio_sq(5.0, 1.0, &[]), 0.0);
+    }
 
     /// Two modes: 60 Hz (ζ 0.03) and 250 Hz (ζ 0.02, half the gain).
     fn truth(f: f64) -> Complex64 {

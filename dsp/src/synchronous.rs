@@ -170,7 +170,7 @@ impl Default for SyncConfig {
 
 /// Streaming synchronous accumulator (known period). Falls back to a Welch accumulator, with a
 /// [`Warning::NonIntegerPeriod`], when the period is not a whole number of samples.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct SyncAccumulator {
     inner: WelchAccumulator,
     /// `Some(period)` when period-locked, `None` for the Welch fallback.

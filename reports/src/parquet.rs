@@ -107,7 +107,10 @@ impl Exporter for ParquetFrf<'_> {
     fn serialize(&self) -> Result<Vec<u8>, Error> {
         let mut df = self.frame()?;
         let mut buf = Cursor::new(Vec::new());
+        // One thread: the table is small (a few thousand rows per channel), and polars' pool
+        // would start its threads (and fault in their memory) for it.
         ParquetWriter::new(&mut buf)
+            .set_parallel(false)
             .finish(&mut df)
             .map_err(|e| serialize_error(&e))?;
         Ok(buf.into_inner())

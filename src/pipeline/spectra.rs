@@ -128,12 +128,21 @@ fn measure_run(
             k.push(&block);
         }
         level.push(&block.channels[order[0]]);
-        let slices: Vec<&[f64]> = order
-            .iter()
-            .map(|&i| block.channels[i].as_slice())
-            .collect();
-        estimator.push(&slices).map_err(explain)?;
         n_samples += block.len() as u64;
+        // The estimator takes the block's vectors (a channel named twice is copied).
+        let mut channels = block.channels;
+        let owned: Vec<Vec<f64>> = order
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| {
+                if order[k + 1..].contains(&i) {
+                    channels[i].clone()
+                } else {
+                    std::mem::take(&mut channels[i])
+                }
+            })
+            .collect();
+        estimator.push_owned(owned).map_err(explain)?;
     }
     let mut frfs = estimator
         .finish_run(run.name.clone(), band_hz, n_samples, fs, outputs)
