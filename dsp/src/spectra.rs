@@ -309,7 +309,7 @@ const GROUP_SAMPLES: usize = 1 << 15;
 
 /// Groups in flight per thread of the pool: enough that a thread that finishes a group finds
 /// another while the caller reads the next block, few enough to bound the samples they hold.
-const GROUPS_IN_FLIGHT_PER_THREAD: usize = 3;
+const GROUPS_IN_FLIGHT_PER_THREAD: usize = 2;
 
 /// Streaming Welch accumulator for one input and `n_outputs` outputs.
 ///

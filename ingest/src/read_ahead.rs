@@ -10,7 +10,7 @@ use crate::recording::{BlockSource, ReadOptions, RecordingInfo, SampleBlock, ope
 
 /// Blocks decoded ahead of the caller: one being decoded, this many waiting. Memory is this
 /// many blocks more than a plain source holds, whatever the record length.
-pub const READ_AHEAD_BLOCKS: usize = 4;
+pub const READ_AHEAD_BLOCKS: usize = 2;
 
 /// Opens a recording as [`open_recording`] does, on a new thread that reads and decodes up to
 /// [`READ_AHEAD_BLOCKS`] blocks ahead of the caller.

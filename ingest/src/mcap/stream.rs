@@ -35,7 +35,7 @@ use crate::error::{Error, Result};
 
 /// Chunks decompressed and decoded ahead of the caller, per group. Memory is bounded by this
 /// many chunks, each held compressed, decompressed and decoded (chunks are 1–4 MiB).
-pub(super) const CHUNKS_AHEAD: usize = 4;
+pub(super) const CHUNKS_AHEAD: usize = 2;
 
 /// One group's blocks, in file order.
 pub(super) struct BlockStream {
