@@ -1173,6 +1173,47 @@ mod tests {
     }
 
     #[test]
+    fn owned_blocks_give_the_bits_of_borrowed_ones() {
+        let len = 200_000;
+        let x = random_signal(len, 31);
+        let y = random_signal(len, 32);
+        let plan = SpectralPlan::new(&cfg(4096, 2048, Window::Hann, Scaling::Density)).unwrap();
+        let whole = plan.estimate(&x, &[&y]).unwrap();
+        let mut acc = plan.accumulator(1);
+        let mut rng = ChaCha8Rng::seed_from_u64(33);
+        let mut pos = 0;
+        while pos < len {
+            // Short blocks (joined into one piece) and long ones (kept as they are).
+            let size = if rng.random_range(0..2) == 0 {
+                rng.random_range(0..300)
+            } else {
+                rng.random_range(1..30_000)
+            }
+            .min(len - pos);
+            acc.push_owned(vec![
+                x[pos..pos + size].to_vec(),
+                y[pos..pos + size].to_vec(),
+            ])
+            .unwrap();
+            pos += size;
+        }
+        let streamed = acc.finish().unwrap();
+        assert!(bits(&streamed) == bits(&whole), "owned and borrowed differ");
+        let wrong = plan
+            .accumulator(1)
+            .push_owned(vec![vec![0.0; 5], vec![0.0; 4]])
+            .unwrap_err();
+        assert!(matches!(
+            wrong,
+            Error::ChannelLength {
+                channel: 1,
+                expected: 5,
+                got: 4
+            }
+        ));
+    }
+
+    #[test]
     fn one_and_two_threads_give_the_same_bits() {
         let len = 300_000;
         let x = random_signal(len, 21);
