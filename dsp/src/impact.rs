@@ -232,20 +232,26 @@ pub fn impact_estimate(
             })
             .collect();
         xs.push(rfft(&windowed_force, len));
+        // The output whose response is least decayed at the record's end, if any is not.
+        let mut undecayed: Option<(usize, f64)> = None;
         for (o, y) in ys.iter().enumerate() {
             let r = &y[from..from + len];
             let rms = |s: &[f64]| (s.iter().map(|v| v * v).sum::<f64>() / s.len() as f64).sqrt();
             let tail = rms(&r[len - len / 20..]);
             let top = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if tail > 0.1 * top && o == 0 {
-                warnings.push(Warning::HitNotDecayed {
-                    hit: index,
-                    t_s,
-                    ratio: tail / top,
-                });
+            if tail > 0.1 * top && undecayed.is_none_or(|(_, worst)| tail / top > worst) {
+                undecayed = Some((o, tail / top));
             }
             let windowed: Vec<f64> = r.iter().zip(&exp).map(|(v, w)| v * w).collect();
             yss[o].push(rfft(&windowed, len));
+        }
+        if let Some((output, ratio)) = undecayed {
+            warnings.push(Warning::HitNotDecayed {
+                hit: index,
+                t_s,
+                output,
+                ratio,
+            });
         }
     }
     let m = xs.len();
@@ -431,5 +437,70 @@ mod tests {
         // One good hit is not enough.
         let one = impact_estimate(&x[..2 * 2048], &[&y[..2 * 2048]], fs);
         assert!(one.is_err());
+    }
+
+    /// The response of a mode at `f` Hz with damping `zeta` to the force `x` (a second-order
+    /// recursion whose impulse response is the mode's, sampled).
+    fn mode_response(x: &[f64], f: f64, zeta: f64, fs: f64) -> Vec<f64> {
+        let w = 2.0 * PI * f / fs;
+        let r = (-zeta * w).exp();
+        let (a1, a2) = (2.0 * r * (w * (1.0 - zeta * zeta).sqrt()).cos(), -r * r);
+        let mut y = vec![0.0; x.len()];
+        for n in 1..x.len() {
+            y[n] = a1 * y[n - 1] + if n > 1 { a2 * y[n - 2] } else { 0.0 } + x[n - 1];
+        }
+        y
+    }
+
+    #[test]
+    fn a_response_still_ringing_at_the_end_of_its_record_is_named() {
+        // Four clean hits 1 s apart; output 1 rings down within the record, output 2 (a mode
+        // with a 10 s time constant) does not.
+        let fs = 2048.0;
+        let mut x = vec![0.0; 4 * 2048];
+        for h in 0..4 {
+            for j in 0..6 {
+                x[20 + h * 2048 + j] += 50.0 * (PI * j as f64 / 6.0).sin();
+            }
+        }
+        let quick = mode_response(&x, 50.0, 0.02, fs);
+        let ringing = mode_response(&x, 80.0, 0.0002, fs);
+        let not_decayed = |est: &ImpactEstimate| -> Vec<(usize, usize, f64)> {
+            est.spectra
+                .warnings
+                .iter()
+                .filter_map(|w| match w {
+                    Warning::HitNotDecayed {
+                        hit, output, ratio, ..
+                    } => Some((*hit, *output, *ratio)),
+                    _ => None,
+                })
+                .collect()
+        };
+        let clean = impact_estimate(&x, &[&quick], fs).unwrap();
+        assert!(
+            not_decayed(&clean).is_empty(),
+            "{:?}",
+            clean.spectra.warnings
+        );
+        let est = impact_estimate(&x, &[&quick, &ringing], fs).unwrap();
+        let found = not_decayed(&est);
+        assert_eq!(
+            found.len(),
+            est.hits.len(),
+            "one warning per hit: {found:?}"
+        );
+        for (hit, output, ratio) in found {
+            assert_eq!(output, 1, "hit {hit}: the second output rings");
+            assert!(ratio > 0.1 && ratio < 1.0, "hit {hit}: ratio {ratio}");
+        }
+        let message = est
+            .spectra
+            .warnings
+            .iter()
+            .find(|w| w.code() == "hit-not-decayed")
+            .unwrap()
+            .to_string();
+        assert!(message.contains("output 2"), "{message}");
     }
 }

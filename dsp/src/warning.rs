@@ -104,7 +104,9 @@ pub enum Warning {
         hit: usize,
         /// Its start, s.
         t_s: f64,
-        /// The RMS of the record's last 5 % over the response's peak.
+        /// The output least decayed, 0-based in the order of the outputs.
+        output: usize,
+        /// That output's RMS over the record's last 5 % over its peak.
         ratio: f64,
     },
     /// A channel's stitched FRF has a median coherence below the threshold: noise dominates.
@@ -225,12 +227,18 @@ impl fmt::Display for Warning {
                  peak; the structure was moving or the hammer touched it before the hit",
                 100.0 * ratio
             ),
-            Warning::HitNotDecayed { hit, t_s, ratio } => write!(
+            Warning::HitNotDecayed {
+                hit,
+                t_s,
+                output,
+                ratio,
+            } => write!(
                 f,
-                "hit {hit} (at {t_s:.4} s): the response has not decayed by the end of its \
-                 record (its last 5 % at {:.0} % of its peak); the exponential window forces it \
-                 and its damping is removed from every ζ, but a longer record between hits \
-                 would need less of it",
+                "hit {hit} (at {t_s:.4} s): the response of output {} (in the order of the \
+                 outputs) has not decayed by the end of its record (its last 5 % at {:.0} % of \
+                 its peak); the exponential window forces it and its damping is removed from \
+                 every ζ, but a longer record between hits would need less of it",
+                output + 1,
                 100.0 * ratio
             ),
             Warning::LowCoherence {
