@@ -1173,6 +1173,29 @@ mod tests {
     }
 
     #[test]
+    fn an_accumulator_dropped_with_groups_in_flight_leaves_the_pool_working() {
+        // A run that fails part-way drops its accumulator while its tasks still run: they end
+        // by themselves, and the next estimate on the same pool is unaffected.
+        let x = random_signal(400_000, 41);
+        let plan = SpectralPlan::new(&cfg(8192, 4096, Window::Hann, Scaling::Density)).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            for _ in 0..5 {
+                let mut acc = plan.accumulator(1);
+                acc.push(&[&x, &x]).unwrap();
+                assert!(acc.n_segments() > 0);
+                drop(acc);
+            }
+            let again = plan.estimate(&x, &[&x]).unwrap();
+            let once = plan.estimate(&x, &[&x]).unwrap();
+            assert!(bits(&again) == bits(&once));
+        });
+    }
+
+    #[test]
     fn owned_blocks_give_the_bits_of_borrowed_ones() {
         let len = 200_000;
         let x = random_signal(len, 31);
