@@ -675,6 +675,41 @@ fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     (lo <= hi).then_some((lo, hi))
 }
 
+/// A chart with linear axes over `x` × `y` on `root`, its mesh drawn with the report's grid,
+/// ticks and fonts, with `y_area` pixels for the y labels.
+fn linear_chart<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
+    y_area: u32,
+    (x_desc, y_desc): (&str, &str),
+) -> Plot<
+    ChartContext<
+        'a,
+        SVGBackend<'b>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+> {
+    let (y_lo, y_hi) = (y.start, y.end);
+    let mut chart = ChartBuilder::on(root)
+        .margin(12)
+        .margin_right(24)
+        .x_label_area_size(44)
+        .y_label_area_size(y_area)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .bold_line_style(GRID_BOLD)
+        .light_line_style(GRID_LIGHT)
+        .x_label_formatter(&lin_tick)
+        .y_label_formatter(&span_ticks(y_lo, y_hi))
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 15))
+        .draw()?;
+    Ok(chart)
+}
+
 /// Pads a range by 5 % (and widens a degenerate one).
 fn pad((lo, hi): (f64, f64)) -> (f64, f64) {
     let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
@@ -703,23 +738,12 @@ pub(crate) fn decay_svg(d: &DecayPlot) -> Plot<String> {
         )
         .map_or(1.0, |r| r.1);
         let (y_lo, y_hi) = pad((-amp, amp));
-        let mut chart = ChartBuilder::on(&root)
-            .margin(12)
-            .margin_right(24)
-            .x_label_area_size(44)
-            .y_label_area_size(72)
-            .build_cartesian_2d(t_lo..t_hi.max(t_lo + 1e-9), y_lo..y_hi)?;
-        chart
-            .configure_mesh()
-            .bold_line_style(GRID_BOLD)
-            .light_line_style(GRID_LIGHT)
-            .x_label_formatter(&lin_tick)
-            .y_label_formatter(&span_ticks(y_lo, y_hi))
-            .x_desc("time (s)")
-            .y_desc(format!("{} response", d.channel))
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 15))
-            .draw()?;
+        let mut chart = linear_chart(
+            &root,
+            (t_lo..t_hi.max(t_lo + 1e-9), y_lo..y_hi),
+            72,
+            ("time (s)", &format!("{} response", d.channel)),
+        )?;
         chart.draw_series(LineSeries::new(
             pts,
             BAND_COLOURS[0].mix(0.8).stroke_width(1),
@@ -754,23 +778,12 @@ pub(crate) fn distortion_svg(d: &DistortionPlot) -> Plot<String> {
         let (y_lo, y_hi) = pad(
             finite_range(d.level_db.iter().chain(&d.noise_db).copied()).unwrap_or((-60.0, 0.0))
         );
-        let mut chart = ChartBuilder::on(&root)
-            .margin(12)
-            .margin_right(24)
-            .x_label_area_size(44)
-            .y_label_area_size(72)
-            .build_cartesian_2d(f_lo..f_hi.max(f_lo + 1e-9), y_lo..y_hi)?;
-        chart
-            .configure_mesh()
-            .bold_line_style(GRID_BOLD)
-            .light_line_style(GRID_LIGHT)
-            .x_label_formatter(&lin_tick)
-            .y_label_formatter(&span_ticks(y_lo, y_hi))
-            .x_desc("frequency (Hz)")
-            .y_desc(format!("{} (dB)", d.channel))
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 15))
-            .draw()?;
+        let mut chart = linear_chart(
+            &root,
+            (f_lo..f_hi.max(f_lo + 1e-9), y_lo..y_hi),
+            72,
+            ("frequency (Hz)", &format!("{} (dB)", d.channel)),
+        )?;
         let dots = |values: &[f64], keep: &dyn Fn(LineClass) -> bool| -> Vec<(f64, f64)> {
             d.f_hz
                 .iter()
@@ -896,26 +909,16 @@ pub(crate) fn level_svg(tracks: &[&identify::ModeTrack], q: LevelQuantity) -> Pl
         let (x_lo, x_hi) = (x_lo - 0.08 * span, x_hi + 0.08 * span);
         let (y_lo, y_hi) =
             pad(finite_range(all().flat_map(|p| [p.1 - p.2, p.1 + p.2])).unwrap_or((0.0, 1.0)));
-        let mut chart = ChartBuilder::on(&root)
-            .margin(12)
-            .margin_right(24)
-            .x_label_area_size(44)
-            .y_label_area_size(80)
-            .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)?;
-        chart
-            .configure_mesh()
-            .bold_line_style(GRID_BOLD)
-            .light_line_style(GRID_LIGHT)
-            .x_label_formatter(&lin_tick)
-            .y_label_formatter(&span_ticks(y_lo, y_hi))
-            .x_desc("excitation level (input RMS)")
-            .y_desc(match q {
-                LevelQuantity::Frequency => "f change from lowest level (%)",
-                LevelQuantity::Damping => "damping ratio ζ",
-            })
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 15))
-            .draw()?;
+        let y_desc = match q {
+            LevelQuantity::Frequency => "f change from lowest level (%)",
+            LevelQuantity::Damping => "damping ratio ζ",
+        };
+        let mut chart = linear_chart(
+            &root,
+            (x_lo..x_hi, y_lo..y_hi),
+            80,
+            ("excitation level (input RMS)", y_desc),
+        )?;
         for (i, pts) in series.iter().enumerate() {
             let colour = band_colour(i);
             chart.draw_series(LineSeries::new(
