@@ -8,6 +8,7 @@ use realfft::RealToComplex;
 use crate::config::{AnalysisConfig, Detrend, Scaling};
 use crate::error::Error;
 use crate::fft::real_forward_plan;
+use crate::statistics::LaneSum;
 use crate::window::effective_averages;
 
 /// A validated [`AnalysisConfig`] with everything that does not depend on the data computed once:
@@ -249,47 +250,11 @@ impl SpectralPlan {
     }
 }
 
-/// `Σ x` in eight interleaved partial sums (element `i` into sum `i mod 8`), combined pairwise:
-/// one fixed order, so the same bits on every run, and vectorised, unlike a plain sum whose
-/// order the compiler must keep.
+/// `Σ x` in the eight lanes of [`LaneSum`].
 fn lane_sum(x: &[f64]) -> f64 {
     let mut sum = LaneSum::default();
     sum.add(x);
     sum.total()
-}
-
-/// [`lane_sum`] of a sequence given in consecutive pieces: the same lanes, so the same bits
-/// however the sequence is divided.
-#[derive(Debug, Default)]
-struct LaneSum {
-    lanes: [f64; 8],
-    n: usize,
-}
-
-impl LaneSum {
-    fn add(&mut self, x: &[f64]) {
-        let lane = self.n % 8;
-        let head = ((8 - lane) % 8).min(x.len());
-        for (i, v) in x[..head].iter().enumerate() {
-            self.lanes[lane + i] += v;
-        }
-        let chunks = x[head..].chunks_exact(8);
-        let tail = chunks.remainder();
-        for c in chunks {
-            for (l, v) in self.lanes.iter_mut().zip(c) {
-                *l += v;
-            }
-        }
-        for (l, v) in self.lanes.iter_mut().zip(tail) {
-            *l += v;
-        }
-        self.n += x.len();
-    }
-
-    fn total(&self) -> f64 {
-        let [a, b, c, d, e, f, g, h] = self.lanes;
-        ((a + b) + (c + d)) + ((e + f) + (g + h))
-    }
 }
 
 /// Removes the mean or the least-squares line from `x` in place.

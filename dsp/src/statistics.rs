@@ -36,43 +36,67 @@ pub fn upper_median(v: &mut [f64]) -> f64 {
     *m
 }
 
-/// The RMS of a signal pushed block by block: `√(Σx²/n)`, `None` before any sample.
-///
-/// The squares are summed in eight lanes, sample `i` of the record into lane `i mod 8`, and the
-/// lanes combined pairwise at the end: one fixed order, so the same bits however the record is
-/// split into blocks, and a sum the compiler can vectorise.
+/// `Σ x` in eight interleaved partial sums (element `i` of the sequence into sum `i mod 8`),
+/// combined pairwise: one fixed order, so the same bits on every run and however the sequence
+/// is given in consecutive pieces, and vectorised, unlike a plain sum whose order the compiler
+/// must keep.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct RunningRms {
+pub(crate) struct LaneSum {
     lanes: [f64; 8],
     n: u64,
+}
+
+impl LaneSum {
+    /// Adds the next piece of the sequence.
+    pub(crate) fn add(&mut self, x: &[f64]) {
+        self.add_mapped(x, |v| v);
+    }
+
+    /// Adds `f` of each element of the next piece.
+    fn add_mapped(&mut self, x: &[f64], f: impl Fn(f64) -> f64) {
+        let lane = (self.n % 8) as usize;
+        let head = ((8 - lane) % 8).min(x.len());
+        for (i, &v) in x[..head].iter().enumerate() {
+            self.lanes[lane + i] += f(v);
+        }
+        let chunks = x[head..].chunks_exact(8);
+        let tail = chunks.remainder();
+        for c in chunks {
+            for (l, &v) in self.lanes.iter_mut().zip(c) {
+                *l += f(v);
+            }
+        }
+        for (l, &v) in self.lanes.iter_mut().zip(tail) {
+            *l += f(v);
+        }
+        self.n += x.len() as u64;
+    }
+
+    /// The sum of everything added.
+    pub(crate) fn total(&self) -> f64 {
+        let [a, b, c, d, e, f, g, h] = self.lanes;
+        ((a + b) + (c + d)) + ((e + f) + (g + h))
+    }
+}
+
+/// The RMS of a signal pushed block by block: `√(Σx²/n)`, `None` before any sample. The squares
+/// are summed in eight lanes (`LaneSum`), so the same bits however the record is split into
+/// blocks.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RunningRms {
+    sum_sq: LaneSum,
 }
 
 impl RunningRms {
     /// Adds a block of samples.
     pub fn push(&mut self, x: &[f64]) {
-        let lane = (self.n % 8) as usize;
-        let head = ((8 - lane) % 8).min(x.len());
-        for (i, v) in x[..head].iter().enumerate() {
-            self.lanes[lane + i] += v * v;
-        }
-        let chunks = x[head..].chunks_exact(8);
-        let tail = chunks.remainder();
-        for c in chunks {
-            for (l, v) in self.lanes.iter_mut().zip(c) {
-                *l += v * v;
-            }
-        }
-        for (l, v) in self.lanes.iter_mut().zip(tail) {
-            *l += v * v;
-        }
-        self.n += x.len() as u64;
+        self.sum_sq.add_mapped(x, |v| v * v);
     }
 
     /// The RMS of every sample pushed so far.
     pub fn rms(&self) -> Option<f64> {
-        let [a, b, c, d, e, f, g, h] = self.lanes;
-        let sum_sq = ((a + b) + (c + d)) + ((e + f) + (g + h));
-        (self.n > 0).then(|| (sum_sq / self.n as f64).sqrt())
+        let n = self.sum_sq.n;
+        (n > 0).then(|| (self.sum_sq.total() / n as f64).sqrt())
     }
 }
 
