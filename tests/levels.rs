@@ -1,6 +1,7 @@
-//! `ident compare` of one softening structure tested at two levels: a Duffing oscillator with a
+//! One softening structure tested at two levels, as two experiments given to `ident compare`
+//! and as two runs of one experiment given to `ident run`: a Duffing oscillator with a
 //! softening cubic spring under a full-grid multisine, its mode followed from the low level to
-//! the high one and warned as `level-dependent`.
+//! the high one and warned as `level-dependent`; a linear one is not.
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -74,13 +75,11 @@ fn duffing_csv(k3: f64, a: f64, seed: u64) -> String {
     csv
 }
 
-fn experiment(dir: &Path, name: &str, csv: &str) {
+/// An experiment `name` in `dir` with one multisine run per `(run name, CSV)`.
+fn experiment(dir: &Path, name: &str, runs: &[(&str, &str)]) {
     std::fs::create_dir_all(dir.join("runs")).unwrap();
-    std::fs::write(dir.join("runs/msine.csv"), csv).unwrap();
-    std::fs::write(
-        dir.join("experiment.toml"),
-        format!(
-            r#"schema = "ident.experiment/1"
+    let mut manifest = format!(
+        r#"schema = "ident.experiment/1"
 name = "{name}"
 
 [[channel]]
@@ -94,17 +93,42 @@ name = "x"
 role = "output"
 quantity = "displacement"
 unit = "m"
-
+"#
+    );
+    for (run, csv) in runs {
+        std::fs::write(dir.join(format!("runs/{run}.csv")), csv).unwrap();
+        write!(
+            manifest,
+            r#"
 [[run]]
-name = "msine"
-file = "runs/msine.csv"
+name = "{run}"
+file = "runs/{run}.csv"
 kind = "periodic-chirp"
 period_s = 8.0
 band_hz = [2.0, 20.0]
 "#
-        ),
-    )
-    .unwrap();
+        )
+        .unwrap();
+    }
+    std::fs::write(dir.join("experiment.toml"), manifest).unwrap();
+}
+
+/// Whether a `level_dependence` track's `trends` name `trend`.
+fn has_trend(track: &Value, trend: &str) -> bool {
+    track["trends"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|t| t == trend)
+}
+
+/// The first warning of `summary.json` or `compare.json` with `code`.
+fn warning<'a>(v: &'a Value, code: &str) -> Option<&'a Value> {
+    v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|w| w["code"] == code)
 }
 
 /// `ident run` on the structure with spring `k3` at the low level `a` and at three times it
@@ -112,7 +136,8 @@ band_hz = [2.0, 20.0]
 fn compare_levels(k3: f64, a: f64) -> Value {
     let tmp = tempfile::tempdir().unwrap();
     for (name, level, seed) in [("low", a, 4), ("high", 3.0 * a, 5)] {
-        experiment(&tmp.path().join(name), name, &duffing_csv(k3, level, seed));
+        let csv = duffing_csv(k3, level, seed);
+        experiment(&tmp.path().join(name), name, &[("msine", &csv)]);
         run_quiet(
             tmp.path().join(name).to_str().unwrap(),
             &tmp.path().join(format!("{name}-out")),
@@ -152,20 +177,9 @@ fn a_softening_structure_at_two_levels_is_warned_level_dependent() {
         points[1]["f_hz"].as_f64().unwrap(),
     );
     assert!(f_high < f_low, "softening: {f_low} → {f_high}");
+    assert!(has_trend(track, "softening"), "{track}");
     assert!(
-        track["trends"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|t| t == "softening"),
-        "{track}"
-    );
-    assert!(
-        c["warnings"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|w| w["code"] == "level-dependent"),
+        warning(&c, "level-dependent").is_some(),
         "{}",
         c["warnings"]
     );
@@ -176,4 +190,84 @@ fn a_linear_structure_at_two_levels_is_not_warned() {
     let c = compare_levels(0.0, 0.6);
     assert!(!c["level_dependence"].as_array().unwrap().is_empty(), "{c}");
     assert_eq!(c["warnings"], Value::Array(vec![]), "{}", c["warnings"]);
+}
+
+/// `ident run` of one experiment holding both levels as runs of one band (the high one first):
+/// `summary.json`, and the report's text.
+fn run_levels(k3: f64, a: f64) -> (Value, String) {
+    let tmp = tempfile::tempdir().unwrap();
+    let (high, low) = (duffing_csv(k3, 3.0 * a, 5), duffing_csv(k3, a, 4));
+    let dir = tmp.path().join("levels");
+    experiment(&dir, "levels", &[("high", &high), ("low", &low)]);
+    let out = tmp.path().join("out");
+    let summary = run_quiet(dir.to_str().unwrap(), &out);
+    (
+        summary,
+        std::fs::read_to_string(out.join("report.html")).unwrap(),
+    )
+}
+
+#[test]
+fn levels_within_one_experiment_are_studied_and_its_frfs_are_the_highest_levels() {
+    let w0 = 2.0 * PI * F0;
+    let (s, html) = run_levels(-0.00002 * w0 * w0 / 1e-6, 0.6);
+    // The FRFs are the high level's alone, and so are the measured modes.
+    assert_eq!(
+        s["frf"][0]["bands"],
+        serde_json::json!(["high"]),
+        "{}",
+        s["frf"]
+    );
+    let track = s["level_dependence"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no level_dependence: {s}"))
+        .iter()
+        .find(|t| (t["points"][0]["f_hz"].as_f64().unwrap() - F0).abs() < 0.5)
+        .unwrap_or_else(|| panic!("the 10 Hz mode is followed: {}", s["level_dependence"]));
+    let points = track["points"].as_array().unwrap();
+    assert_eq!(points.len(), 2, "{track}");
+    assert_eq!(points[0]["experiment"], "low");
+    assert_eq!(points[1]["experiment"], "high");
+    let rms = |run: &str| {
+        s["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["name"] == run)
+            .unwrap()["input_rms"]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(points[0]["level"].as_f64(), Some(rms("low")));
+    assert_eq!(points[1]["level"].as_f64(), Some(rms("high")));
+    let high_mode = s["measured_modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| (m["f_hz"].as_f64().unwrap() - F0).abs() < 0.5)
+        .unwrap();
+    assert_eq!(
+        high_mode["f_hz"], points[1]["f_hz"],
+        "{high_mode} vs {track}"
+    );
+    assert!(has_trend(track, "softening"), "{track}");
+    let w = warning(&s, "level-dependent")
+        .unwrap_or_else(|| panic!("no level-dependent warning: {}", s["warnings"]));
+    assert!(w["message"].as_str().unwrap().contains("softening"), "{w}");
+    assert!(
+        html.contains(r#"id="levels""#),
+        "the report has no level section"
+    );
+}
+
+#[test]
+fn a_linear_structure_at_two_levels_of_one_experiment_is_not_warned() {
+    let (s, html) = run_levels(0.0, 0.6);
+    assert!(!s["level_dependence"].as_array().unwrap().is_empty(), "{s}");
+    assert!(
+        warning(&s, "level-dependent").is_none(),
+        "{}",
+        s["warnings"]
+    );
+    assert!(html.contains(r#"id="levels""#));
 }

@@ -202,6 +202,56 @@ fn f16_multisine_modes_match_the_source_and_the_peer() {
                 .contains("softening, more damping with level")
     });
     assert!(warned, "{}", c["warnings"]);
+
+    // Both levels as two runs of one experiment: `ident run` studies them level by level and
+    // finds what the comparison of the two experiments found, to the bit; its own FRFs and
+    // modes are level 5's.
+    let dir = tmp.path().join("f16-fullmsine-levels");
+    std::fs::create_dir_all(dir.join("runs")).unwrap();
+    let manifest =
+        std::fs::read_to_string(root().join("bench/real/f16-fullmsine-l3/experiment.toml"))
+            .unwrap()
+            .replace(
+                r#"name = "f16-fullmsine-l3""#,
+                r#"name = "f16-fullmsine-levels""#,
+            );
+    let manifest = format!(
+        "{manifest}\n[[run]]\nname = \"msine-l5\"\nfile = \"runs/f16_fullmsine_L5.csv\"\n\
+         kind = \"periodic-chirp\"\nperiod_s = 20.48\nband_hz = [2.0, 15.0]\n"
+    );
+    std::fs::write(dir.join("experiment.toml"), manifest).unwrap();
+    for file in ["f16_fullmsine_L3.csv", "f16_fullmsine_L5.csv"] {
+        std::fs::copy(data.join(file), dir.join("runs").join(file)).unwrap();
+    }
+    let both = run_quiet(dir.to_str().unwrap(), &tmp.path().join("levels-report"));
+    assert_eq!(both["frf"][0]["bands"], serde_json::json!(["msine-l5"]));
+    assert_eq!(measured(&both), measured(&l5));
+    let within = both["level_dependence"].as_array().unwrap();
+    assert_eq!(within.len(), tracks.len(), "{within:?}");
+    for (w, t) in within.iter().zip(tracks) {
+        assert_eq!(w["trends"], t["trends"], "{w} vs {t}");
+        for (a, b) in w["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(t["points"].as_array().unwrap())
+        {
+            assert_eq!(a["f_hz"], b["f_hz"], "{w} vs {t}");
+            assert_eq!(a["zeta"], b["zeta"], "{w} vs {t}");
+        }
+    }
+    assert_eq!(
+        within[0]["points"][0]["experiment"], "msine",
+        "the lower level is named by its run"
+    );
+    let warned = both["warnings"].as_array().unwrap().iter().any(|w| {
+        w["code"] == "level-dependent"
+            && w["message"]
+                .as_str()
+                .unwrap()
+                .contains("softening, more damping with level")
+    });
+    assert!(warned, "{}", both["warnings"]);
 }
 
 /// `ident init` on every real recording recognises what the source says was done: the

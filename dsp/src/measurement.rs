@@ -17,7 +17,8 @@
 //! peak and antiresonance by more than its random error says, and a Welch estimate over a sine
 //! sweep has a low coherence away from the sweep's instantaneous frequency. The lines whose
 //! coherence noise alone could give carry no weight ([`without_null_coherence`]). Every run keeps
-//! its own estimate for comparison.
+//! its own estimate for comparison, also a run the caller leaves out of the stitched FRF
+//! ([`Measurement::stitch_leaving_out`]: the lower levels of a band tested at several).
 
 use crate::config::AnalysisConfig;
 use crate::distortion::NonlinearDistortion;
@@ -209,9 +210,27 @@ impl Measurement {
         runs: Vec<RunFrfs>,
         range_hz: (f64, f64),
     ) -> Result<Measurement, StitchError> {
-        let any_leakage_free = runs.iter().any(RunFrfs::is_leakage_free);
-        let used: Vec<&RunFrfs> = runs
+        Self::stitch_leaving_out(outputs, runs, range_hz, &[])
+    }
+
+    /// [`Measurement::stitch`] of the runs but those at `left_out` (indices into `runs`), which
+    /// stay in [`Measurement::runs`] (runs below the highest level of a band tested at several
+    /// levels: `identify::level_series`).
+    pub fn stitch_leaving_out(
+        outputs: Vec<String>,
+        runs: Vec<RunFrfs>,
+        range_hz: (f64, f64),
+        left_out: &[usize],
+    ) -> Result<Measurement, StitchError> {
+        let candidates: Vec<&RunFrfs> = runs
             .iter()
+            .enumerate()
+            .filter(|(i, _)| !left_out.contains(i))
+            .map(|(_, r)| r)
+            .collect();
+        let any_leakage_free = candidates.iter().any(|r| r.is_leakage_free());
+        let used: Vec<&RunFrfs> = candidates
+            .into_iter()
             .filter(|r| !any_leakage_free || r.is_leakage_free())
             .collect();
         let mut stitched = Vec::with_capacity(outputs.len());
@@ -613,6 +632,46 @@ mod tests {
         assert!(
             w.contains("segment_samples, window are for Welch") && w.contains("period-locked"),
             "{w}"
+        );
+    }
+
+    #[test]
+    fn runs_left_out_stay_in_the_measurement_but_not_in_its_stitched_frfs() {
+        let (fs, p) = (64.0, 64);
+        let x: Vec<f64> = (0..4 * p)
+            .map(|n| {
+                (1..20)
+                    .map(|k| (2.0 * PI * (k * n) as f64 / p as f64 + k as f64).cos())
+                    .sum()
+            })
+            .collect();
+        let cfg = SyncConfig {
+            period: PeriodSpec::Samples(p as f64),
+            sample_rate_hz: fs,
+            ..SyncConfig::default()
+        };
+        let y = filter_circular(&x, fs, resonance);
+        let y2: Vec<f64> = y.iter().map(|v| 2.0 * v).collect();
+        let outputs = vec!["y".to_string()];
+        let run = |name: &str, y: &[f64]| {
+            let spectra = synchronous_estimate(&cfg, &x, &[y]).unwrap();
+            RunFrfs::new(name, (1.0, 19.0), fs, 256, &spectra, &outputs)
+        };
+        let runs = vec![run("low", &y), run("high", &y2)];
+        let m = Measurement::stitch_leaving_out(outputs.clone(), runs.clone(), (1.0, 19.0), &[0])
+            .unwrap();
+        let names: Vec<&str> = m.runs.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(names, ["low", "high"]);
+        assert_eq!(m.stitched_runs, vec!["high".to_string()]);
+        let k = m.grid.f_hz().iter().position(|&f| f == 5.0).unwrap();
+        let truth = 2.0 * resonance(5.0);
+        assert!((m.stitched[0].h[k] - truth).norm() < 1e-9 * truth.norm());
+        assert_eq!(
+            Measurement::stitch(outputs, runs, (1.0, 19.0))
+                .unwrap()
+                .stitched_runs
+                .len(),
+            2
         );
     }
 

@@ -106,8 +106,9 @@ pub use identification::{
     attachment_stiffness, identify, identify_model_free, synthesis_agreement,
 };
 pub use level::{
-    LEVEL_MATCH_F_REL, LEVEL_MATCH_MAC, LEVEL_SIGMA, LevelModes, LevelPoint, LevelTrend, ModeTrack,
-    level_dependence,
+    LEVEL_MATCH_F_REL, LEVEL_MATCH_MAC, LEVEL_SIGMA, LEVEL_STEP, LevelModes, LevelPoint,
+    LevelSeries, LevelTrend, ModeTrack, RunExcitation, SAME_BAND_OVERLAP, level_dependence,
+    level_series, level_study,
 };
 pub use material::Material;
 pub use mck::{DynamicSystem, Input, Mck, MckModel};

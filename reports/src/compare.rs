@@ -58,13 +58,19 @@ pub struct Comparison {
     pub warnings: Vec<crate::WarningEntry>,
 }
 
-/// The excitation level of an experiment: the mean of its FRF runs' input RMS (`None` when no
-/// FRF run states one).
+/// The excitation level of an experiment: the mean input RMS of the FRF runs its FRFs are
+/// stitched from (`frf[].bands`; every FRF run when it lists none), `None` when no such run
+/// states one.
 pub fn excitation_level(s: &Summary) -> Option<f64> {
+    let stitched = |name: &str| {
+        s.frf
+            .first()
+            .is_none_or(|f| f.bands.is_empty() || f.bands.iter().any(|b| b == name))
+    };
     let levels: Vec<f64> = s
         .runs
         .iter()
-        .filter(|r| r.kind != "free-decay")
+        .filter(|r| r.kind != "free-decay" && stitched(&r.name))
         .filter_map(|r| r.input_rms)
         .filter(|v| v.is_finite() && *v > 0.0)
         .collect();
@@ -274,14 +280,7 @@ impl Comparison {
             })
             .collect();
         let level_dependence = identify::level_dependence(&levels);
-        let warnings = level_dependence
-            .iter()
-            .filter_map(identify::ModeTrack::warning)
-            .map(|message| crate::WarningEntry {
-                code: "level-dependent".into(),
-                message,
-            })
-            .collect();
+        let warnings = crate::level_warnings(&level_dependence);
         Comparison {
             schema: COMPARE_SCHEMA.to_string(),
             experiments: exps
@@ -400,17 +399,8 @@ struct CompareView {
     damping: Vec<RowView>,
     decays: Vec<DecayView>,
     warnings: Vec<crate::WarningEntry>,
-    /// The modes followed across levels, with their colours.
-    level_modes: Vec<LevelModeView>,
-    svg_level_f: String,
-    svg_level_zeta: String,
-}
-
-#[derive(Serialize)]
-struct LevelModeView {
-    index: usize,
-    f: String,
-    colour: String,
+    /// The modes followed across levels, with their colours, and the plots.
+    levels: crate::html::LevelView,
 }
 
 fn values_as_link(v: &LinkValues) -> LinkResult {
@@ -510,35 +500,9 @@ impl Exporter for CompareHtml<'_> {
                     .collect(),
             });
         }
-        let followed: Vec<&identify::ModeTrack> = c
-            .level_dependence
-            .iter()
-            .filter(|t| t.points.len() >= 2)
-            .collect();
-        let (svg_level_f, svg_level_zeta) = if followed.is_empty() {
-            (String::new(), String::new())
-        } else {
-            (
-                plots::level_svg(&followed, plots::LevelQuantity::Frequency)
-                    .map_err(|e| plot_error(HTML_FILE, "frequency against level", e))?,
-                plots::level_svg(&followed, plots::LevelQuantity::Damping)
-                    .map_err(|e| plot_error(HTML_FILE, "damping against level", e))?,
-            )
-        };
-        let level_modes = followed
-            .iter()
-            .enumerate()
-            .map(|(i, t)| LevelModeView {
-                index: t.index,
-                f: crate::format::sig(t.points[0].f_hz, 5),
-                colour: plots::experiment_css(i),
-            })
-            .collect();
         let view = CompareView {
             warnings: c.warnings.clone(),
-            level_modes,
-            svg_level_f,
-            svg_level_zeta,
+            levels: crate::html::LevelView::of(HTML_FILE, &c.level_dependence)?,
             version: self.version.to_string(),
             tolerance: tolerance_text(),
             experiments: c

@@ -22,6 +22,7 @@ pub(crate) fn environment() -> Environment<'static> {
         ("base.html", include_str!("../templates/base.html")),
         ("report.html", include_str!("../templates/report.html")),
         ("compare.html", include_str!("../templates/compare.html")),
+        ("levels.html", include_str!("../templates/levels.html")),
     ] {
         env.add_template(name, source)
             .expect("the bundled templates parse");
@@ -54,6 +55,49 @@ pub(crate) fn plot_error(file: &str, what: &str, e: PlotError) -> Error {
     Error::Serialize {
         file: file.into(),
         message: format!("{what}: {}", e.0),
+    }
+}
+
+/// The "modes against excitation level" section of a page: the followed modes (found at two
+/// levels at least) with their colours, and the frequency and damping plots (empty strings
+/// when no mode was followed).
+#[derive(Serialize, Default)]
+pub(crate) struct LevelView {
+    pub(crate) modes: Vec<LevelModeView>,
+    pub(crate) svg_f: String,
+    pub(crate) svg_zeta: String,
+}
+
+#[derive(Serialize)]
+pub(crate) struct LevelModeView {
+    index: usize,
+    f: String,
+    colour: String,
+}
+
+impl LevelView {
+    /// The section of `tracks`, for the page `file`.
+    pub(crate) fn of(file: &str, tracks: &[identify::ModeTrack]) -> Result<LevelView, Error> {
+        let followed: Vec<&identify::ModeTrack> =
+            tracks.iter().filter(|t| t.points.len() >= 2).collect();
+        if followed.is_empty() {
+            return Ok(LevelView::default());
+        }
+        Ok(LevelView {
+            svg_f: plots::level_svg(&followed, plots::LevelQuantity::Frequency)
+                .map_err(|e| plot_error(file, "frequency against level", e))?,
+            svg_zeta: plots::level_svg(&followed, plots::LevelQuantity::Damping)
+                .map_err(|e| plot_error(file, "damping against level", e))?,
+            modes: followed
+                .iter()
+                .enumerate()
+                .map(|(i, t)| LevelModeView {
+                    index: t.index,
+                    f: crate::format::sig(t.points[0].f_hz, 5),
+                    colour: plots::experiment_css(i),
+                })
+                .collect(),
+        })
     }
 }
 
@@ -121,6 +165,7 @@ struct View {
     decays: Vec<DecayRowView>,
     decay_plots: Vec<DecayPlotView>,
     distortion: Vec<DistortionView>,
+    levels: LevelView,
     excited_colour: String,
     odd_colour: String,
     even_colour: String,
@@ -441,6 +486,7 @@ impl View {
             decays,
             decay_plots,
             distortion,
+            levels: LevelView::of(FILE, &s.level_dependence)?,
             excited_colour: plots::css(plots::DISTORTION_COLOURS[0]),
             odd_colour: plots::css(plots::DISTORTION_COLOURS[1]),
             even_colour: plots::css(plots::DISTORTION_COLOURS[2]),

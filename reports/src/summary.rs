@@ -35,6 +35,10 @@ pub struct Summary {
     pub violin: Vec<ViolinResult>,
     /// Fit diagnostics, `None` when no model was fitted.
     pub fit: Option<FitSummary>,
+    /// The measured modes of every band tested at several levels, followed from its lowest
+    /// level to its highest (`identify::level_study`); absent when no band was.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub level_dependence: Vec<identify::ModeTrack>,
     /// Quality problems, in the order they were found.
     pub warnings: Vec<WarningEntry>,
 }
@@ -53,6 +57,7 @@ impl Summary {
             decays: Vec::new(),
             violin: Vec::new(),
             fit: None,
+            level_dependence: Vec::new(),
             warnings: Vec::new(),
         }
     }
@@ -173,6 +178,19 @@ pub struct WarningEntry {
     pub code: String,
     /// The human-readable message.
     pub message: String,
+}
+
+/// A `level-dependent` warning for every followed mode that moved with the level by more than
+/// [`identify::LEVEL_SIGMA`] (in `summary.json` and `compare.json` alike).
+pub fn level_warnings(tracks: &[identify::ModeTrack]) -> Vec<WarningEntry> {
+    tracks
+        .iter()
+        .filter_map(identify::ModeTrack::warning)
+        .map(|message| WarningEntry {
+            code: "level-dependent".into(),
+            message,
+        })
+        .collect()
 }
 
 /// `frf-summary.json`, written by `ident frf`.

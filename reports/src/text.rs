@@ -5,7 +5,7 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use crate::format::{plain_fixed as opt, plain_pm as pm, shape_text};
+use crate::format::{plain_fixed as opt, plain_pm as pm, shape_text, sig};
 use crate::{FrfSummary, Summary};
 
 /// What `ident run` prints: the experiment, a table of links and of modes, the violin modes,
@@ -82,6 +82,25 @@ fn write_run_summary(o: &mut String, s: &Summary, out: &Path) -> std::fmt::Resul
                 shape_text(&m.shape)
             )?;
         }
+    }
+    for t in s.level_dependence.iter().filter(|t| t.points.len() >= 2) {
+        let (a, b) = (&t.points[0], &t.points[t.points.len() - 1]);
+        let sigma = |v: Option<f64>| v.map_or_else(|| "—".to_string(), |v| format!("{v:+.1} σ"));
+        writeln!(
+            o,
+            "  level    mode {} from `{}` to `{}` (input RMS {} → {}): f {} → {} Hz ({}), ζ {} → {} ({})",
+            t.index,
+            a.experiment,
+            b.experiment,
+            sig(a.level, 4),
+            sig(b.level, 4),
+            opt(Some(a.f_hz), 4),
+            opt(Some(b.f_hz), 4),
+            sigma(t.f_change_sigma),
+            opt(Some(a.zeta), 5),
+            opt(Some(b.zeta), 5),
+            sigma(t.zeta_change_sigma),
+        )?;
     }
     for v in &s.violin {
         match (&v.link, v.order) {

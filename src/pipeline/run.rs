@@ -142,7 +142,12 @@ pub fn analyse(
             progress.done();
             Ok(d)
         });
-        let front = (|| -> anyhow::Result<(Option<Spectra>, identify::Identification)> {
+        type Front = (
+            Option<Spectra>,
+            identify::Identification,
+            Vec<identify::ModeTrack>,
+        );
+        let front = (|| -> anyhow::Result<Front> {
             let spectra = if exp.runs.iter().any(|r| r.kind.gives_frf()) {
                 progress.stage(format!("{}: spectra", exp.name));
                 let s = spectra::measure(exp, keep_series)?;
@@ -164,17 +169,32 @@ pub fn analyse(
                     identify::identify_model_free(measured)
                 }
             };
+            // Every band tested at several levels: its modes level by level.
+            let levels = match &spectra {
+                Some(s) if !s.levels.is_empty() => identify::level_study(
+                    &s.measured.outputs,
+                    &s.measured.runs,
+                    s.measured.grid.range_hz(),
+                    &s.levels,
+                )
+                .with_context(|| format!("{}: the level study failed", exp.manifest().display()))?,
+                _ => Vec::new(),
+            };
             progress.done();
-            Ok((spectra, ident))
+            Ok((spectra, ident, levels))
         })();
         let decays = decays
             .join()
             .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
         (front, decays)
     });
-    let (spectra, ident) = front?;
+    let (spectra, ident, level_dependence) = front?;
     let decays = decays?;
-    let summary = summary(exp, spectra.as_ref(), &ident, &decays);
+    let mut summary = summary(exp, spectra.as_ref(), &ident, &decays);
+    summary
+        .warnings
+        .extend(reports::level_warnings(&level_dependence));
+    summary.level_dependence = level_dependence;
     Ok(Analysis {
         nominal,
         maps,

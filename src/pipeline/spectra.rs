@@ -16,6 +16,9 @@ pub struct Spectra {
     pub measured: dsp::Measurement,
     /// Every FRF run's recording, in manifest order.
     pub runs: Vec<RunRead>,
+    /// The bands tested at several levels (indices into `measured.runs`); the runs below each
+    /// band's highest level are not stitched.
+    pub levels: Vec<identify::LevelSeries>,
     /// Every channel of every FRF run, decimated, when asked for (`--rerun`).
     // Read only by the `rerun` feature.
     #[cfg_attr(not(feature = "rerun"), allow(dead_code))]
@@ -59,9 +62,22 @@ pub fn measure(exp: &Experiment, keep_series: bool) -> anyhow::Result<Spectra> {
     }
     let settings = &exp.analysis.spectral;
     let range_hz = settings.analysis_range(runs.iter().map(|r| r.band_hz));
+    let excitations: Vec<identify::RunExcitation> = runs
+        .iter()
+        .zip(&read)
+        .filter_map(|(r, info)| identify::RunExcitation::of(r, info.input_rms))
+        .collect();
+    // A run without outputs has no estimate: there is no level study without every run.
+    let levels = if excitations.len() == runs.len() {
+        identify::level_series(&excitations)
+    } else {
+        Vec::new()
+    };
+    let lower: Vec<usize> = levels.iter().flat_map(|s| s.lower_runs()).collect();
     Ok(Spectra {
-        measured: dsp::Measurement::stitch(outputs, runs, range_hz)?,
+        measured: dsp::Measurement::stitch_leaving_out(outputs, runs, range_hz, &lower)?,
         runs: read,
+        levels,
         series,
     })
 }
