@@ -5,6 +5,7 @@ mod common;
 
 mod bad_input;
 mod cli;
+mod faults;
 mod frf;
 mod impact;
 mod inspect;

@@ -102,5 +102,5 @@ pub use parquet::{FrfCurve, FrfTable, ParquetFrf, read_frf_parquet};
 pub use summary::{
     ChannelDistortionSummary, ChannelFrfSummary, DecayResult, DistortionSummary, FitParamResult,
     FitSummary, FrfSummary, LinkResult, MeasuredModeResult, ModeResult, RunSummary, SCHEMA,
-    ShapeEntry, Summary, ViolinResult, WarningEntry, level_warnings,
+    ShapeEntry, Summary, SummaryError, ViolinResult, WarningEntry, level_warnings,
 };

@@ -3,15 +3,25 @@ use std::path::{Path, PathBuf};
 
 use crate::{Error, Exporter};
 
+/// Writes one output file (`std::fs::write`; tests put a failing writer in its place).
+type FileWriter = fn(&Path, &[u8]) -> std::io::Result<()>;
+
 /// An output directory written atomically.
 ///
-/// [`OutputDir::write`] renders every exporter (side by side, one thread each) into a staging
-/// directory beside the destination (`.NAME.staging-PID`), then renames it into place. A previous directory at the destination is
-/// moved aside first and removed only after the new one is in place. If any exporter fails, the
-/// staging directory is removed and the destination is left exactly as it was.
+/// [`OutputDir::write`] takes an exclusive lock on the destination's parent directory (a second
+/// `ident` writing there waits for the first), removes what a killed writer left beside the
+/// destination (`.NAME.staging-*`, `.NAME.old-*`), renders every exporter (side by side, one
+/// thread each) into a staging directory beside the destination (`.NAME.staging-PID`), and puts
+/// it in place: on Linux by exchanging it with the previous directory in one step
+/// (`renameat2(RENAME_EXCHANGE)`), so that the destination is at every instant either the
+/// previous complete directory or the new one, whenever the process is killed; elsewhere by
+/// moving the previous one aside first. The previous directory is removed last. If any exporter
+/// or write fails, the staging directory is removed and the destination is left exactly as it
+/// was.
 #[derive(Debug, Clone)]
 pub struct OutputDir {
     dest: PathBuf,
+    write_file: FileWriter,
 }
 
 impl OutputDir {
@@ -19,6 +29,7 @@ impl OutputDir {
     pub fn new(dest: impl AsRef<Path>) -> Self {
         OutputDir {
             dest: dest.as_ref().to_path_buf(),
+            write_file: |path, bytes| fs::write(path, bytes),
         }
     }
 
@@ -35,15 +46,17 @@ impl OutputDir {
             action: "creating the parent of the output directory",
             source,
         })?;
+        let _lock = lock_dir(&parent)?;
+        remove_leftovers(&parent, &name);
         let pid = std::process::id();
         let staging = parent.join(format!(".{name}.staging-{pid}"));
-        let _ = fs::remove_dir_all(&staging);
         fs::create_dir(&staging).map_err(|source| Error::Io {
             path: staging.clone(),
             action: "creating the staging directory",
             source,
         })?;
-        let result = Self::fill(&staging, exporters)
+        let result = self
+            .fill(&staging, exporters)
             .and_then(|()| self.swap_in(&staging, &parent, &name, pid));
         if result.is_err() {
             let _ = fs::remove_dir_all(&staging);
@@ -73,8 +86,9 @@ impl OutputDir {
     }
 
     /// Renders the exporters side by side (one thread each), then writes their files in order;
-    /// the first failure in exporter order is returned.
-    fn fill(staging: &Path, exporters: &[&dyn Exporter]) -> Result<(), Error> {
+    /// the first failure in exporter order is returned. A failed write names the file as it
+    /// would be in the destination.
+    fn fill(&self, staging: &Path, exporters: &[&dyn Exporter]) -> Result<(), Error> {
         let rendered: Vec<Result<Vec<u8>, Error>> = std::thread::scope(|scope| {
             let handles: Vec<_> = exporters
                 .iter()
@@ -91,8 +105,8 @@ impl OutputDir {
         for (exporter, bytes) in exporters.iter().zip(rendered) {
             let bytes = bytes?;
             let path = staging.join(exporter.file_name());
-            fs::write(&path, bytes).map_err(|source| Error::Io {
-                path,
+            (self.write_file)(&path, &bytes).map_err(|source| Error::Io {
+                path: self.dest.join(exporter.file_name()),
                 action: "writing an output file",
                 source,
             })?;
@@ -101,43 +115,94 @@ impl OutputDir {
     }
 
     fn swap_in(&self, staging: &Path, parent: &Path, name: &str, pid: u32) -> Result<(), Error> {
-        let old = parent.join(format!(".{name}.old-{pid}"));
-        let had_old = match fs::symlink_metadata(&self.dest) {
+        match fs::symlink_metadata(&self.dest) {
             Ok(meta) if meta.is_dir() => {
-                let _ = fs::remove_dir_all(&old);
+                if exchange(staging, &self.dest).is_ok() {
+                    // The staging path now holds the previous directory.
+                    let _ = fs::remove_dir_all(staging);
+                    return Ok(());
+                }
+                let old = parent.join(format!(".{name}.old-{pid}"));
                 fs::rename(&self.dest, &old).map_err(|source| Error::Io {
                     path: self.dest.clone(),
                     action: "moving the previous output directory aside",
                     source,
                 })?;
-                true
+                if let Err(source) = fs::rename(staging, &self.dest) {
+                    let _ = fs::rename(&old, &self.dest);
+                    return Err(Error::Io {
+                        path: self.dest.clone(),
+                        action: "renaming the staging directory into place",
+                        source,
+                    });
+                }
+                let _ = fs::remove_dir_all(&old);
+                Ok(())
             }
-            Ok(_) => {
-                return Err(Error::Io {
-                    path: self.dest.clone(),
-                    action: "replacing the output directory",
-                    source: std::io::Error::new(
-                        std::io::ErrorKind::AlreadyExists,
-                        "a file (not a directory) is in the way",
-                    ),
-                });
-            }
-            Err(_) => false,
-        };
-        if let Err(source) = fs::rename(staging, &self.dest) {
-            if had_old {
-                let _ = fs::rename(&old, &self.dest);
-            }
-            return Err(Error::Io {
+            Ok(_) => Err(Error::Io {
+                path: self.dest.clone(),
+                action: "replacing the output directory",
+                source: std::io::Error::new(
+                    std::io::ErrorKind::AlreadyExists,
+                    "a file (not a directory) is in the way",
+                ),
+            }),
+            Err(_) => fs::rename(staging, &self.dest).map_err(|source| Error::Io {
                 path: self.dest.clone(),
                 action: "renaming the staging directory into place",
                 source,
-            });
+            }),
         }
-        if had_old {
-            let _ = fs::remove_dir_all(&old);
+    }
+}
+
+/// An exclusive advisory lock on directory `dir`, held until the file is dropped (Unix; on other
+/// systems no lock is taken and concurrent writers to one destination are not serialised).
+fn lock_dir(dir: &Path) -> Result<Option<fs::File>, Error> {
+    if !cfg!(unix) {
+        return Ok(None);
+    }
+    let io = |source| Error::Io {
+        path: dir.to_path_buf(),
+        action: "locking the parent of the output directory",
+        source,
+    };
+    let f = fs::File::open(dir).map_err(io)?;
+    f.lock().map_err(io)?;
+    Ok(Some(f))
+}
+
+/// Removes the staging and set-aside directories of `name` that a writer killed part-way left in
+/// `parent`. Called under the parent's lock, so no live writer owns them.
+fn remove_leftovers(parent: &Path, name: &str) {
+    let (staging, old) = (format!(".{name}.staging-"), format!(".{name}.old-"));
+    let Ok(entries) = fs::read_dir(parent) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file_name = entry.file_name();
+        let Some(n) = file_name.to_str() else {
+            continue;
+        };
+        let tail = n.strip_prefix(&staging).or_else(|| n.strip_prefix(&old));
+        if tail.is_some_and(|t| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit())) {
+            let _ = fs::remove_dir_all(entry.path());
         }
-        Ok(())
+    }
+}
+
+/// Swaps the directories `a` and `b` in one step (Linux `renameat2(RENAME_EXCHANGE)`); an error
+/// where the system or the file system cannot.
+fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use rustix::fs::{CWD, RenameFlags, renameat_with};
+        renameat_with(CWD, a, CWD, b, RenameFlags::EXCHANGE).map_err(std::io::Error::from)
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = (a, b);
+        Err(std::io::Error::from(std::io::ErrorKind::Unsupported))
     }
 }
 
@@ -145,8 +210,8 @@ impl OutputDir {
 mod tests {
     use super::*;
 
-    struct Fixed(&'static str, &'static [u8]);
-    impl Exporter for Fixed {
+    struct Fixed<'a>(&'static str, &'a [u8]);
+    impl Exporter for Fixed<'_> {
         fn file_name(&self) -> &str {
             self.0
         }
@@ -166,6 +231,16 @@ mod tests {
                 message: "refused".into(),
             })
         }
+    }
+
+    /// A temporary directory holding `report/` as a first write left it (`a.txt` = "one").
+    fn written_once() -> (tempfile::TempDir, PathBuf) {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("report");
+        OutputDir::new(&out)
+            .write(&[&Fixed("a.txt", b"one")])
+            .unwrap();
+        (tmp, out)
     }
 
     fn entries(dir: &Path) -> Vec<String> {
@@ -195,11 +270,7 @@ mod tests {
 
     #[test]
     fn a_failing_exporter_leaves_the_previous_output_untouched() {
-        let tmp = tempfile::tempdir().unwrap();
-        let out = tmp.path().join("report");
-        OutputDir::new(&out)
-            .write(&[&Fixed("a.txt", b"one")])
-            .unwrap();
+        let (tmp, out) = written_once();
         let err = OutputDir::new(&out)
             .write(&[&Fixed("b.txt", b"two"), &Failing])
             .unwrap_err();
@@ -214,6 +285,75 @@ mod tests {
         let out = tmp.path().join("report");
         assert!(OutputDir::new(&out).write(&[&Failing]).is_err());
         assert!(entries(tmp.path()).is_empty());
+    }
+
+    #[test]
+    fn what_a_killed_writer_left_is_removed_by_the_next_write() {
+        let (tmp, out) = written_once();
+        // A writer killed while filling its staging directory, and one killed between moving
+        // the previous directory aside and renaming its own into place; an unrelated entry.
+        for left in [".report.staging-4242", ".report.old-77", ".report.notes"] {
+            fs::create_dir(tmp.path().join(left)).unwrap();
+            fs::write(tmp.path().join(left).join("x"), b"x").unwrap();
+        }
+        OutputDir::new(&out)
+            .write(&[&Fixed("b.txt", b"two")])
+            .unwrap();
+        assert_eq!(entries(&out), vec!["b.txt"]);
+        assert_eq!(entries(tmp.path()), vec![".report.notes", "report"]);
+    }
+
+    #[test]
+    fn a_full_disk_is_an_error_naming_the_file_and_the_previous_output_stays() {
+        let (tmp, out) = written_once();
+        let mut dir = OutputDir::new(&out);
+        dir.write_file = |path, bytes| {
+            if path.ends_with("c.txt") {
+                Err(std::io::Error::from(std::io::ErrorKind::StorageFull))
+            } else {
+                fs::write(path, bytes)
+            }
+        };
+        let err = dir
+            .write(&[&Fixed("b.txt", b"two"), &Fixed("c.txt", b"three")])
+            .unwrap_err();
+        let text = err.to_string();
+        assert!(
+            text.contains(&out.join("c.txt").display().to_string()) && text.contains("space"),
+            "{text}"
+        );
+        assert_eq!(entries(&out), vec!["a.txt"]);
+        assert_eq!(fs::read(out.join("a.txt")).unwrap(), b"one");
+        assert_eq!(entries(tmp.path()), vec!["report"]);
+    }
+
+    #[test]
+    fn concurrent_writers_leave_one_complete_directory() {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("report");
+        const WRITERS: usize = 8;
+        let contents: Vec<Vec<u8>> = (0..WRITERS)
+            .map(|w| format!("writer {w}").into_bytes())
+            .collect();
+        std::thread::scope(|scope| {
+            for c in &contents {
+                let out = &out;
+                scope.spawn(move || {
+                    let (a, b) = (Fixed("a.txt", c), Fixed("b.txt", c));
+                    for _ in 0..5 {
+                        OutputDir::new(out).write(&[&a, &b]).unwrap();
+                    }
+                });
+            }
+        });
+        assert_eq!(entries(&out), vec!["a.txt", "b.txt"]);
+        let (a, b) = (
+            fs::read(out.join("a.txt")).unwrap(),
+            fs::read(out.join("b.txt")).unwrap(),
+        );
+        assert_eq!(a, b, "the files of one writer, not a mix");
+        assert!(contents.contains(&a));
+        assert_eq!(entries(tmp.path()), vec!["report"]);
     }
 
     #[test]

@@ -43,7 +43,39 @@ pub struct Summary {
     pub warnings: Vec<WarningEntry>,
 }
 
+/// Why a text is not a `summary.json` [`Summary::from_json`] accepts.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SummaryError {
+    /// Not JSON.
+    #[error("not valid JSON: {0}")]
+    Json(String),
+    /// The `schema` key is missing or another.
+    #[error("schema: expected \"{SCHEMA}\", got {}", .got.as_ref().map_or("none".to_string(), |s| format!("\"{s}\"")))]
+    Schema {
+        /// The schema found, if any.
+        got: Option<String>,
+    },
+    /// JSON of the right schema whose keys do not have the documented types.
+    #[error("not an {SCHEMA} summary: {0}")]
+    Shape(String),
+}
+
 impl Summary {
+    /// Parses a `summary.json` (what `ident compare` reads): the schema is checked first, so a
+    /// file of another kind says so rather than which key it lacks.
+    pub fn from_json(text: &str) -> Result<Summary, SummaryError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| SummaryError::Json(e.to_string()))?;
+        let schema = value.get("schema").and_then(|s| s.as_str());
+        if schema != Some(SCHEMA) {
+            return Err(SummaryError::Schema {
+                got: schema.map(str::to_string),
+            });
+        }
+        serde_json::from_value(value).map_err(|e| SummaryError::Shape(e.to_string()))
+    }
+
     /// An empty summary of the named experiment.
     pub fn new(experiment: impl Into<String>) -> Self {
         Summary {
@@ -232,5 +264,33 @@ mod tests {
         }
         let back: Summary = serde_json::from_value(v).unwrap();
         assert_eq!(back, s);
+    }
+}
+
+#[cfg(test)]
+mod from_json_tests {
+    use super::*;
+
+    #[test]
+    fn a_summary_reads_back_and_other_texts_say_what_they_are() {
+        let s = Summary::new("three-mass");
+        let text = serde_json::to_string(&s).unwrap();
+        assert_eq!(Summary::from_json(&text).unwrap(), s);
+        assert!(matches!(
+            Summary::from_json("{not json"),
+            Err(SummaryError::Json(_))
+        ));
+        let e = Summary::from_json(r#"{"schema": "ident.compare/1"}"#).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            r#"schema: expected "ident.summary/1", got "ident.compare/1""#
+        );
+        let e = Summary::from_json("[1, 2]").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            r#"schema: expected "ident.summary/1", got none"#
+        );
+        let e = Summary::from_json(r#"{"schema": "ident.summary/1", "runs": 3}"#).unwrap_err();
+        assert!(matches!(e, SummaryError::Shape(_)), "{e}");
     }
 }

@@ -112,24 +112,5 @@ fn up_to_date(summary: &Path, exp: &Experiment) -> bool {
 fn read_summary(path: &Path) -> anyhow::Result<reports::Summary> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let value: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| Usage(format!("{}: not valid JSON: {e}", path.display())))?;
-    let schema = value.get("schema").and_then(|s| s.as_str());
-    if schema != Some(reports::SCHEMA) {
-        return Err(Usage(format!(
-            "{}: schema: expected \"{}\", got {}",
-            path.display(),
-            reports::SCHEMA,
-            schema.map_or("none".to_string(), |s| format!("\"{s}\""))
-        ))
-        .into());
-    }
-    serde_json::from_value(value).map_err(|e| {
-        Usage(format!(
-            "{}: not an {} summary: {e}",
-            path.display(),
-            reports::SCHEMA
-        ))
-        .into()
-    })
+    reports::Summary::from_json(&text).map_err(|e| Usage(format!("{}: {e}", path.display())).into())
 }
