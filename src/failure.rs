@@ -60,22 +60,10 @@ pub fn report(err: &anyhow::Error) -> ExitCode {
     ExitCode::from(if is_bad_input(err) { 2 } else { 1 })
 }
 
-/// Whether a panic at `file` (a source path) is one `ingest` catches: polars' decoders panic on
-/// some malformed CSV and Parquet files instead of returning an error, and `ingest` turns those
-/// panics into errors that name the file.
-fn caught_by_ingest(file: &str) -> bool {
-    file.contains("/polars-") || file.starts_with("polars-")
-}
-
 /// Installs the panic hook: a panic inside polars, which `ingest` reports as a bad file, is not
 /// printed (the error is); every other panic is a defect and goes to the default hook.
 pub fn install_panic_hook() {
-    let default = std::panic::take_hook();
-    std::panic::set_hook(Box::new(move |info| {
-        if !info.location().is_some_and(|l| caught_by_ingest(l.file())) {
-            default(info);
-        }
-    }));
+    ingest::hook_uncontained_panics(std::panic::take_hook());
 }
 
 /// A panic that reached `main` (one the hook did not print, or any other): said as an internal
@@ -101,17 +89,6 @@ mod tests {
         assert_eq!(chain_text(&err), "error: x/experiment.toml: No such file");
         let err = anyhow::anyhow!("inner").context("outer");
         assert_eq!(chain_text(&err), "error: outer\n  caused by: inner");
-    }
-
-    #[test]
-    fn only_panics_inside_polars_are_left_to_ingest() {
-        assert!(caught_by_ingest(
-            "/home/u/.cargo/registry/src/index.crates.io-x/polars-parquet-0.55.2/src/lib.rs"
-        ));
-        assert!(!caught_by_ingest("ingest/src/table/mod.rs"));
-        assert!(!caught_by_ingest(
-            "/rustc/abc/library/core/src/slice/index.rs"
-        ));
     }
 
     #[test]

@@ -5,7 +5,12 @@ use crate::common::*;
 
 /// `ident inspect` on a bad recording, run from an empty directory that must stay empty.
 fn inspect_refuses(file: &str, needles: &[&str]) {
-    let path = fixture(&format!("bad/recordings/{file}"));
+    inspect_refuses_in("recordings", file, needles);
+}
+
+/// [`inspect_refuses`] of `fixtures/bad/DIR/FILE`.
+fn inspect_refuses_in(dir: &str, file: &str, needles: &[&str]) {
+    let path = fixture(&format!("bad/{dir}/{file}"));
     let before = std::fs::read(&path).expect("the corpus file exists");
     let cwd = tempfile::tempdir().unwrap();
     let out = ident_in(cwd.path(), &["inspect", path.to_str().unwrap()]);
@@ -185,4 +190,14 @@ fn a_corrupted_parquet_footer_is_refused_without_a_panic_message() {
     // Many footer bytes are statistics or padding that a reader may ignore; the test must still
     // have met refusals (38 of 120 with this seed).
     assert!(refused >= 20, "too few mutants refused ({refused})");
+}
+
+/// Every input a fuzz target found to crash a reader (`fixtures/bad/README.md`, `fuzz/`).
+#[test]
+fn what_the_fuzz_targets_found_is_refused_without_a_panic() {
+    let found = entries(&fixture("bad/fuzz"));
+    assert!(!found.is_empty());
+    for file in &found {
+        inspect_refuses_in("fuzz", file, &[]);
+    }
 }

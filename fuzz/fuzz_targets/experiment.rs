@@ -13,7 +13,10 @@ fn dir() -> &'static PathBuf {
     DIR.get_or_init(|| {
         let dir = std::env::temp_dir().join(format!("ident-fuzz-exp-{}", std::process::id()));
         std::fs::create_dir_all(dir.join("runs")).expect("the directory is made");
-        let run = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/one-mass/runs/decay-disk1.mcap");
+        let run = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../fixtures/one-mass/runs/decay-disk1.mcap"
+        );
         std::fs::copy(run, dir.join("runs/run.mcap")).expect("the recording is copied");
         dir
     })

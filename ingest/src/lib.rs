@@ -93,5 +93,7 @@ pub use simulation::{
     GROUP_TOPIC, SIMULATION_SCHEMA, SimulatedRun, SimulationSpec, TRUTH_FILE, TRUTH_SCHEMA,
 };
 pub use stats::{CLIP_MIN_RUN, CLIP_MIN_RUN_AT_EXTREME, ChannelStats, StatsAccumulator};
-pub use table::{TIME_COLUMN, TIME_REL_TOL, TableSource};
+pub use table::{
+    TIME_COLUMN, TIME_REL_TOL, TableSource, hook_uncontained_panics, panic_is_contained,
+};
 pub use warning::Warning;

@@ -14,6 +14,7 @@
 
 mod csv;
 mod parquet;
+mod parquet_footer;
 
 use std::path::Path;
 
@@ -95,6 +96,30 @@ fn polars_err(file: &Path, e: PolarsError) -> Error {
         file: file.to_path_buf(),
         message: e.to_string(),
     }
+}
+
+/// Whether a panic raised at `source_file` (its location's file, as a panic hook sees it) is one
+/// this crate catches and turns into an error naming the recording: a panic inside polars, on
+/// the reading thread or on polars' own pool (which hands it back to the reading thread). A
+/// panic hook can leave those unprinted, as `ident`'s does.
+pub fn panic_is_contained(source_file: &str) -> bool {
+    source_file.contains("/polars-") || source_file.starts_with("polars-")
+}
+
+/// Installs a panic hook that leaves the panics [`panic_is_contained`] says this crate contains
+/// unreported (the error that names the file says it) and hands every other panic to `other`
+/// (typically the hook `std::panic::take_hook` returned).
+pub fn hook_uncontained_panics(
+    other: Box<dyn Fn(&std::panic::PanicHookInfo<'_>) + Send + Sync + 'static>,
+) {
+    std::panic::set_hook(Box::new(move |info| {
+        if !info
+            .location()
+            .is_some_and(|l| panic_is_contained(l.file()))
+        {
+            other(info);
+        }
+    }));
 }
 
 /// Runs a polars read of `file`. Polars' decoders may panic on a malformed file (a corrupted

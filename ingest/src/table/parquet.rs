@@ -5,11 +5,13 @@
 //! the slice and a page, not by the row group or the file.
 
 use std::fs::File;
+use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use polars::prelude::*;
 
 use super::guarded;
+use super::parquet_footer::{check_metadata, metadata_len};
 use crate::error::{Error, Result};
 
 /// The rows of a Parquet file.
@@ -22,11 +24,19 @@ pub(super) struct ParquetRows {
 }
 
 impl ParquetRows {
-    /// Opens the file and reads its metadata.
+    /// Opens the file, checks its footer ([`super::parquet_footer`]) and reads its metadata.
     pub(super) fn open(path: &Path) -> Result<ParquetRows> {
-        let mut src = File::open(path).map_err(|source| Error::Io {
+        let io = |source| Error::Io {
             file: path.to_path_buf(),
             source,
+        };
+        let mut src = File::open(path).map_err(io)?;
+        check_footer(&mut src).map_err(|e| match e {
+            FooterError::Io(source) => io(source),
+            FooterError::Malformed(message) => Error::Table {
+                file: path.to_path_buf(),
+                message: format!("malformed Parquet footer: {message}"),
+            },
         })?;
         let metadata = guarded(path, || {
             ParquetReader::new(&mut src)
@@ -81,4 +91,30 @@ impl ParquetRows {
             Some(vec![column.to_string()]),
         )
     }
+}
+
+enum FooterError {
+    Io(std::io::Error),
+    Malformed(String),
+}
+
+/// Reads the footer of `src` and checks it (the metadata's stated length against the file, every
+/// count inside against the metadata's bytes); the file is left positioned anywhere.
+fn check_footer(src: &mut File) -> std::result::Result<(), FooterError> {
+    let file_len = src.metadata().map_err(FooterError::Io)?.len();
+    if file_len < 12 {
+        return Err(FooterError::Malformed(format!(
+            "{file_len} bytes: shorter than the magic, a footer and its length"
+        )));
+    }
+    let mut tail = [0u8; 8];
+    src.seek(SeekFrom::End(-8)).map_err(FooterError::Io)?;
+    src.read_exact(&mut tail).map_err(FooterError::Io)?;
+    let len = metadata_len(&tail, file_len).map_err(FooterError::Malformed)?;
+    // `len` was checked against the file's size and a limit: this allocation is bounded.
+    let mut metadata = vec![0u8; len];
+    src.seek(SeekFrom::End(-8 - len as i64))
+        .map_err(FooterError::Io)?;
+    src.read_exact(&mut metadata).map_err(FooterError::Io)?;
+    check_metadata(&metadata).map_err(FooterError::Malformed)
 }

@@ -514,3 +514,17 @@ fn parquet_round_trip() {
     let mut src = TableSource::open(&p, Format::Parquet, &opts(10)).unwrap();
     assert_eq!(collect(&mut src).unwrap().channels, rec.channels);
 }
+
+#[test]
+fn only_panics_inside_polars_are_contained() {
+    assert!(crate::panic_is_contained(
+        "/home/u/.cargo/registry/src/index.crates.io-x/polars-parquet-0.55.2/src/lib.rs"
+    ));
+    assert!(crate::panic_is_contained(
+        "polars-utils-0.55.2/src/range.rs"
+    ));
+    assert!(!crate::panic_is_contained("ingest/src/table/mod.rs"));
+    assert!(!crate::panic_is_contained(
+        "/rustc/abc/library/core/src/slice/index.rs"
+    ));
+}
