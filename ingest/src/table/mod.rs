@@ -79,15 +79,19 @@ impl Rows {
             Rows::Csv(r) => r.last_row(),
             Rows::Parquet(r) => r.last_row(TIME_COLUMN),
         };
-        df.ok()?
+        let column = df
+            .ok()?
             .column(TIME_COLUMN)
             .ok()?
             .cast(&DataType::Float64)
-            .ok()?
-            .f64()
-            .ok()?
-            .get(0)
-            .filter(|t| t.is_finite())
+            .ok()?;
+        let times = column.f64().ok()?;
+        // A file whose metadata counts more rows than it holds gives no last row (polars' `get`
+        // would panic on it); the block reads say what is wrong.
+        if times.is_empty() {
+            return None;
+        }
+        times.get(0).filter(|t| t.is_finite())
     }
 }
 
@@ -349,7 +353,8 @@ impl TableSource {
                 return Err(Error::Table {
                     file: file.clone(),
                     message: format!(
-                        "{} data rows read, {counted} when the file was opened; it changed \
+                        "{} data rows read, {counted} counted when the file was opened: it is \
+                         damaged (a Parquet row count its pages do not hold) or it changed \
                          while being read",
                         self.next_row
                     ),
