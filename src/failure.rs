@@ -49,9 +49,14 @@ pub fn chain_text(err: &anyhow::Error) -> String {
 /// Prints the error chain to stderr and returns the exit code. A closed stdout (e.g. `| head`) is
 /// not a failure.
 pub fn report(err: &anyhow::Error) -> ExitCode {
+    // A reader that stopped reading (`ident inspect … | head`): stop quietly, as command-line
+    // tools do. The pipe's error may come wrapped by the JSON writer.
     let broken_pipe = err.chain().any(|e| {
-        e.downcast_ref::<std::io::Error>()
-            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+        let kind = e
+            .downcast_ref::<std::io::Error>()
+            .map(std::io::Error::kind)
+            .or_else(|| e.downcast_ref::<serde_json::Error>()?.io_error_kind());
+        kind == Some(std::io::ErrorKind::BrokenPipe)
     });
     if broken_pipe {
         return ExitCode::SUCCESS;
@@ -81,6 +86,16 @@ pub fn report_panic(panic: &(dyn std::any::Any + Send)) -> ExitCode {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_closed_pipe_ends_quietly_also_through_the_json_writer() {
+        let pipe = || std::io::Error::from(std::io::ErrorKind::BrokenPipe);
+        assert_eq!(report(&anyhow::Error::from(pipe())), ExitCode::SUCCESS);
+        let json = serde_json::Error::io(pipe());
+        assert_eq!(report(&anyhow::Error::from(json)), ExitCode::SUCCESS);
+        let other = serde_json::Error::io(std::io::Error::from(std::io::ErrorKind::NotFound));
+        assert_eq!(report(&anyhow::Error::from(other)), ExitCode::from(1));
+    }
 
     #[test]
     fn a_cause_already_said_is_not_repeated() {
