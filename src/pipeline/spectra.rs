@@ -62,17 +62,13 @@ pub fn measure(exp: &Experiment, keep_series: bool) -> anyhow::Result<Spectra> {
     }
     let settings = &exp.analysis.spectral;
     let range_hz = settings.analysis_range(runs.iter().map(|r| r.band_hz));
-    let excitations: Vec<identify::RunExcitation> = runs
+    // Every run has an estimate (the outputs were checked above), so every run has an excitation.
+    let levels = runs
         .iter()
         .zip(&read)
-        .filter_map(|(r, info)| identify::RunExcitation::of(r, info.input_rms))
-        .collect();
-    // A run without outputs has no estimate: there is no level study without every run.
-    let levels = if excitations.len() == runs.len() {
-        identify::level_series(&excitations)
-    } else {
-        Vec::new()
-    };
+        .map(|(r, info)| identify::RunExcitation::of(r, info.input_rms))
+        .collect::<Option<Vec<_>>>()
+        .map_or_else(Vec::new, |e| identify::level_series(&e));
     let lower: Vec<usize> = levels.iter().flat_map(|s| s.lower_runs()).collect();
     Ok(Spectra {
         measured: dsp::Measurement::stitch_leaving_out(outputs, runs, range_hz, &lower)?,
