@@ -9,7 +9,7 @@ corpus="$here/corpus"
 mkdir -p "$corpus"/{mcap,csv,parquet,experiment,simulation_spec,summary}
 find "$root/fixtures" -name '*.mcap' -size -300k -exec cp -t "$corpus/mcap" --backup=numbered {} +
 cp "$root"/fixtures/bad/recordings/*.csv "$here/seeds/seed.csv" "$corpus/csv/"
-cp "$here/seeds/seed.parquet" "$corpus/parquet/"
+cp "$here/seeds/seed.parquet" "$root"/fixtures/pyarrow-parquet/*.parquet "$corpus/parquet/"
 i=0
 for m in "$root"/fixtures/*/experiment.toml "$root"/fixtures/bad/experiments/*/experiment.toml; do
     sed -E 's|^file = "runs/[^"]*"|file = "runs/run.mcap"|' "$m" > "$corpus/experiment/$i.toml"

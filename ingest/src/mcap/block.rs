@@ -173,14 +173,24 @@ pub(super) fn append_block(
 pub(super) fn decode_interleaved(dtype: Dtype, body: &[u8], factor: &[f64], out: &mut [Vec<f64>]) {
     // One pass per channel: `extend` from an exact-size iterator writes without a capacity
     // check per sample, which a push per sample and channel cannot.
+    // The samples of channel k are the `$n`-byte words k, k + n_ch, k + 2·n_ch, …: words of a
+    // fixed size, so their conversion needs no bounds check.
     macro_rules! run {
         ($t:ty, $n:expr) => {{
-            let frame = $n * factor.len();
+            let n_ch = factor.len();
+            let words = &body[..body.len() / ($n * n_ch) * ($n * n_ch)];
             for (k, (c, &f)) in out.iter_mut().zip(factor).enumerate() {
-                let at = k * $n;
-                c.extend(body.chunks_exact(frame).map(|s| {
-                    <$t>::from_le_bytes(s[at..at + $n].try_into().expect("sized")) as f64 * f
-                }));
+                let samples = words
+                    .chunks_exact($n)
+                    .skip(k)
+                    .step_by(n_ch)
+                    .map(|w| <$t>::from_le_bytes(w.try_into().expect("sized")) as f64);
+                if f == 1.0 {
+                    // x·1 is x: the same values without the multiplication.
+                    c.extend(samples);
+                } else {
+                    c.extend(samples.map(|x| x * f));
+                }
             }
         }};
     }

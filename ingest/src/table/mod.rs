@@ -15,6 +15,8 @@
 mod csv;
 mod parquet;
 mod parquet_footer;
+mod parquet_pages;
+mod parquet_thrift;
 
 use std::path::Path;
 
@@ -95,6 +97,17 @@ impl Rows {
     }
 }
 
+/// The error of a table whose rows end after `read` of the `counted` its header promised.
+fn rows_missing(file: &Path, read: usize, counted: usize) -> Error {
+    Error::Table {
+        file: file.to_path_buf(),
+        message: format!(
+            "{read} data rows read, {counted} counted when the file was opened: it is damaged (a \
+             Parquet row count its pages do not hold) or it changed while being read"
+        ),
+    }
+}
+
 fn polars_err(file: &Path, e: PolarsError) -> Error {
     Error::Table {
         file: file.to_path_buf(),
@@ -161,6 +174,19 @@ fn frame_values(
     let mut out = Vec::with_capacity(df.width());
     for col in df.columns() {
         let name = col.name().to_string();
+        // A damaged file can give a column fewer values than the frame has rows.
+        if col.len() != df.height() {
+            return Err(Error::Table {
+                file: file.to_path_buf(),
+                message: format!(
+                    "column `{name}` holds {} values in the {} rows from row {}: the file is \
+                     damaged",
+                    col.len(),
+                    df.height(),
+                    first_row + 1
+                ),
+            });
+        }
         let dt = col.dtype();
         let all_missing = part_inferred && col.null_count() == col.len();
         if !(dt.is_primitive_numeric() || dt.is_null() || all_missing) {
@@ -255,7 +281,8 @@ impl TableSource {
         let n_rows = rows.n_rows();
         let block_samples = opts.block_samples.max(1);
         let first = match rows.next_frame(block_samples)? {
-            Some(df) if n_rows > 0 => df,
+            Some(df) if n_rows > 0 && df.height() > 0 => df,
+            Some(_) if n_rows > 0 => return Err(rows_missing(path, 0, n_rows)),
             _ => return Err(Error::Empty { file: file() }),
         };
         let mut names = Vec::new();
@@ -283,7 +310,8 @@ impl TableSource {
                 // The mean step over the whole file, as from all the times at once.
                 let rate = rows
                     .last_time()
-                    .map(|last| 1.0 / ((last - time[0]) / (n_rows - 1) as f64))
+                    .zip(time.first())
+                    .map(|(last, first)| 1.0 / ((last - first) / (n_rows - 1) as f64))
                     .filter(|r| r.is_finite() && *r > 0.0);
                 (rate.unwrap_or(f64::NAN), rate.is_some())
             }
@@ -335,7 +363,7 @@ impl TableSource {
                 file: file(),
                 message: format!(
                     "{TIME_COLUMN} from {} s over {n_rows} rows gives no positive sample rate",
-                    time[0]
+                    time.first().copied().unwrap_or(f64::NAN)
                 ),
             });
         }
@@ -350,15 +378,7 @@ impl TableSource {
         let Some(df) = self.rows.next_frame(self.block_samples)? else {
             let counted = self.rows.n_rows();
             if self.next_row != counted {
-                return Err(Error::Table {
-                    file: file.clone(),
-                    message: format!(
-                        "{} data rows read, {counted} counted when the file was opened: it is \
-                         damaged (a Parquet row count its pages do not hold) or it changed \
-                         while being read",
-                        self.next_row
-                    ),
-                });
+                return Err(rows_missing(file, self.next_row, counted));
             }
             return Ok(None);
         };

@@ -12,6 +12,7 @@ use polars::prelude::*;
 
 use super::guarded;
 use super::parquet_footer::{check_metadata, metadata_len};
+use super::parquet_pages::check_pages;
 use crate::error::{Error, Result};
 
 /// The rows of a Parquet file.
@@ -24,7 +25,8 @@ pub(super) struct ParquetRows {
 }
 
 impl ParquetRows {
-    /// Opens the file, checks its footer ([`super::parquet_footer`]) and reads its metadata.
+    /// Opens the file, checks its footer ([`super::parquet_footer`]) and its page headers
+    /// ([`super::parquet_pages`]), and reads its metadata.
     pub(super) fn open(path: &Path) -> Result<ParquetRows> {
         let io = |source| Error::Io {
             file: path.to_path_buf(),
@@ -37,12 +39,26 @@ impl ParquetRows {
                 file: path.to_path_buf(),
                 message: format!("malformed Parquet footer: {message}"),
             },
+            FooterError::Pages(message) => Error::Table {
+                file: path.to_path_buf(),
+                message: format!("malformed Parquet page: {message}"),
+            },
         })?;
-        let metadata = guarded(path, || {
-            ParquetReader::new(&mut src)
-                .get_metadata()
-                .map(std::sync::Arc::clone)
+        let (metadata, schema) = guarded(path, || {
+            let mut reader = ParquetReader::new(&mut src);
+            let metadata = reader.get_metadata().map(std::sync::Arc::clone)?;
+            Ok((metadata, reader.schema()?))
         })?;
+        // Every column must be numeric (docs/formats/recordings.md), whether the manifest uses
+        // it or not; said here by name, before polars is asked to decode a type it has not
+        // been built for.
+        if let Some((name, field)) = schema.iter().find(|(_, f)| !numeric(&f.dtype)) {
+            return Err(Error::NonNumericColumn {
+                file: path.to_path_buf(),
+                column: name.to_string(),
+                dtype: type_name(&field.dtype),
+            });
+        }
         Ok(ParquetRows {
             file: path.to_path_buf(),
             src,
@@ -93,13 +109,54 @@ impl ParquetRows {
     }
 }
 
+/// Whether a Parquet column of this Arrow type reads as numbers.
+fn numeric(dtype: &ArrowDataType) -> bool {
+    use ArrowDataType as A;
+    matches!(
+        dtype,
+        A::Null
+            | A::Int8
+            | A::Int16
+            | A::Int32
+            | A::Int64
+            | A::UInt8
+            | A::UInt16
+            | A::UInt32
+            | A::UInt64
+            | A::Float32
+            | A::Float64
+    )
+}
+
+/// A column type's name in an error, in the words polars uses for CSV columns.
+fn type_name(dtype: &ArrowDataType) -> String {
+    use ArrowDataType as A;
+    match dtype {
+        A::Boolean => "bool".into(),
+        A::Utf8 | A::LargeUtf8 | A::Utf8View => "str".into(),
+        A::Binary | A::LargeBinary | A::BinaryView | A::FixedSizeBinary(_) => "binary".into(),
+        A::Date32 | A::Date64 => "date".into(),
+        A::Time32(_) | A::Time64(_) => "time".into(),
+        A::Timestamp(..) => "datetime".into(),
+        A::Duration(_) => "duration".into(),
+        A::Decimal(..) | A::Decimal32(..) | A::Decimal64(..) | A::Decimal256(..) => {
+            "decimal".into()
+        }
+        A::List(_) | A::LargeList(_) | A::FixedSizeList(..) => "list".into(),
+        A::Struct(_) => "struct".into(),
+        other => format!("{other:?}").to_lowercase(),
+    }
+}
+
 enum FooterError {
     Io(std::io::Error),
     Malformed(String),
+    Pages(String),
 }
 
 /// Reads the footer of `src` and checks it (the metadata's stated length against the file, every
-/// count inside against the metadata's bytes); the file is left positioned anywhere.
+/// count inside against the metadata's bytes), then the page headers of every column chunk it
+/// lists; the file is left positioned anywhere.
 fn check_footer(src: &mut File) -> std::result::Result<(), FooterError> {
     let file_len = src.metadata().map_err(FooterError::Io)?.len();
     if file_len < 12 {
@@ -116,5 +173,7 @@ fn check_footer(src: &mut File) -> std::result::Result<(), FooterError> {
     src.seek(SeekFrom::End(-8 - len as i64))
         .map_err(FooterError::Io)?;
     src.read_exact(&mut metadata).map_err(FooterError::Io)?;
-    check_metadata(&metadata).map_err(FooterError::Malformed)
+    let footer = check_metadata(&metadata).map_err(FooterError::Malformed)?;
+    let data_end = file_len - 8 - len as u64;
+    check_pages(src, &footer, data_end).map_err(FooterError::Pages)
 }

@@ -528,3 +528,59 @@ fn only_panics_inside_polars_are_contained() {
         "/rustc/abc/library/core/src/slice/index.rs"
     ));
 }
+
+/// A file another writer made (pyarrow, `fixtures/pyarrow-parquet/make.py`): channels of
+/// three physical types (f32, f64, i16 with a dictionary), several row groups, snappy pages.
+#[test]
+fn a_pyarrow_parquet_file_reads_as_its_script_defines_it() {
+    let p = crate::testutil::fixtures_dir().join("pyarrow-parquet/recording.parquet");
+    let rec = read_all(&p, &ReadOptions::default()).unwrap();
+    assert_eq!(rec.info.sample_rate_hz, 1000.0);
+    assert_eq!(rec.info.channels, ["base", "disk1", "disk2"]);
+    assert_eq!(rec.channels[0].len(), 3000);
+    for i in 0..3000 {
+        let t = i as f64 / 1000.0;
+        let base = (2.0 * (2.0 * std::f64::consts::PI * 5.0 * t).sin()) as f32;
+        assert_eq!(rec.channels[0][i], f64::from(base), "base[{i}]");
+        let disk1 = 0.5 * (2.0 * std::f64::consts::PI * 13.0 * t).cos() + 0.1 * t;
+        assert!((rec.channels[1][i] - disk1).abs() <= 1e-12, "disk1[{i}]");
+        assert_eq!(
+            rec.channels[2][i],
+            ((37 * i) % 2001) as f64 - 1000.0,
+            "disk2[{i}]"
+        );
+    }
+    let mut src = TableSource::open(&p, Format::Parquet, &opts(333)).unwrap();
+    assert_eq!(collect(&mut src).unwrap().channels, rec.channels);
+}
+
+/// A Parquet column that is not numbers is refused by name when the file is opened, whatever
+/// its type (`rich-footer.parquet` has strings, dates, times, decimals, lists, structs).
+#[test]
+fn a_non_numeric_parquet_column_is_named_at_open() {
+    let p = crate::testutil::fixtures_dir().join("pyarrow-parquet/rich-footer.parquet");
+    match TableSource::open(&p, Format::Parquet, &opts(10)) {
+        Err(Error::NonNumericColumn { column, dtype, .. }) => {
+            assert_eq!((column.as_str(), dtype.as_str()), ("name", "str"));
+        }
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("opened"),
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let q = dir.path().join("flags.parquet");
+    let mut df = DataFrame::new_infer_height(vec![
+        Column::new("x".into(), &[1.0f64, 2.0]),
+        Column::new("ok".into(), &[true, false]),
+    ])
+    .unwrap();
+    ParquetWriter::new(File::create(&q).unwrap())
+        .finish(&mut df)
+        .unwrap();
+    let e = TableSource::open(&q, Format::Parquet, &opts(10))
+        .err()
+        .unwrap();
+    assert_eq!(
+        e.to_string(),
+        format!("{}: column `ok` is not numeric (type bool)", q.display())
+    );
+}
