@@ -53,6 +53,14 @@ impl Method {
     pub fn is_leakage_free(&self) -> bool {
         matches!(self, Method::Synchronous { .. })
     }
+
+    /// The exponential window the estimate is seen through (impact runs), if any.
+    pub fn exponential_window(&self) -> Option<crate::ExponentialWindow> {
+        match *self {
+            Method::Impact { tau_s, .. } => Some(crate::ExponentialWindow { tau_s }),
+            _ => None,
+        }
+    }
 }
 
 /// Averaged auto- and cross-spectra of one input and `m` outputs, on the one-sided frequency
@@ -487,27 +495,10 @@ impl Totals {
     /// first).
     fn add_segment(&mut self, spectra: &[Vec<Complex64>], first: bool) {
         let x = &spectra[0];
-        if first {
-            for (s, xk) in self.sxx.iter_mut().zip(x) {
-                *s = xk.norm_sqr();
-            }
-        } else {
-            for (s, xk) in self.sxx.iter_mut().zip(x) {
-                *s += xk.norm_sqr();
-            }
-        }
+        add_power(&mut self.sxx, x, first);
         for ((syy, sxy), y) in self.syy.iter_mut().zip(&mut self.sxy).zip(&spectra[1..]) {
-            if first {
-                for (((a, c), xk), yk) in syy.iter_mut().zip(sxy.iter_mut()).zip(x).zip(y) {
-                    *a = yk.norm_sqr();
-                    *c = xk.conj() * yk;
-                }
-            } else {
-                for (((a, c), xk), yk) in syy.iter_mut().zip(sxy.iter_mut()).zip(x).zip(y) {
-                    *a += yk.norm_sqr();
-                    *c += xk.conj() * yk;
-                }
-            }
+            add_power(syy, y, first);
+            add_cross(sxy, x, y, first);
         }
         if let Some(sums) = &mut self.sums {
             for (sum, y) in sums.iter_mut().zip(spectra) {
@@ -564,6 +555,37 @@ impl Totals {
                 }
             }
             self.n_segments += 1;
+        }
+    }
+}
+
+// The per-line sums of a segment, compiled also for AVX2 and chosen at run time: the same
+// multiplications and additions in the same order (no fused multiply-add), so the same bits.
+
+/// Sets (`first`) or adds |z|² of each line of `z` into `sum`.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn add_power(sum: &mut [f64], z: &[Complex64], first: bool) {
+    if first {
+        for (s, zk) in sum.iter_mut().zip(z) {
+            *s = zk.norm_sqr();
+        }
+    } else {
+        for (s, zk) in sum.iter_mut().zip(z) {
+            *s += zk.norm_sqr();
+        }
+    }
+}
+
+/// Sets (`first`) or adds conj(x)·y of each line into `sum`.
+#[multiversion::multiversion(targets("x86_64+avx2"))]
+fn add_cross(sum: &mut [Complex64], x: &[Complex64], y: &[Complex64], first: bool) {
+    if first {
+        for ((c, xk), yk) in sum.iter_mut().zip(x).zip(y) {
+            *c = xk.conj() * yk;
+        }
+    } else {
+        for ((c, xk), yk) in sum.iter_mut().zip(x).zip(y) {
+            *c += xk.conj() * yk;
         }
     }
 }
