@@ -80,6 +80,16 @@ pub fn run_quiet(dir: &str, out: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap()
 }
 
+/// The codes of a summary's warnings, in order.
+pub fn warning_codes(summary: &serde_json::Value) -> Vec<&str> {
+    summary["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["code"].as_str().unwrap())
+        .collect()
+}
+
 /// The `[[mode]]` entries `(f_hz, zeta)` of a fixture's or simulation's `truth.toml`.
 pub fn truth_modes(t: &toml::Table) -> Vec<(f64, f64)> {
     t["mode"]

@@ -457,12 +457,7 @@ fn impact_hits_give_the_ring_down_damping() {
     let Some(data) = data_dir() else { return };
     let tmp = tempfile::tempdir().unwrap();
     let s = run_real(&data, "impact-hits", "impact_hits_1-3.csv", tmp.path());
-    let codes: Vec<&str> = s["warnings"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|w| w["code"].as_str().unwrap())
-        .collect();
+    let codes = warning_codes(&s);
     assert!(
         !codes.iter().any(|c| c.starts_with("hit-")),
         "every hit used: {codes:?}"

@@ -49,6 +49,13 @@ pub struct ExponentialWindow {
 }
 
 impl ExponentialWindow {
+    /// Its decay rate σ = 1/τ, 1/s: a signal seen through the window has the spectrum
+    /// X(ω − iσ), so a model gives the FRF measured through it at the complex angular frequency
+    /// ω − iσ.
+    pub fn decay_per_s(&self) -> f64 {
+        1.0 / self.tau_s
+    }
+
     /// The natural frequency and damping ratio of a mode measured at `f_hz`, `zeta` through
     /// the window, with the window's damping removed (module docs, item 5).
     pub fn remove(&self, f_hz: f64, zeta: f64) -> (f64, f64) {

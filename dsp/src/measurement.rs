@@ -276,6 +276,24 @@ impl Measurement {
         })
     }
 
+    /// The decay rate (1/s) of the exponential window each line of the stitched FRFs is seen
+    /// through: 1/τ where the line's dominant band (output 0's) is an impact run, 0 elsewhere
+    /// ([`crate::ExponentialWindow::decay_per_s`]).
+    pub fn window_decay_per_s(&self) -> Vec<f64> {
+        let mut by_band = vec![0.0; self.stitched_runs.len()];
+        for (i, r) in self.stitched_bands() {
+            if let Some(w) = r.frfs.first().and_then(|f| f.method.exponential_window()) {
+                by_band[i] = w.decay_per_s();
+            }
+        }
+        self.stitched.first().map_or_else(Vec::new, |st| {
+            st.dominant_band
+                .iter()
+                .map(|&b| by_band.get(b).copied().unwrap_or(0.0))
+                .collect()
+        })
+    }
+
     /// The median coherence of each output channel's stitched FRF over the analysis lines
     /// (`None` without lines).
     pub fn median_coherence(&self) -> Vec<Option<f64>> {
@@ -605,6 +623,25 @@ mod tests {
         Complex64::new(1.0, 0.0) / Complex64::new(1.0 - r * r, 0.04 * r)
     }
 
+    /// Four 64-sample periods at 64 Hz of a multisine of the harmonics 1..=`top`, and the
+    /// period-locked settings that read them.
+    fn four_periods(top: usize) -> (f64, Vec<f64>, SyncConfig) {
+        let (fs, p) = (64.0, 64);
+        let x: Vec<f64> = (0..4 * p)
+            .map(|n| {
+                (1..=top)
+                    .map(|k| (2.0 * PI * (k * n) as f64 / p as f64 + k as f64).cos())
+                    .sum()
+            })
+            .collect();
+        let cfg = SyncConfig {
+            period: PeriodSpec::Samples(p as f64),
+            sample_rate_hz: fs,
+            ..SyncConfig::default()
+        };
+        (fs, x, cfg)
+    }
+
     #[test]
     fn welch_settings_given_to_a_period_locked_run_are_noted_as_unused() {
         let (fs, p) = (64.0, 64);
@@ -637,19 +674,7 @@ mod tests {
 
     #[test]
     fn runs_left_out_stay_in_the_measurement_but_not_in_its_stitched_frfs() {
-        let (fs, p) = (64.0, 64);
-        let x: Vec<f64> = (0..4 * p)
-            .map(|n| {
-                (1..20)
-                    .map(|k| (2.0 * PI * (k * n) as f64 / p as f64 + k as f64).cos())
-                    .sum()
-            })
-            .collect();
-        let cfg = SyncConfig {
-            period: PeriodSpec::Samples(p as f64),
-            sample_rate_hz: fs,
-            ..SyncConfig::default()
-        };
+        let (fs, x, cfg) = four_periods(19);
         let y = filter_circular(&x, fs, resonance);
         let y2: Vec<f64> = y.iter().map(|v| 2.0 * v).collect();
         let outputs = vec!["y".to_string()];
@@ -673,6 +698,33 @@ mod tests {
                 .len(),
             2
         );
+    }
+
+    /// The lines of an impact band carry its exponential window's decay rate; the others 0.
+    #[test]
+    fn each_line_carries_the_window_decay_of_its_band() {
+        let (fs, x, cfg) = four_periods(31);
+        let y = filter_circular(&x, fs, resonance);
+        let outputs = vec!["y".to_string()];
+        let spectra = synchronous_estimate(&cfg, &x, &[&y]).unwrap();
+        let low = RunFrfs::new("shaker", (1.0, 12.0), fs, 256, &spectra, &outputs);
+        let mut high = RunFrfs::new("hammer", (12.0, 30.0), fs, 256, &spectra, &outputs);
+        for f in &mut high.frfs {
+            f.method = Method::Impact {
+                record_samples: 64,
+                tau_s: 0.25,
+            };
+        }
+        let m = Measurement::stitch(outputs, vec![low, high], (1.0, 30.0)).unwrap();
+        let decay = m.window_decay_per_s();
+        assert_eq!(decay.len(), m.grid.f_hz().len());
+        for (&f, &d) in m.grid.f_hz().iter().zip(&decay) {
+            if f < 11.0 {
+                assert_eq!(d, 0.0, "{f} Hz: the shaker band");
+            } else if f > 13.0 && f <= 30.0 {
+                assert_eq!(d, 4.0, "{f} Hz: the hammer band, σ = 1/τ");
+            }
+        }
     }
 
     #[test]

@@ -211,16 +211,17 @@ pub fn lumped_rod(rod: &LongitudinalRod, n: usize) -> Result<Mck> {
 }
 
 /// The two-port dynamic stiffness of a continuous rod of complex axial rigidity `ea`, mass per
-/// length `rho_a` and length `l` at ω: forces (F₀, F₁) = [[d, o], [o, d]]·(u₀, u₁) with
+/// length `rho_a` and length `l` at the complex angular frequency ω
+/// ([`window_omega`](crate::window_omega)): forces (F₀, F₁) = [[d, o], [o, d]]·(u₀, u₁) with
 /// d = EA·κ·cot(κl), o = −EA·κ / sin(κl), κ = ω√(ρA/EA). Returns (d, o) and their derivatives
 /// with respect to EA.
 pub(crate) fn rod_two_port(
     ea: Complex64,
     rho_a: f64,
     l: f64,
-    omega: f64,
+    omega: Complex64,
 ) -> (Complex64, Complex64, Complex64, Complex64) {
-    if omega == 0.0 {
+    if omega.norm_sqr() == 0.0 {
         let k = ea / l;
         return (
             k,
@@ -474,13 +475,13 @@ mod tests {
         let rho_a = rod.density_kg_m3 * rod.area_m2;
         for f in [5.0, 500.0, 9000.0] {
             let w = 2.0 * PI * f;
-            let (d, o, dd, dod) = rod_two_port(ea, rho_a, rod.length_m, w);
+            let (d, o, dd, dod) = rod_two_port(ea, rho_a, rod.length_m, Complex64::from(w));
             let h = -o / (d - rod.end_mass_kg * w * w);
             assert_rel_close((h - rod.transfer(w)).norm(), 0.0, 1.0, "two-port");
             assert!((h - rod.transfer(w)).norm() < 1e-9 * h.norm());
             let step = ea * 1e-6;
-            let (dp, op, _, _) = rod_two_port(ea + step, rho_a, rod.length_m, w);
-            let (dm, om, _, _) = rod_two_port(ea - step, rho_a, rod.length_m, w);
+            let (dp, op, _, _) = rod_two_port(ea + step, rho_a, rod.length_m, Complex64::from(w));
+            let (dm, om, _, _) = rod_two_port(ea - step, rho_a, rod.length_m, Complex64::from(w));
             let fd_d = (dp - dm) / (2.0 * step);
             let fd_o = (op - om) / (2.0 * step);
             assert!((fd_d - dd).norm() < 1e-6 * dd.norm(), "dd/dEA at {f}");

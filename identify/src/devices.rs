@@ -32,19 +32,19 @@ pub struct Skyhook {
 }
 
 impl Skyhook {
-    /// C(iω).
-    pub fn controller(&self, omega: f64) -> Complex64 {
-        let s = Complex64::new(0.0, omega);
+    /// C(iω), at a complex angular frequency ω ([`window_omega`](crate::window_omega)).
+    pub fn controller(&self, omega: Complex64) -> Complex64 {
+        let s = Complex64::i() * omega;
         self.gain * (s + self.omega0_rad_s) / ((s + self.omega1_rad_s) * (s + self.omega2_rad_s))
     }
 
     /// The loop term s²C(s) at s = iω.
-    pub fn loop_term(&self, omega: f64) -> Complex64 {
+    pub fn loop_term(&self, omega: Complex64) -> Complex64 {
         -omega * omega * self.controller(omega)
     }
 
     /// The single-body closed loop G/(1 + G s² C) from the open-loop transmissibility `g_open`.
-    pub fn closed_loop(&self, g_open: Complex64, omega: f64) -> Complex64 {
+    pub fn closed_loop(&self, g_open: Complex64, omega: Complex64) -> Complex64 {
         g_open / (1.0 + g_open * self.loop_term(omega))
     }
 }
@@ -87,9 +87,9 @@ impl ShuntDamper {
         self.transduction().powi(2) / resistance_ohm
     }
 
-    /// The dynamic stiffness T_v² s/(R + L s) at s = iω.
-    pub fn dynamic_stiffness(&self, omega: f64, resistance_ohm: f64) -> Complex64 {
-        let s = Complex64::new(0.0, omega);
+    /// The dynamic stiffness T_v² s/(R + L s) at s = iω, ω complex ([`window_omega`](crate::window_omega)).
+    pub fn dynamic_stiffness(&self, omega: Complex64, resistance_ohm: f64) -> Complex64 {
+        let s = Complex64::i() * omega;
         self.transduction().powi(2) * s / (resistance_ohm + self.inductance_h * s)
     }
 }
@@ -171,7 +171,10 @@ mod tests {
         let s = Complex64::new(0.0, w);
         let (kk, c) = (ks, shunt.damping(r_opt));
         let maxwell = kk * c * s / (kk + c * s);
-        assert!((shunt.dynamic_stiffness(w, r_opt) - maxwell).norm() < 1e-9 * maxwell.norm());
+        assert!(
+            (shunt.dynamic_stiffness(Complex64::from(w), r_opt) - maxwell).norm()
+                < 1e-9 * maxwell.norm()
+        );
     }
 
     #[test]
@@ -186,9 +189,9 @@ mod tests {
         let w = 3.0;
         let s = Complex64::new(0.0, w);
         let c = 0.5 * (s + 1.0) / ((s + 10.0) * (s + 20.0));
-        assert!((sky.controller(w) - c).norm() < 1e-15);
+        assert!((sky.controller(Complex64::from(w)) - c).norm() < 1e-15);
         let g = Complex64::new(2.0, -1.0);
-        let cl = sky.closed_loop(g, w);
+        let cl = sky.closed_loop(g, Complex64::from(w));
         assert!((cl - g / (1.0 + g * s * s * c)).norm() < 1e-15);
     }
 }

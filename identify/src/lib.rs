@@ -112,7 +112,7 @@ pub use level::{
 };
 pub use material::Material;
 pub use mck::{DynamicSystem, Input, Mck, MckModel};
-pub use model::{Frf, Model};
+pub use model::{Frf, Model, steady, window_omega};
 pub use model_def::{BuiltModel, ModelDef, ModelKind};
 pub use modes::{LocusPoint, Mode, damped_modes, root_locus, undamped_modes};
 /// The matrix and vector types of [`Mck`] (nalgebra), so that users need not depend on it.

@@ -187,15 +187,15 @@ impl Mck {
             })
     }
 
-    /// Z(ω) = −ω²M + iωB + K + iK_loss and the input's right-hand side at angular frequency ω.
-    pub fn dynamic_system(&self, omega: f64) -> DynamicSystem {
+    /// Z(ω) = −ω²M + iωB + K + iK_loss and the input's right-hand side at the complex angular
+    /// frequency ω ([`window_omega`](crate::window_omega); the hysteretic part iK_loss is kept
+    /// as it is at a real ω).
+    pub fn dynamic_system(&self, omega: Complex64) -> DynamicSystem {
         let n = self.n();
         let i = Complex64::i();
+        let (iw, w2) = (i * omega, omega * omega);
         let mut z = DMatrix::from_fn(n, n, |r, c| {
-            Complex64::new(
-                self.k[(r, c)] - omega * omega * self.m[(r, c)],
-                omega * self.b[(r, c)],
-            )
+            self.k[(r, c)] - w2 * self.m[(r, c)] + iw * self.b[(r, c)]
         });
         if let Some(loss) = &self.k_loss {
             z += loss.map(|v| i * v);
@@ -207,10 +207,7 @@ impl Mck {
                 m_g,
                 k_g_loss,
             } => DVector::from_fn(n, |r, _| {
-                Complex64::new(
-                    k_g[r] - omega * omega * m_g[r],
-                    omega * b_g[r] + k_g_loss[r],
-                )
+                k_g[r] - w2 * m_g[r] + iw * b_g[r] + i * k_g_loss[r]
             }),
             Input::Force { dof } => {
                 let mut r = DVector::zeros(n);
@@ -349,11 +346,15 @@ impl crate::model::Model for MckModel {
         Ok(self.scaled())
     }
 
-    fn dynamic_system(&self, omega: f64) -> Result<DynamicSystem> {
+    fn dynamic_system(&self, omega: Complex64) -> Result<DynamicSystem> {
         Ok(self.scaled().dynamic_system(omega))
     }
 
-    fn dynamic_system_derivative(&self, omega: f64, name: &str) -> Result<Option<DynamicSystem>> {
+    fn dynamic_system_derivative(
+        &self,
+        omega: Complex64,
+        name: &str,
+    ) -> Result<Option<DynamicSystem>> {
         // Z and r are linear in each scale: the derivative is the system with that scale at 1
         // and the other two at 0, minus the force input (which no scale touches).
         let d = match name {

@@ -1,7 +1,11 @@
 //! The [`Model`] trait: what every model kind provides, and the FRF computed from it.
 //!
 //! For each frequency f (Hz), ω = 2πf, the response per unit input is X = Z(ω)⁻¹ r(ω)
-//! ([`DynamicSystem`]). The FRF of an output is the entry of X at that output's dof: the base
+//! ([`DynamicSystem`]). Models are evaluated at a complex ω: a signal seen through the
+//! exponential window `exp(−σt)` (an impact run's) has the spectrum X(ω − iσ), so the FRF
+//! measured through that window is the model's at ω − iσ ([`window_omega`]); every model's
+//! Z(ω) is analytic in ω (polynomials, rational functions, trigonometric functions of ω), and a
+//! real ω gives the steady state. The FRF of an output is the entry of X at that output's dof: the base
 //! transmissibility X/X_g for base input, the receptance X/F for force input. Acceleration ratios
 //! equal displacement ratios for base input.
 //!
@@ -37,13 +41,18 @@ pub trait Model: Parameterized + Send + Sync {
     /// or replaced by their static equivalent, as each model documents.
     fn mck(&self) -> Result<Mck>;
 
-    /// The complex dynamic stiffness and right-hand side at angular frequency `omega` (rad/s),
-    /// including every frequency-dependent part.
-    fn dynamic_system(&self, omega: f64) -> Result<DynamicSystem>;
+    /// The complex dynamic stiffness and right-hand side at the complex angular frequency
+    /// `omega` (rad/s; real for the steady state, module docs), including every
+    /// frequency-dependent part.
+    fn dynamic_system(&self, omega: Complex64) -> Result<DynamicSystem>;
 
     /// dZ/dp and dr/dp at `omega` for parameter `name`, when available analytically.
     /// `Ok(None)` means: use central differences.
-    fn dynamic_system_derivative(&self, omega: f64, name: &str) -> Result<Option<DynamicSystem>> {
+    fn dynamic_system_derivative(
+        &self,
+        omega: Complex64,
+        name: &str,
+    ) -> Result<Option<DynamicSystem>> {
         let _ = (omega, name);
         Ok(None)
     }
@@ -57,12 +66,17 @@ pub trait Model: Parameterized + Send + Sync {
         self.outputs().iter().map(|&i| dofs[i].clone()).collect()
     }
 
-    /// The FRF of every output at the frequencies `f_hz`.
+    /// The FRF of every output at the frequencies `f_hz` (the steady state).
     fn frf(&self, f_hz: &[f64]) -> Result<Frf> {
+        self.frf_at(&steady(f_hz))
+    }
+
+    /// The FRF of every output at the complex angular frequencies `omega` (module docs).
+    fn frf_at(&self, omega: &[Complex64]) -> Result<Frf> {
         let outputs = self.outputs();
-        let mut out = vec![Vec::with_capacity(f_hz.len()); outputs.len()];
-        for &f in f_hz {
-            let x = solve(&self.dynamic_system(2.0 * PI * f)?, f)?;
+        let mut out = vec![Vec::with_capacity(omega.len()); outputs.len()];
+        for &w in omega {
+            let x = solve(&self.dynamic_system(w)?, hz(w))?;
             for (o, &dof) in outputs.iter().enumerate() {
                 out[o].push(x[dof]);
             }
@@ -72,12 +86,17 @@ pub trait Model: Parameterized + Send + Sync {
 
     /// dFRF/dp for parameter `name` at the frequencies `f_hz`, same layout as [`Model::frf`].
     fn frf_derivative(&self, f_hz: &[f64], name: &str) -> Result<Frf> {
+        self.frf_derivative_at(&steady(f_hz), name)
+    }
+
+    /// dFRF/dp for parameter `name` at the complex angular frequencies `omega`.
+    fn frf_derivative_at(&self, omega: &[Complex64], name: &str) -> Result<Frf> {
         let outputs = self.outputs();
-        let mut out = vec![Vec::with_capacity(f_hz.len()); outputs.len()];
+        let mut out = vec![Vec::with_capacity(omega.len()); outputs.len()];
         let p0 = self.get(name)?;
         let mut numeric: Option<CentralDifference> = None;
-        for &f in f_hz {
-            let omega = 2.0 * PI * f;
+        for &omega in omega {
+            let f = hz(omega);
             let dx = match self.dynamic_system_derivative(omega, name)? {
                 Some(d) => {
                     let sys = self.dynamic_system(omega)?;
@@ -118,6 +137,26 @@ pub trait Model: Parameterized + Send + Sync {
     }
 }
 
+/// The real angular frequencies of the lines `f_hz`: the steady state.
+pub fn steady(f_hz: &[f64]) -> Vec<Complex64> {
+    f_hz.iter().map(|&f| window_omega(f, 0.0)).collect()
+}
+
+/// The complex angular frequency ω − iσ (rad/s) at which a model gives the FRF of the line
+/// `f_hz` measured through the exponential window `exp(−σt)` (`sigma` in 1/s; 0 for the steady
+/// state). A signal seen through the window has the spectrum X(ω − iσ); when input and output
+/// are both windowed (impact runs), the measured FRF is H(ω − iσ), i.e. H(s) at s = iω + σ:
+/// each pole moved by −σ. Every model's Z(ω) is analytic in ω, so [`Model::dynamic_system`]
+/// takes this complex ω as it takes a real one.
+pub fn window_omega(f_hz: f64, sigma: f64) -> Complex64 {
+    Complex64::new(2.0 * PI * f_hz, -sigma)
+}
+
+/// The frequency (Hz) of a complex angular frequency's line, for messages.
+pub(crate) fn hz(omega: Complex64) -> f64 {
+    omega.re / (2.0 * PI)
+}
+
 /// Solves Z X = r (LU with partial pivoting).
 pub(crate) fn solve(sys: &DynamicSystem, f_hz: f64) -> Result<DVector<Complex64>> {
     let x = sys
@@ -139,10 +178,8 @@ mod tests {
     use crate::testutil::assert_abs_close;
     use nalgebra::{DMatrix, dvector};
 
-    /// 1-DOF base-excited oscillator: H = (k + iωb)/(k − ω²m + iωb).
-    #[test]
-    fn one_dof_base_excitation_closed_form() {
-        let (m, k, b) = (10.0, 1.0e5, 100.0);
+    /// A base-excited oscillator of mass `m`, stiffness `k` and damping `b`.
+    fn one_dof(m: f64, k: f64, b: f64) -> MckModel {
         let mck = Mck::new(
             vec!["x".into()],
             DMatrix::from_element(1, 1, m),
@@ -153,7 +190,14 @@ mod tests {
         .unwrap()
         .with_input(Input::base(dvector![k], dvector![b]))
         .unwrap();
-        let model = MckModel::new(mck);
+        MckModel::new(mck)
+    }
+
+    /// 1-DOF base-excited oscillator: H = (k + iωb)/(k − ω²m + iωb).
+    #[test]
+    fn one_dof_base_excitation_closed_form() {
+        let (m, k, b) = (10.0, 1.0e5, 100.0);
+        let model = one_dof(m, k, b);
         let f: Vec<f64> = (1..400).map(|i| i as f64 * 0.5).collect();
         let h = model.frf(&f).unwrap();
         for (j, &fi) in f.iter().enumerate() {
@@ -166,6 +210,24 @@ mod tests {
         let w = 2.0 * PI * 1000.0;
         let exact = Complex64::new(k, w * b) / Complex64::new(k - w * w * m, w * b);
         assert_abs_close(att[0][0], 20.0 * exact.norm().log10(), 1e-9, "dB");
+    }
+
+    /// Seen through the window exp(−σt), the 1-DOF FRF is H(s) at s = iω + σ: its pole moves
+    /// by −σ (the window's added damping).
+    #[test]
+    fn a_windowed_line_is_the_model_at_omega_minus_i_sigma() {
+        let (m, k, b, sigma) = (10.0, 1.0e5, 20.0, 3.0);
+        let model = one_dof(m, k, b);
+        let f: Vec<f64> = (1..200).map(|i| i as f64 * 0.5).collect();
+        let omega: Vec<Complex64> = f.iter().map(|&f| window_omega(f, sigma)).collect();
+        let h = model.frf_at(&omega).unwrap();
+        for (j, &fi) in f.iter().enumerate() {
+            let s = Complex64::new(sigma, 2.0 * PI * fi);
+            let exact = (k + s * b) / (k + s * b + s * s * m);
+            let rel = (h[0][j] - exact).norm() / exact.norm();
+            assert!(rel < 1e-12, "f = {fi} Hz: relative error {rel:e}");
+        }
+        assert_eq!(model.frf(&f).unwrap(), model.frf_at(&steady(&f)).unwrap());
     }
 
     #[test]

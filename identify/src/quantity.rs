@@ -106,9 +106,22 @@ impl ChannelMap {
         })
     }
 
-    /// (iω)^order at `f_hz`.
+    /// (iω)^order at `f_hz` (the steady state).
     pub fn factor(&self, f_hz: f64) -> Complex64 {
-        Complex64::new(0.0, 2.0 * std::f64::consts::PI * f_hz).powi(self.order)
+        self.factor_at(crate::model::window_omega(f_hz, 0.0))
+    }
+
+    /// (iω)^order at the complex angular frequency `omega`
+    /// ([`window_omega`](crate::window_omega)): a derivative
+    /// seen through an exponential window is the window's view of the derivative.
+    pub fn factor_at(&self, omega: Complex64) -> Complex64 {
+        (Complex64::i() * omega).powi(self.order)
+    }
+
+    /// A value measured through an exponential window at the complex angular frequency `omega`
+    /// in the model's quantity.
+    pub fn to_model_at(&self, measured: Complex64, omega: Complex64) -> Complex64 {
+        measured / self.factor_at(omega)
     }
 
     /// A measured value at `f_hz` in the model's quantity.

@@ -28,14 +28,14 @@ pub struct ViolinCoupling {
 }
 
 impl ViolinCoupling {
-    /// The stiffness factor k(ω)/k.
-    pub fn factor(&self, omega: f64) -> Complex64 {
+    /// The stiffness factor k(ω)/k, at a complex angular frequency ω ([`window_omega`](crate::window_omega)).
+    pub fn factor(&self, omega: Complex64) -> Complex64 {
         let sum: Complex64 = self
             .modes
             .iter()
             .map(|m| {
                 let wn = 2.0 * PI * m.frequency_hz;
-                let num = Complex64::new(0.0, 2.0 * m.damping_ratio * wn * omega);
+                let num = Complex64::i() * ((2.0 * m.damping_ratio * wn) * omega);
                 num / (wn * wn - omega * omega + num)
             })
             .sum();
@@ -47,14 +47,15 @@ impl ViolinCoupling {
     /// With tₙ = Nₙ/Dₙ, Nₙ = 2iζₙωₙω and Dₙ = ωₙ² − ω² + Nₙ:
     /// ∂/∂ε = Σₙ tₙ, ε·∂tₙ/∂ζₙ = ε·2iωₙω(ωₙ² − ω²)/Dₙ², and
     /// ε·∂tₙ/∂fₙ = ε·2π·2iζₙω(−ωₙ² − ω²)/Dₙ².
-    pub fn factor_derivative(&self, omega: f64, wrt: ViolinParam) -> Complex64 {
+    pub fn factor_derivative(&self, omega: Complex64, wrt: ViolinParam) -> Complex64 {
+        let i = Complex64::i();
         let parts = |m: &ViolinMode| {
             let wn = 2.0 * PI * m.frequency_hz;
             let z = m.damping_ratio;
             (
                 wn,
                 z,
-                Complex64::new(wn * wn - omega * omega, 2.0 * z * wn * omega),
+                wn * wn - omega * omega + i * ((2.0 * z * wn) * omega),
             )
         };
         match wrt {
@@ -63,19 +64,17 @@ impl ViolinCoupling {
                 .iter()
                 .map(|m| {
                     let (wn, z, d) = parts(m);
-                    Complex64::new(0.0, 2.0 * z * wn * omega) / d
+                    i * ((2.0 * z * wn) * omega) / d
                 })
                 .sum(),
             ViolinParam::Frequency(n) => {
                 let (wn, z, d) = parts(&self.modes[n]);
-                let dt =
-                    Complex64::new(0.0, -2.0 * z * omega * (wn * wn + omega * omega)) / (d * d);
+                let dt = i * (-2.0 * z * omega * (wn * wn + omega * omega)) / (d * d);
                 self.coupling * 2.0 * PI * dt
             }
             ViolinParam::Damping(n) => {
                 let (wn, _, d) = parts(&self.modes[n]);
-                let dt =
-                    Complex64::new(0.0, 2.0 * wn * omega * (wn * wn - omega * omega)) / (d * d);
+                let dt = i * (2.0 * wn * omega * (wn * wn - omega * omega)) / (d * d);
                 self.coupling * dt
             }
         }
@@ -107,11 +106,16 @@ mod tests {
                 damping_ratio: 1e-3,
             }],
         };
-        assert_abs_close((v.factor(0.0) - 1.0).norm(), 0.0, 1e-15, "static");
+        assert_abs_close(
+            (v.factor(Complex64::from(0.0)) - 1.0).norm(),
+            0.0,
+            1e-15,
+            "static",
+        );
         // At ωₙ the sum term is exactly 1: factor 1 + ε.
-        let at = v.factor(2.0 * PI * 346.5);
+        let at = v.factor(Complex64::from(2.0 * PI * 346.5));
         assert_abs_close(at.re, 1.05, 1e-12, "factor at the mode");
-        assert!((v.factor(2.0 * PI * 3000.0) - 1.0).norm() < 1e-3);
+        assert!((v.factor(Complex64::from(2.0 * PI * 3000.0)) - 1.0).norm() < 1e-3);
     }
 
     /// The analytic derivatives against central differences, on the peak and off it.
@@ -152,17 +156,20 @@ mod tests {
             let (mut plus, mut minus) = (v.clone(), v.clone());
             *field(&mut plus) = p0 + h;
             *field(&mut minus) = p0 - h;
-            let omegas = lines.map(|f| 2.0 * PI * f);
-            let numeric = omegas.map(|w| (plus.factor(w) - minus.factor(w)) / (2.0 * h));
-            let scale = numeric.iter().map(|d| d.norm()).fold(0.0, f64::max);
-            for (k, &w) in omegas.iter().enumerate() {
-                let analytic = v.factor_derivative(w, wrt);
-                assert_abs_close(
-                    (analytic - numeric[k]).norm() / scale,
-                    0.0,
-                    1e-7,
-                    &format!("{wrt:?} at {} Hz", lines[k]),
-                );
+            // At the steady state and seen through an exponential window (σ = 2/s).
+            for sigma in [0.0, 2.0] {
+                let omegas = lines.map(|f| crate::model::window_omega(f, sigma));
+                let numeric = omegas.map(|w| (plus.factor(w) - minus.factor(w)) / (2.0 * h));
+                let scale = numeric.iter().map(|d| d.norm()).fold(0.0, f64::max);
+                for (k, &w) in omegas.iter().enumerate() {
+                    let analytic = v.factor_derivative(w, wrt);
+                    assert_abs_close(
+                        (analytic - numeric[k]).norm() / scale,
+                        0.0,
+                        1e-7,
+                        &format!("{wrt:?} at {} Hz, σ = {sigma}", lines[k]),
+                    );
+                }
             }
         }
     }

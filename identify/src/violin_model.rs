@@ -321,6 +321,10 @@ mod tests {
         let pick = |v: &[f64]| idx.iter().map(|&k| v[k]).collect::<Vec<f64>>();
         FitData {
             f_hz: pick(&data.f_hz),
+            window_decay_per_s: idx
+                .iter()
+                .filter_map(|&k| data.window_decay_per_s.get(k).copied())
+                .collect(),
             outputs: data
                 .outputs
                 .iter()

@@ -22,7 +22,7 @@ impl ChainModel {
     pub(super) fn link_port(
         &self,
         i: usize,
-        omega: f64,
+        omega: Complex64,
         wrt: Option<ParamId>,
     ) -> (Complex64, Complex64) {
         let zero = Complex64::new(0.0, 0.0);
@@ -31,7 +31,7 @@ impl ChainModel {
             .violin
             .as_ref()
             .map_or(Complex64::new(1.0, 0.0), |v| v.factor(omega));
-        let iw = Complex64::new(0.0, omega);
+        let iw = Complex64::i() * omega;
         let hyst = self.def.damping == DampingKind::Hysteretic;
         // A violin parameter of this link moves only the factor v: the derivative is the port's
         // with v replaced by dv/dp and the viscous term (independent of v) dropped.
@@ -103,15 +103,17 @@ impl ChainModel {
         (kstar, -kstar)
     }
 
-    /// Z and r at ω, or their derivatives with respect to `wrt` (`None` when the derivative is
+    /// Z and r at the complex angular frequency ω ([`window_omega`](crate::window_omega)), or
+    /// their derivatives with respect to `wrt` (`None` when the derivative is
     /// not available analytically).
-    pub(super) fn assemble(&self, omega: f64, wrt: Option<ParamId>) -> Option<DynamicSystem> {
+    pub(super) fn assemble(&self, omega: Complex64, wrt: Option<ParamId>) -> Option<DynamicSystem> {
         if matches!(wrt, Some(ParamId::Sky(_) | ParamId::Shunt(_))) {
             return None;
         }
         let n = self.inertia.len();
         let mut sys = DynamicSystem::zeros(n);
-        let w2 = Complex64::new(omega * omega, 0.0);
+        let w2 = omega * omega;
+        let iw = Complex64::i() * omega;
         for j in 0..n {
             sys.z[(j, j)] += match wrt {
                 None => -w2 * self.inertia[j],
@@ -132,9 +134,9 @@ impl ChainModel {
         }
         if let Some((c, gain, tau)) = self.control {
             sys.z[(c, c)] += match wrt {
-                None => gain * Complex64::new(1.0, omega * tau),
-                Some(ParamId::ControlGain) => Complex64::new(1.0, omega * tau),
-                Some(ParamId::ControlTime) => Complex64::new(0.0, omega * gain),
+                None => gain * (1.0 + iw * tau),
+                Some(ParamId::ControlGain) => 1.0 + iw * tau,
+                Some(ParamId::ControlTime) => iw * gain,
                 _ => Complex64::new(0.0, 0.0),
             };
         }
@@ -210,13 +212,17 @@ impl Model for ChainModel {
         })
     }
 
-    fn dynamic_system(&self, omega: f64) -> Result<DynamicSystem> {
+    fn dynamic_system(&self, omega: Complex64) -> Result<DynamicSystem> {
         Ok(self
             .assemble(omega, None)
             .expect("value is always available"))
     }
 
-    fn dynamic_system_derivative(&self, omega: f64, name: &str) -> Result<Option<DynamicSystem>> {
+    fn dynamic_system_derivative(
+        &self,
+        omega: Complex64,
+        name: &str,
+    ) -> Result<Option<DynamicSystem>> {
         let id = self.parse(name)?;
         Ok(self.assemble(omega, Some(id)))
     }

@@ -205,7 +205,10 @@ fn analytic_derivatives_match_central_differences() {
         assert!(names.contains(&"violin.wire2.2.damping_ratio".to_string()));
         for n in &names {
             assert!(
-                model.dynamic_system_derivative(100.0, n).unwrap().is_some(),
+                model
+                    .dynamic_system_derivative(Complex64::from(100.0), n)
+                    .unwrap()
+                    .is_some(),
                 "{n} should be analytic"
             );
         }
@@ -335,7 +338,7 @@ fn skyhook_matches_closed_loop_formula() {
     let g = open.frf(&f).unwrap();
     let h = closed.frf(&f).unwrap();
     for j in 0..f.len() {
-        let exact = sky.closed_loop(g[0][j], 2.0 * PI * f[j]);
+        let exact = sky.closed_loop(g[0][j], Complex64::from(2.0 * PI * f[j]));
         assert!((h[0][j] - exact).norm() < 1e-10 * exact.norm());
     }
     let pk = |v: &Vec<Complex64>| v.iter().map(|x| x.norm()).fold(0.0, f64::max);
@@ -375,7 +378,7 @@ fn shunt_damper_in_chain() {
     );
     for f in [0.5, 3.0, 3.2, 10.0] {
         let w = 2.0 * PI * f;
-        let z = shunt.dynamic_stiffness(w, r);
+        let z = shunt.dynamic_stiffness(Complex64::from(w), r);
         let exact = (k + z) / (k - w * w * m + z);
         let h = chain.frf(&[f]).unwrap()[0][0];
         assert!((h - exact).norm() < 1e-10 * exact.norm());

@@ -5,10 +5,16 @@
 //! w, 2w, 3w), and so do those of dZ/dp and dr/dp. Each line then needs one small complex LU
 //! and one solve per free parameter, all in reused buffers. Otherwise the model's own
 //! `Model::frf` and `Model::frf_derivative` are used.
+//!
+//! Each line is evaluated at its complex angular frequency ω − iσ
+//! ([`window_omega`](crate::window_omega)): σ = 0 for
+//! a steady-state line, 1/τ for a line measured through an impact run's exponential window.
+//! The quadratic's coefficients are fitted and checked at real ω; a polynomial in ω continues
+//! to complex ω unchanged.
 
 use crate::error::{Error, Result};
 use crate::mck::DynamicSystem;
-use crate::model::Model;
+use crate::model::{Model, hz, window_omega};
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
@@ -27,6 +33,8 @@ pub(crate) type Evaluation = (Vec<Vec<Complex64>>, Vec<Vec<Vec<Complex64>>>);
 #[derive(Debug, Clone)]
 pub(crate) struct Evaluator {
     f_hz: Vec<f64>,
+    /// The complex angular frequency of each line.
+    omega: Vec<Complex64>,
     /// Output positions (into `Model::outputs`), one per channel.
     positions: Vec<usize>,
     /// Buffers of a spent evaluation ([`Evaluator::recycle`]), reused by the next one: an
@@ -74,7 +82,7 @@ fn lagrange(a: &[Complex64], b: &[Complex64], c: &[Complex64], w: f64) -> [Vec<C
     out
 }
 
-fn poly(c: &[Vec<Complex64>; 3], omega: f64, out: &mut [Complex64]) {
+fn poly(c: &[Vec<Complex64>; 3], omega: Complex64, out: &mut [Complex64]) {
     let w2 = omega * omega;
     for (i, o) in out.iter_mut().enumerate() {
         *o = c[0][i] + c[1][i] * omega + c[2][i] * w2;
@@ -93,13 +101,13 @@ fn close(a: &[Complex64], b: &[Complex64]) -> bool {
 impl Quadratic {
     /// Fits the quadratic through `sys(ω)` at w, 2w, 3w and checks it at each of `checks`.
     fn fit(
-        sys: impl Fn(f64) -> Result<Option<DynamicSystem>>,
+        sys: impl Fn(Complex64) -> Result<Option<DynamicSystem>>,
         w: f64,
         checks: &[f64],
     ) -> Result<Option<Self>> {
         let mut vals = Vec::with_capacity(3);
         for t in [1.0, 2.0, 3.0] {
-            match sys(t * w)? {
+            match sys(Complex64::from(t * w))? {
                 Some(s) => vals.push(flatten(&s)),
                 None => return Ok(None),
             }
@@ -109,6 +117,7 @@ impl Quadratic {
             r: lagrange(&vals[0].1, &vals[1].1, &vals[2].1, w),
         };
         for &omega in checks {
+            let omega = Complex64::from(omega);
             let Some(s) = sys(omega)? else {
                 return Ok(None);
             };
@@ -257,17 +266,18 @@ impl SparseQuadratic {
     }
 }
 
-fn at(c: &[Complex64; 3], omega: f64) -> Complex64 {
+fn at(c: &[Complex64; 3], omega: Complex64) -> Complex64 {
     c[0] + c[1] * omega + c[2] * (omega * omega)
 }
 
-/// H and dH/dx at lines `f_hz` from the quadratic coefficients `q` and `dq` (one per direction),
-/// written to `h[c][i]` and `dh[k·channels + c][i]` for line i.
+/// H and dH/dx at the lines' complex angular frequencies `omega` from the quadratic
+/// coefficients `q` and `dq` (one per direction), written to `h[c][i]` and `dh[k·channels + c][i]`
+/// for line i.
 fn lines(
     q: &Quadratic,
     dq: &[SparseQuadratic],
     dofs: &[usize],
-    f_hz: &[f64],
+    omega: &[Complex64],
     h: &mut [&mut [Complex64]],
     dh: &mut [&mut [Complex64]],
 ) -> Result<()> {
@@ -284,11 +294,10 @@ fn lines(
     let mut zinv = vec![zero; n * nc];
     let mut e = vec![zero; n];
     let mut v = vec![zero; n];
-    for (line, &f) in f_hz.iter().enumerate() {
-        let omega = 2.0 * PI * f;
+    for (line, &omega) in omega.iter().enumerate() {
         poly(&q.z, omega, &mut lu.a);
         poly(&q.r, omega, &mut x);
-        lu.factor_solve(&mut x, f)?;
+        lu.factor_solve(&mut x, hz(omega))?;
         for (c, &dof) in dofs.iter().enumerate() {
             h[c][line] = x[dof];
         }
@@ -323,9 +332,23 @@ fn lines(
 }
 
 impl Evaluator {
-    /// An evaluator at lines `f_hz` of the model outputs at `positions`.
+    /// An evaluator at lines `f_hz` (the steady state) of the model outputs at `positions`.
+    #[cfg(test)]
     pub fn new(f_hz: Vec<f64>, positions: Vec<usize>) -> Self {
+        let sigma = vec![0.0; f_hz.len()];
+        Self::windowed(f_hz, &sigma, positions)
+    }
+
+    /// An evaluator at lines `f_hz`, each measured through an exponential window of decay rate
+    /// `sigma` (1/s; 0 for the steady state), of the model outputs at `positions`.
+    pub fn windowed(f_hz: Vec<f64>, sigma: &[f64], positions: Vec<usize>) -> Self {
+        debug_assert_eq!(f_hz.len(), sigma.len());
         Self {
+            omega: f_hz
+                .iter()
+                .zip(sigma)
+                .map(|(&f, &s)| window_omega(f, s))
+                .collect(),
             f_hz,
             positions,
             spare: std::cell::RefCell::new(None),
@@ -421,7 +444,7 @@ impl Evaluator {
                 }
             }
         }
-        let jobs = self.f_hz.chunks(chunk).zip(h_parts).zip(dh_parts);
+        let jobs = self.omega.chunks(chunk).zip(h_parts).zip(dh_parts);
         let results: Vec<Result<()>> = if threads == 1 {
             jobs.map(|((f, mut hp), mut dp)| lines(&q, &dq, &dofs, f, &mut hp, &mut dp))
                 .collect()
@@ -456,18 +479,18 @@ impl Evaluator {
         let outputs = model.outputs();
         let dofs: Vec<usize> = self.positions.iter().map(|&p| outputs[p]).collect();
         let nc = dofs.len();
-        let Some(&f0) = self.f_hz.first() else {
+        let Some(&w0) = self.omega.first() else {
             return Ok((vec![Vec::new(); nc], vec![vec![Vec::new(); nc]; dirs.len()]));
         };
         let mut analytic = Vec::with_capacity(dirs.len());
         for d in dirs {
             let mut all = true;
             for t in d.targets {
-                all &= model.dynamic_system_derivative(2.0 * PI * f0, t)?.is_some();
+                all &= model.dynamic_system_derivative(w0, t)?.is_some();
             }
             analytic.push(all);
         }
-        let n = model.dynamic_system(2.0 * PI * f0)?.rhs.len();
+        let n = model.dynamic_system(w0)?.rhs.len();
         let line_block = GenericLines {
             model,
             dirs,
@@ -476,9 +499,9 @@ impl Evaluator {
             n,
         };
         let blocks: Vec<Result<Evaluation>> = self
-            .f_hz
+            .omega
             .par_chunks(GENERIC_BLOCK_LINES)
-            .map(|f| line_block.evaluate(f))
+            .map(|w| line_block.evaluate(w))
             .collect();
         let mut h = vec![Vec::with_capacity(nl); nc];
         let mut dh = vec![vec![Vec::with_capacity(nl); nc]; dirs.len()];
@@ -495,7 +518,7 @@ impl Evaluator {
         }
         for (k, d) in dirs.iter().enumerate().filter(|(k, _)| !analytic[*k]) {
             for (t, &s) in d.targets.iter().zip(&d.slopes) {
-                let dt = model.frf_derivative(&self.f_hz, t)?;
+                let dt = model.frf_derivative_at(&self.omega, t)?;
                 for (c, &p) in self.positions.iter().enumerate() {
                     for (a, b) in dh[k][c].iter_mut().zip(&dt[p]) {
                         *a += b * s;
@@ -522,18 +545,19 @@ struct GenericLines<'a> {
 }
 
 impl GenericLines<'_> {
-    /// H and dH/dx of the analytic directions at `f_hz` (zero for the other directions).
-    fn evaluate(&self, f_hz: &[f64]) -> Result<Evaluation> {
+    /// H and dH/dx of the analytic directions at the complex angular frequencies `omega` (zero
+    /// for the other directions).
+    fn evaluate(&self, omega: &[Complex64]) -> Result<Evaluation> {
         let zero = Complex64::new(0.0, 0.0);
-        let (n, nl, nc) = (self.n, f_hz.len(), self.dofs.len());
+        let (n, nl, nc) = (self.n, omega.len(), self.dofs.len());
         let mut h = vec![vec![zero; nl]; nc];
         let mut dh = vec![vec![vec![zero; nl]; nc]; self.dirs.len()];
         let mut lu = SmallLu::new(n);
         let mut x = vec![zero; n];
         let mut dz = vec![zero; n * n];
         let mut dr = vec![zero; n];
-        for (line, &f) in f_hz.iter().enumerate() {
-            let omega = 2.0 * PI * f;
+        for (line, &omega) in omega.iter().enumerate() {
+            let f = hz(omega);
             let sys = self.model.dynamic_system(omega)?;
             for (i, xi) in x.iter_mut().enumerate() {
                 for j in 0..n {
@@ -618,23 +642,8 @@ mod tests {
         let f: Vec<f64> = (1..2000).map(|i| i as f64 * 0.7).collect();
         let ev = Evaluator::new(f.clone(), vec![1, 0]);
         let targets = ["w1.stiffness".to_string(), "w2.damping_ratio".to_string()];
-        let dirs = [
-            Direction {
-                targets: &targets[..1],
-                slopes: vec![2.0],
-            },
-            Direction {
-                targets: &targets[1..],
-                slopes: vec![0.5],
-            },
-        ];
-        let fast = ev.fast(&m, &dirs).unwrap().expect("a chain is quadratic");
-        let slow = ev.generic(&m, &dirs).unwrap();
-        assert!(max_rel(&fast.0, &slow.0) < 1e-9, "H");
-        for k in 0..2 {
-            let e = max_rel(&fast.1[k], &slow.1[k]);
-            assert!(e < 1e-7, "dH direction {k}: {e:e}");
-        }
+        let dirs = stiffness_and_damping(&targets);
+        fast_equals_generic(&ev, &m, &dirs);
         let mut v = m.clone();
         v.set_violin(
             "w1",
@@ -677,5 +686,61 @@ mod tests {
             let e = max_rel(&dh[k], &want);
             assert!(e < 1e-9, "{t}: {e:e}");
         }
+    }
+
+    /// A direction along each of `targets` (a stiffness, then a damping ratio).
+    fn stiffness_and_damping(targets: &[String; 2]) -> [Direction<'_>; 2] {
+        [
+            Direction {
+                targets: &targets[..1],
+                slopes: vec![2.0],
+            },
+            Direction {
+                targets: &targets[1..],
+                slopes: vec![0.5],
+            },
+        ]
+    }
+
+    /// The fast path's evaluation, checked against the line-by-line one.
+    fn fast_equals_generic(ev: &Evaluator, m: &dyn Model, dirs: &[Direction<'_>]) -> Evaluation {
+        let fast = ev.fast(m, dirs).unwrap().expect("a chain is quadratic");
+        let slow = ev.generic(m, dirs).unwrap();
+        assert!(max_rel(&fast.0, &slow.0) < 1e-9, "H");
+        for k in 0..dirs.len() {
+            let e = max_rel(&fast.1[k], &slow.1[k]);
+            assert!(e < 1e-7, "dH direction {k}: {e:e}");
+        }
+        fast
+    }
+
+    /// Lines seen through an exponential window (ω − iσ): the quadratic fast path continues to
+    /// complex ω and agrees with the line-by-line path and with `Model::frf_at`; the window
+    /// lowers and broadens the resonance peaks.
+    #[test]
+    fn windowed_lines_agree_between_the_paths() {
+        let m = chain();
+        let f: Vec<f64> = (1..2000).map(|i| i as f64 * 0.7).collect();
+        let sigma: Vec<f64> = f
+            .iter()
+            .map(|&f| if f < 500.0 { 0.6 } else { 2.0 })
+            .collect();
+        let ev = Evaluator::windowed(f.clone(), &sigma, vec![1, 0]);
+        let targets = ["w1.stiffness".to_string(), "w2.damping_ratio".to_string()];
+        let dirs = stiffness_and_damping(&targets);
+        let fast = fast_equals_generic(&ev, &m, &dirs);
+        let omega: Vec<Complex64> = f
+            .iter()
+            .zip(&sigma)
+            .map(|(&f, &s)| window_omega(f, s))
+            .collect();
+        let direct = m.frf_at(&omega).unwrap();
+        assert!(max_rel(&fast.0, &[direct[1].clone(), direct[0].clone()]) < 1e-9);
+        let steady = m.frf(&f).unwrap();
+        let peak = |h: &[Complex64]| h.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        assert!(
+            peak(&direct[0]) < 0.9 * peak(&steady[0]),
+            "the window lowers the peaks"
+        );
     }
 }

@@ -352,6 +352,11 @@ pub struct FitChannel {
 pub struct FitData {
     /// Frequency of every line, Hz.
     pub f_hz: Vec<f64>,
+    /// The decay rate σ (1/s) of the exponential window each line was measured through (an
+    /// impact run's): the model is evaluated there at ω − iσ
+    /// ([`window_omega`](crate::window_omega)). Empty when
+    /// every line is a steady-state one (σ = 0).
+    pub window_decay_per_s: Vec<f64>,
     /// The measured channels.
     pub outputs: Vec<FitChannel>,
 }

@@ -238,8 +238,13 @@ impl Problem {
                 noise_model(ch, data_ch, k);
             }
         }
-        let eval = Evaluator::new(
+        let sigma: Vec<f64> = lines
+            .iter()
+            .map(|&j| data.window_decay_per_s.get(j).copied().unwrap_or(0.0))
+            .collect();
+        let eval = Evaluator::windowed(
             lines.iter().map(|&j| data.f_hz[j]).collect(),
+            &sigma,
             data.outputs.iter().map(|c| c.output_index).collect(),
         );
         Ok(Self {

@@ -67,8 +67,24 @@ impl Noise {
 
 /// Measured FRFs of every output of `truth`: H_meas = H·(1 + ε(n₁ + i n₂)), n ~ N(0, 1).
 pub fn synthesize(truth: &dyn Model, f: &[f64], noise: Noise, seed: u64) -> FitData {
+    synthesize_windowed(truth, f, 0.0, noise, seed)
+}
+
+/// [`synthesize`] as measured through an exponential window of decay rate `sigma` (1/s): the
+/// truth's FRF at ω − iσ (an impact run's view of it, `crate::model`).
+pub fn synthesize_windowed(
+    truth: &dyn Model,
+    f: &[f64],
+    sigma: f64,
+    noise: Noise,
+    seed: u64,
+) -> FitData {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let h = truth.frf(f).expect("truth FRF");
+    let omega: Vec<Complex64> = f
+        .iter()
+        .map(|&f| Complex64::new(2.0 * std::f64::consts::PI * f, -sigma))
+        .collect();
+    let h = truth.frf_at(&omega).expect("truth FRF");
     let outputs = h
         .iter()
         .enumerate()
@@ -91,6 +107,11 @@ pub fn synthesize(truth: &dyn Model, f: &[f64], noise: Noise, seed: u64) -> FitD
         .collect();
     FitData {
         f_hz: f.to_vec(),
+        window_decay_per_s: if sigma == 0.0 {
+            Vec::new()
+        } else {
+            vec![sigma; f.len()]
+        },
         outputs,
     }
 }
@@ -120,5 +141,6 @@ pub fn noise_only(f: &[f64], channels: usize, floor: f64, averages: f64, seed: u
     FitData {
         f_hz: f.to_vec(),
         outputs,
+        ..Default::default()
     }
 }

@@ -1,7 +1,8 @@
 //! Recovery tests: FRFs synthesised from a known three-mass truth are fitted back.
 
 use super::synth::{
-    Noise, TRUTH_FACTORS, TRUTH_ZETA, noise_only, stitched_lines, synthesize, three_mass,
+    Noise, TRUTH_FACTORS, TRUTH_ZETA, noise_only, stitched_lines, synthesize, synthesize_windowed,
+    three_mass,
 };
 use super::*;
 use crate::chain::ChainModel;
@@ -85,6 +86,49 @@ fn recovers_the_three_mass_truth_from_the_physical_nominal() {
 }
 
 /// The nominal model 50 % too soft, 50 % too stiff, and mixed: the same answer.
+/// An impact test's FRFs are seen through the exponential window exp(−σt): the truth's FRF at
+/// ω − iσ. Evaluated there, the fit recovers the structure's own stiffness and damping; read as
+/// steady-state FRFs, the window's damping would be taken for the wires'.
+#[test]
+fn recovers_the_truth_through_an_impact_runs_exponential_window() {
+    let t = truth();
+    // An 8 s hit record (the 0.125 Hz lines) windowed to 1 % at its end: τ = 8 s / ln 100.
+    let sigma = 100f64.ln() / 8.0;
+    let data = synthesize_windowed(&t, &stitched_lines(), sigma, Noise::snr40(), 1);
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let r = fit_model(&nominal, &data, &picked_modes(&t), &FitConfig::default()).unwrap();
+    assert!(r.converged, "{r:?}");
+    check_recovery(&r, "through the window");
+    assert!(
+        (0.6..1.1).contains(&r.reduced_chi2),
+        "reduced chi2 {}",
+        r.reduced_chi2
+    );
+    // The same data taken for steady-state FRFs: the window adds σ = 0.58/s to every mode's
+    // ζ·ω, a damping that grows towards low frequency, which wire damping cannot give: the fit
+    // misses the data and overstates the modes' damping.
+    let steady = FitData {
+        window_decay_per_s: Vec::new(),
+        ..data
+    };
+    let wrong = fit_model(&nominal, &steady, &picked_modes(&t), &FitConfig::default()).unwrap();
+    assert!(
+        wrong.reduced_chi2 > 3.0 * r.reduced_chi2,
+        "steady-state reading: reduced χ² {} against {}",
+        wrong.reduced_chi2,
+        r.reduced_chi2
+    );
+    let true_modes = damped_modes(&t.mck().unwrap()).unwrap();
+    for (m, (a, b)) in wrong.modes.iter().zip(&true_modes).take(2).enumerate() {
+        assert!(
+            a.zeta > 1.1 * b.zeta,
+            "mode {m}: ζ {} read as steady state, truth {}",
+            a.zeta,
+            b.zeta
+        );
+    }
+}
+
 #[test]
 fn same_answer_from_every_start_between_half_and_one_and_a_half() {
     let t = truth();

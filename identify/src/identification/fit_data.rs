@@ -1,9 +1,12 @@
 //! The fit's data from a measurement: the stitched FRFs at chosen lines, converted to the
-//! model's quantity by each channel's [`ChannelMap`].
+//! model's quantity by each channel's [`ChannelMap`], each line with the decay rate of the
+//! exponential window it was measured through (impact bands; the model is then evaluated at
+//! ω − iσ, [`window_omega`](crate::window_omega)).
 
 use dsp::Measurement;
 
 use crate::fit::{FitChannel, FitData};
+use crate::model::window_omega;
 use crate::quantity::ChannelMap;
 
 /// The stitched FRFs of `measured` at `lines` (indices into its grid), in the model's quantity.
@@ -13,8 +16,11 @@ pub(crate) fn stitched_fit_data(
     lines: &[usize],
 ) -> FitData {
     let grid = measured.grid.f_hz();
+    let decay = measured.window_decay_per_s();
+    let sigma = |k: usize| decay.get(k).copied().unwrap_or(0.0);
     FitData {
         f_hz: lines.iter().map(|&k| grid[k]).collect(),
+        window_decay_per_s: lines.iter().map(|&k| sigma(k)).collect(),
         outputs: maps
             .iter()
             .zip(&measured.stitched)
@@ -22,7 +28,7 @@ pub(crate) fn stitched_fit_data(
                 output_index: map.output,
                 h: lines
                     .iter()
-                    .map(|&k| map.to_model(st.h[k], grid[k]))
+                    .map(|&k| map.to_model_at(st.h[k], window_omega(grid[k], sigma(k))))
                     .collect(),
                 rel_err: lines.iter().map(|&k| st.rel_err[k]).collect(),
                 coherence: lines.iter().map(|&k| st.coherence[k]).collect(),

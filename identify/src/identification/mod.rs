@@ -340,12 +340,7 @@ impl PoleBands {
         let (names, segments) = measured
             .stitched_bands()
             .map(|(_, r)| {
-                let window = match r.frfs.first().map(|f| f.method) {
-                    Some(dsp::Method::Impact { tau_s, .. }) => {
-                        Some(dsp::ExponentialWindow { tau_s })
-                    }
-                    _ => None,
-                };
+                let window = r.frfs.first().and_then(|f| f.method.exponential_window());
                 (
                     r.name.clone(),
                     (r.band_hz.0.max(range_hz.0), r.band_hz.1.min(range_hz.1)),

@@ -68,6 +68,7 @@ mod tests {
     fn data(coherence: impl Fn(f64) -> f64) -> FitData {
         let f_hz: Vec<f64> = (0..400).map(|i| 10.0 + 0.25 * i as f64).collect();
         FitData {
+            window_decay_per_s: Vec::new(),
             outputs: vec![FitChannel {
                 coherence: f_hz.iter().map(|&f| coherence(f)).collect(),
                 ..Default::default()

@@ -12,7 +12,7 @@ use dsp::Measurement;
 
 use crate::chain::LinkPrediction;
 use crate::fit::{FitChannel, FitData, FitResult, FitResultOf};
-use crate::model::Model;
+use crate::model::{Model, window_omega};
 use crate::quantity::ChannelMap;
 use crate::violin_match::{
     UnexplainedPeak, ViolinConfig, ViolinMatch, ViolinReport, detection_threshold, match_violin,
@@ -50,8 +50,15 @@ pub(crate) fn detect_violin(
             n_tests,
             VIOLIN_FALSE_ALARM,
         ));
+        // An impact band is seen through its exponential window: the model is compared there
+        // at ω − iσ (crate::model).
+        let sigma = first
+            .method
+            .exponential_window()
+            .map_or(0.0, |w| w.decay_per_s());
         let data = FitData {
             f_hz: lines.iter().map(|&k| first.f_hz[k]).collect(),
+            window_decay_per_s: vec![sigma; lines.len()],
             outputs: maps
                 .iter()
                 .enumerate()
@@ -63,7 +70,7 @@ pub(crate) fn detect_violin(
                         output_index: map.output,
                         h: lines
                             .iter()
-                            .map(|&k| map.to_model(h[k], first.f_hz[k]))
+                            .map(|&k| map.to_model_at(h[k], window_omega(first.f_hz[k], sigma)))
                             .collect(),
                         // Lines where another band dominates the stitched estimate, or whose
                         // coherence noise alone could give, are left out of this band's search

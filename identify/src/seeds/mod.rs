@@ -372,7 +372,7 @@ macro_rules! seed_model {
 
             fn dynamic_system(
                 &self,
-                omega: f64,
+                omega: num_complex::Complex64,
             ) -> $crate::error::Result<$crate::mck::DynamicSystem> {
                 Ok(self.to_mck()?.dynamic_system(omega))
             }

@@ -188,7 +188,7 @@ impl Model for ZeroSpringRate {
     fn mck(&self) -> Result<Mck> {
         self.to_mck()
     }
-    fn dynamic_system(&self, omega: f64) -> Result<DynamicSystem> {
+    fn dynamic_system(&self, omega: num_complex::Complex64) -> Result<DynamicSystem> {
         Ok(self.to_mck()?.dynamic_system(omega))
     }
     fn clone_model(&self) -> Box<dyn Model> {
