@@ -413,11 +413,10 @@ fn f16_sine_sweep_is_deconvolved_into_the_multisine_modes() {
     let tmp = tempfile::tempdir().unwrap();
     let s = run_real(&data, "f16-sinesw-l3", "f16_sinesw_L3.csv", tmp.path());
     let modes = measured(&s);
+    // Every mode, the weak one near 6.5 Hz too: it stands 50–300 times above the sweep's noise
+    // (bench/real/f16_sweep_65hz.py); weighted by the sweep's σ, which is large around the
+    // nonlinear torsion mode beside it, the LSCF had not found it.
     for (f, zeta) in reference(Some("local_fit"), "f16_fullmsine_L3") {
-        // The weak mode near 6.5 Hz stands out of the sweep's noise in no estimate here.
-        if (f - 6.5).abs() < 0.2 {
-            continue;
-        }
         let found = modes
             .iter()
             .copied()
@@ -479,5 +478,38 @@ fn impact_hits_give_the_ring_down_damping() {
         if f > 2000.0 {
             assert!((z / zeta - 1.0).abs() < 0.05, "{f} Hz: ζ {z} vs {zeta}");
         }
+    }
+    // The 900 Hz mode has a weak neighbour at 906 Hz, and its envelope's ζ grows late in the
+    // decay (bench/real/impact_900hz_modes.py): its reference is the time-domain fit of three
+    // damped exponentials over 0.03–0.6 s, per hit. Within 10 % of their mean (the frequency-
+    // domain fits of that script with two and three modes give 0.00128–0.00151).
+    let r900 =
+        &r["impact_900hz"]["summary_900Hz_main_mode_zeta"]["time_domain_esprit_3exp_0.03-0.6s"];
+    let span: Vec<f64> = r900
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let zeta_900 = 0.5 * (span[0] + span[1]);
+    let (_, z) = modes
+        .iter()
+        .copied()
+        .find(|(fm, _)| (fm / 900.0 - 1.0).abs() < 0.002)
+        .unwrap();
+    assert!(
+        (z / zeta_900 - 1.0).abs() < 0.10,
+        "900 Hz: ζ {z} vs the time-domain fits' {zeta_900}"
+    );
+    // The neighbours of H1's peaks at 810 and 851.5 Hz are modes too.
+    for f in [810.0, 851.5] {
+        assert!(
+            modes.iter().any(|(fm, _)| (fm / f - 1.0).abs() < 0.002),
+            "no mode at {f} Hz: {modes:?}"
+        );
+    }
+    for ch in s["frf"].as_array().unwrap() {
+        let e = ch["synthesis_error"].as_f64().unwrap();
+        assert!(e <= 0.1, "synthesis error {e} of {ch}");
     }
 }

@@ -56,6 +56,13 @@ impl ExponentialWindow {
         1.0 / self.tau_s
     }
 
+    /// The damping ratio the window adds to a lightly damped mode at `f_hz`: σ/(2πf). A mode
+    /// measured through the window with no more than this is no decay of the structure
+    /// ([`ExponentialWindow::remove`] gives it ζ ≤ 0).
+    pub fn zeta_added(&self, f_hz: f64) -> f64 {
+        self.decay_per_s() / (2.0 * std::f64::consts::PI * f_hz)
+    }
+
     /// The natural frequency and damping ratio of a mode measured at `f_hz`, `zeta` through
     /// the window, with the window's damping removed (module docs, item 5).
     pub fn remove(&self, f_hz: f64, zeta: f64) -> (f64, f64) {
@@ -402,6 +409,17 @@ mod tests {
         let (f_back, zeta_back) = ExponentialWindow { tau_s: tau }.remove(f_seen, zeta_seen);
         assert!((f_back - f).abs() < 1e-9 * f, "{f_back}");
         assert!((zeta_back - zeta).abs() < 1e-12, "{zeta_back}");
+    }
+
+    #[test]
+    fn a_pole_with_no_more_damping_than_the_window_has_none_left() {
+        let w = ExponentialWindow { tau_s: 0.25 };
+        let f = 5028.0;
+        let added = w.zeta_added(f);
+        assert!((added - 4.0 / (2.0 * PI * f)).abs() < 1e-15);
+        assert!(w.remove(f, added).1.abs() < 1e-9 * added);
+        assert!(w.remove(f, 0.9 * added).1 < 0.0);
+        assert!(w.remove(f, 1.1 * added).1 > 0.0);
     }
 
     #[test]

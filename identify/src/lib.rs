@@ -119,9 +119,10 @@ pub use modes::{LocusPoint, Mode, damped_modes, root_locus, undamped_modes};
 pub use nalgebra::{DMatrix, DVector};
 pub use params::Parameterized;
 pub use poles::{
-    ModalEstimate, Peak, PhysicalPole, PolesConfig, PolesError, PolesWarning, ResidueFit,
-    SEGMENT_LINES_PER_ORDER, SEGMENT_RATIO, StabilisationOrder, StabilisationPole, estimate_poles,
-    estimate_poles_over, estimate_poles_segmented, fit_residues, nearest_segment, peak_pick,
+    LscfWeighting, ModalEstimate, Peak, PhysicalPole, PoleSegment, PolesConfig, PolesError,
+    PolesWarning, ResidueFit, SEGMENT_LINES_PER_ORDER, SEGMENT_RATIO, StabilisationOrder,
+    StabilisationPole, estimate_poles, estimate_poles_over, estimate_poles_segmented, fit_residues,
+    nearest_segment, peak_pick,
 };
 pub use quantity::{ChannelMap, Quantity};
 pub use roots::{brent_root, golden_section_min};

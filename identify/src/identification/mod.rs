@@ -57,7 +57,9 @@ use crate::fit::{FitConfig, FitParams, FitResult, MeasuredMode, fit_model};
 use crate::model::Model;
 use crate::model_def::BuiltModel;
 use crate::modes::damped_modes;
-use crate::poles::{PhysicalPole, PolesConfig, StabilisationOrder, estimate_poles_over};
+use crate::poles::{
+    LscfWeighting, PhysicalPole, PoleSegment, PolesConfig, StabilisationOrder, estimate_poles_over,
+};
 use crate::quantity::ChannelMap;
 
 use fit_data::{outside_windows, stitched_fit_data};
@@ -263,7 +265,8 @@ pub fn identify(
     }
     if supported {
         matching::match_measured_modes(&mut out.modes, &poles);
-        out.measured_modes = measured_mode_results(&measured.outputs, &poles, &bands);
+        out.measured_modes =
+            measured_mode_results(&measured.outputs, &poles, &bands, &mut out.warnings);
         out.synthesis = analysis.synthesize(&measured.outputs, &poles);
     } else {
         out.stabilisation.clear();
@@ -281,7 +284,8 @@ pub fn identify_model_free(measured: Option<&Measurement>) -> Identification {
         let bands = PoleBands::of(measured);
         let analysis = AnalysisFrfs::of(measured, &lines);
         let poles = nonparametric_poles(&analysis, measured.grid.range_hz(), &bands, &mut out);
-        out.measured_modes = measured_mode_results(&measured.outputs, &poles, &bands);
+        out.measured_modes =
+            measured_mode_results(&measured.outputs, &poles, &bands, &mut out.warnings);
         out.synthesis = analysis.synthesize(&measured.outputs, &poles);
     }
     out
@@ -328,6 +332,8 @@ impl AnalysisFrfs {
 struct PoleBands {
     names: Vec<String>,
     segments: Vec<(f64, f64)>,
+    /// How the LSCF weights each band's lines ([`lscf_weighting`]).
+    weightings: Vec<LscfWeighting>,
     /// The exponential window of each band's run (impact runs), whose damping is removed from
     /// the modes measured in it.
     windows: Vec<Option<dsp::ExponentialWindow>>,
@@ -337,41 +343,89 @@ impl PoleBands {
     fn of(measured: &Measurement) -> PoleBands {
         let range_hz = measured.grid.range_hz();
         let mut windows = Vec::new();
+        let mut weightings = Vec::new();
         let (names, segments) = measured
             .stitched_bands()
             .map(|(_, r)| {
-                let window = r.frfs.first().and_then(|f| f.method.exponential_window());
+                let method = r.frfs.first().map(|f| &f.method);
                 (
                     r.name.clone(),
                     (r.band_hz.0.max(range_hz.0), r.band_hz.1.min(range_hz.1)),
-                    window,
+                    method,
                 )
             })
             .filter(|(_, s, _)| s.1 > s.0)
-            .map(|(n, s, w)| {
-                windows.push(w);
+            .map(|(n, s, method)| {
+                windows.push(method.and_then(dsp::Method::exponential_window));
+                weightings.push(method.map_or(LscfWeighting::default(), lscf_weighting));
                 (n, s)
             })
             .unzip();
         PoleBands {
             names,
             segments,
+            weightings,
             windows,
         }
+    }
+
+    /// The bands as segments of the pole estimate.
+    fn pole_segments(&self) -> Vec<PoleSegment> {
+        self.segments
+            .iter()
+            .zip(&self.weightings)
+            .map(|(&band_hz, &lscf_weighting)| PoleSegment {
+                band_hz,
+                lscf_weighting,
+            })
+            .collect()
+    }
+}
+
+/// How the pole estimate's LSCF weights the lines of a band measured by `method`: by their
+/// signal-to-noise ratio `|H|/σ` where σ is the scatter of many averages (Welch segments,
+/// periods), each output at unit RMS where it is not (a sweep's σ is the residual of its
+/// deconvolution, concentrated where the structure is nonlinear; an impact test's is the scatter
+/// of a few hits). The poles module's documentation says why.
+fn lscf_weighting(method: &dsp::Method) -> LscfWeighting {
+    match method {
+        dsp::Method::Welch { .. } | dsp::Method::Synchronous { .. } => LscfWeighting::SignalToNoise,
+        dsp::Method::Sweep { .. } | dsp::Method::Impact { .. } => LscfWeighting::PerOutput,
     }
 }
 
 /// The measured modes: every pole in order of frequency, with the band it was estimated in and
-/// its residues (one per name of `outputs`) normalised to the largest as the shape.
+/// its residues (one per name of `outputs`) normalised to the largest as the shape. A pole of an
+/// impact band that decays no faster than the band's exponential window is not a mode of the
+/// structure (nothing seen through the window can): it is left out with a
+/// `below-window-damping` warning.
 fn measured_mode_results(
     outputs: &[String],
     poles: &[PhysicalPole],
     bands: &PoleBands,
+    warnings: &mut Vec<IdentificationWarning>,
 ) -> Vec<MeasuredModeResult> {
     poles
         .iter()
+        .filter_map(|p| {
+            let band = crate::poles::nearest_segment(&bands.segments, p.f_hz);
+            let (f_hz, zeta) = match band.and_then(|j| bands.windows[j]) {
+                Some(w) => w.remove(p.f_hz, p.zeta),
+                None => (p.f_hz, p.zeta),
+            };
+            if zeta > 0.0 {
+                return Some((p, band, f_hz, zeta));
+            }
+            let window = band.and_then(|j| bands.windows[j]);
+            warnings.push(IdentificationWarning::BelowWindowDamping {
+                f_hz: p.f_hz,
+                zeta_seen: p.zeta,
+                zeta_window: window.map_or(0.0, |w| w.zeta_added(p.f_hz)),
+            });
+            None
+        })
         .enumerate()
-        .map(|(i, p)| {
+        .map(|(i, (p, band, f_hz, zeta))| {
             let largest = p
                 .residues
                 .iter()
@@ -390,11 +444,6 @@ fn measured_mode_results(
                     }
                 })
                 .collect();
-            let band = crate::poles::nearest_segment(&bands.segments, p.f_hz);
-            let (f_hz, zeta) = match band.and_then(|j| bands.windows[j]) {
-                Some(w) => w.remove(p.f_hz, p.zeta),
-                None => (p.f_hz, p.zeta),
-            };
             MeasuredModeResult {
                 index: i + 1,
                 f_hz,
@@ -425,7 +474,7 @@ fn nonparametric_poles(
         band_hz: Some(range_hz),
         ..Default::default()
     };
-    match estimate_poles_over(&analysis.f_hz, &hs, Some(&ws), &cfg, &bands.segments) {
+    match estimate_poles_over(&analysis.f_hz, &hs, Some(&ws), &cfg, &bands.pole_segments()) {
         Ok(est) => {
             out.warnings
                 .extend(est.warnings.into_iter().map(IdentificationWarning::Poles));
@@ -526,6 +575,7 @@ mod tests {
         let bands = PoleBands {
             names: vec!["low".into(), "high".into()],
             segments: vec![(5.0, 400.0), (300.0, 2000.0)],
+            weightings: vec![LscfWeighting::SignalToNoise; 2],
             windows: vec![None, None],
         };
         let outputs = ["a".to_string(), "b".to_string()];
@@ -543,7 +593,7 @@ mod tests {
                 vec![Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0)],
             ),
         ];
-        let m = measured_mode_results(&outputs, &poles, &bands);
+        let m = measured_mode_results(&outputs, &poles, &bands, &mut Vec::new());
         assert_eq!(m.len(), 3);
         assert_eq!((m[0].index, m[0].band.as_deref()), (1, Some("low")));
         assert_eq!(m[1].band.as_deref(), Some("high"));
@@ -559,6 +609,43 @@ mod tests {
             (m[0].f_std_hz, m[0].zeta_std, m[0].stable_orders),
             (Some(1e-3), None, 7)
         );
+    }
+
+    #[test]
+    fn a_pole_no_more_damped_than_its_impact_window_is_no_mode() {
+        let window = dsp::ExponentialWindow { tau_s: 0.25 };
+        let pole = |f_hz: f64, zeta: f64| PhysicalPole {
+            f_hz,
+            zeta,
+            f_std: None,
+            zeta_std: None,
+            lambda: crate::poles::pole_from_f_zeta(f_hz, zeta),
+            stable_orders: 10,
+            stable_fraction: 0.5,
+            residues: vec![Complex64::new(1.0, 0.0)],
+        };
+        let bands = PoleBands {
+            names: vec!["hits".into()],
+            segments: vec![(70.0, 7000.0)],
+            weightings: vec![LscfWeighting::PerOutput],
+            windows: vec![Some(window)],
+        };
+        let added = window.zeta_added(5028.0);
+        let poles = [
+            pole(900.0, 0.0015 + window.zeta_added(900.0)),
+            pole(5028.0, 0.5 * added),
+            pole(6077.0, 0.0005 + window.zeta_added(6077.0)),
+        ];
+        let mut warnings = Vec::new();
+        let m = measured_mode_results(&["acc".to_string()], &poles, &bands, &mut warnings);
+        assert_eq!(m.len(), 2, "{m:?}");
+        assert_eq!((m[0].index, m[1].index), (1, 2), "numbered without the gap");
+        assert!((m[0].zeta - 0.0015).abs() < 1e-6, "{}", m[0].zeta);
+        assert!((m[1].f_hz - 6077.0).abs() < 0.01);
+        assert_eq!(warnings.len(), 1);
+        assert_eq!(warnings[0].code(), "below-window-damping");
+        let text = warnings[0].to_string();
+        assert!(text.contains("5028.0000 Hz"), "{text}");
     }
 
     #[test]

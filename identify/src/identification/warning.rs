@@ -53,6 +53,15 @@ pub enum IdentificationWarning {
         /// The nearest predicted violin mode (link, order, Hz), if any.
         nearest: Option<(String, usize, f64)>,
     },
+    /// A pole of an impact band that decays no faster than the band's exponential window.
+    BelowWindowDamping {
+        /// Its frequency, Hz.
+        f_hz: f64,
+        /// Its damping ratio as seen through the window.
+        zeta_seen: f64,
+        /// The damping ratio the window adds at that frequency.
+        zeta_window: f64,
+    },
 }
 
 impl IdentificationWarning {
@@ -69,6 +78,7 @@ impl IdentificationWarning {
             IdentificationWarning::ViolinRefitFailed(_) => "violin-refit-failed",
             IdentificationWarning::UnexplainedPeak { .. } => "unexplained-peak",
             IdentificationWarning::ModelRejected { .. } => "model-rejected",
+            IdentificationWarning::BelowWindowDamping { .. } => "below-window-damping",
         }
     }
 }
@@ -126,6 +136,17 @@ impl fmt::Display for IdentificationWarning {
                 nearest.as_ref().map_or(String::new(), |(l, o, fv)| format!(
                     " (nearest: {l} order {o} at {fv:.1} Hz)"
                 ))
+            ),
+            IdentificationWarning::BelowWindowDamping {
+                f_hz,
+                zeta_seen,
+                zeta_window,
+            } => write!(
+                f,
+                "nonparametric modes: a pole at {f_hz:.4} Hz has a damping ratio of {zeta_seen:.2e} \
+                 through the exponential window, which alone adds {zeta_window:.2e} there: nothing \
+                 the structure does decays that slowly through the window (noise, or a response \
+                 that had not decayed), so it is not reported as a mode"
             ),
         }
     }

@@ -46,6 +46,29 @@
 //! is scaled to unit RMS magnitude so that every output counts equally. The residue fit and the
 //! nonlinear refinement are output-error fits and use `1/σ` directly.
 //!
+//! The `|H|/σ` weighting is only as good as σ. [`LscfWeighting::PerOutput`] keeps the
+//! unit-RMS scaling of each output for the LSCF equation error even when σ is given (σ still
+//! weights the residue fit and the refinement): for FRFs whose σ is not the scatter of many
+//! averages. A sweep's σ comes from the residual of its deconvolution, which is concentrated
+//! where the structure responds nonlinearly (on the F-16 sweep it is 3–6 times larger around the
+//! nonlinear torsion mode than elsewhere), and `|H|/σ` then silences a linear mode beside it; an
+//! impact test's σ is the scatter of a few hits (three hits: σ itself uncertain by about 50 %).
+//!
+//! # Model order
+//!
+//! A common denominator needs two poles per mode and a margin for the noise and for what lies
+//! outside the band. The highest order evaluated is [`PolesConfig::max_order`], raised for a
+//! band dense with modes to [`PolesConfig::order_per_peak`] times the number of peaks of the
+//! summed `|H|` with a prominence of at least [`PolesConfig::peak_prominence_db`] that stand
+//! ten times above σ on some output (given weights only: noise alone has peaks of any
+//! prominence between its deep minima) (at most
+//! [`PolesConfig::max_order_limit`], and at most a quarter of the band's lines); the step between
+//! orders grows with it, so that as many orders are evaluated as `min_order..=max_order` in
+//! steps of `order_step` give. The hammer test of a lab structure (19 such peaks in 70–7025 Hz)
+//! is evaluated up to order 114 instead of 40: at order 40 two of its modes, 810 and 851 Hz,
+//! were missing, and the 900 Hz mode, absorbing a weak neighbour at 906 Hz, had a damping ratio
+//! 25 % low.
+//!
 //! # Automatic pole selection
 //!
 //! For every model order `n` (from [`PolesConfig::min_order`] to [`PolesConfig::max_order`] in
@@ -190,6 +213,35 @@ pub enum PolesError {
     },
 }
 
+/// How the LSCF equation error weights the lines (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum LscfWeighting {
+    /// `|H|/σ` when weights `1/σ` are given, else each output scaled to unit RMS.
+    #[default]
+    SignalToNoise,
+    /// Each output scaled to unit RMS magnitude, whatever weights are given; the weights still
+    /// weight the residue fit and the refinement.
+    PerOutput,
+}
+
+/// One frequency segment of [`estimate_poles_over`], with the LSCF weighting of its data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoleSegment {
+    /// The segment, Hz.
+    pub band_hz: (f64, f64),
+    /// How the LSCF weights its lines.
+    pub lscf_weighting: LscfWeighting,
+}
+
+impl From<(f64, f64)> for PoleSegment {
+    fn from(band_hz: (f64, f64)) -> Self {
+        PoleSegment {
+            band_hz,
+            lscf_weighting: LscfWeighting::default(),
+        }
+    }
+}
+
 /// Settings of [`estimate_poles`]. `Default` gives the documented values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PolesConfig {
@@ -201,6 +253,15 @@ pub struct PolesConfig {
     pub max_order: usize,
     /// Order step between consecutive evaluated orders.
     pub order_step: usize,
+    /// Orders per peak of the band (default 6): a band with more peaks than
+    /// `max_order / order_per_peak` is evaluated to `order_per_peak` times its peaks.
+    pub order_per_peak: usize,
+    /// The prominence of a peak counted by [`PolesConfig::order_per_peak`], dB (default 10).
+    pub peak_prominence_db: f64,
+    /// The highest order the peak count may raise the evaluation to (default 160).
+    pub max_order_limit: usize,
+    /// The weighting of the LSCF equation error (default [`LscfWeighting::SignalToNoise`]).
+    pub lscf_weighting: LscfWeighting,
     /// Stability tolerance in frequency, relative (default 0.01).
     pub stable_df_rel: f64,
     /// Stability tolerance in damping ratio, relative (default 0.3).
@@ -247,6 +308,10 @@ impl Default for PolesConfig {
             min_order: 2,
             max_order: 40,
             order_step: 2,
+            order_per_peak: 6,
+            peak_prominence_db: 10.0,
+            max_order_limit: 160,
+            lscf_weighting: LscfWeighting::SignalToNoise,
             stable_df_rel: 0.01,
             stable_dzeta_rel: 0.3,
             stable_mac: 0.85,
@@ -392,6 +457,7 @@ pub(crate) fn band_data(
     frfs: &[&[Complex64]],
     weights: Option<&[&[f64]]>,
     band_hz: Option<(f64, f64)>,
+    lscf_weighting: LscfWeighting,
 ) -> Result<BandData, PolesError> {
     if frfs.is_empty() {
         return Err(PolesError::NoFrf);
@@ -470,28 +536,31 @@ pub(crate) fn band_data(
         .iter()
         .map(|h| idx.iter().map(|&k| h[k]).collect())
         .collect();
-    let w: Vec<Vec<f64>> = match weights {
-        Some(ws) => ws
-            .iter()
-            .map(|w| idx.iter().map(|&k| w[k]).collect())
-            .collect(),
-        None => h
-            .iter()
+    let unit_rms = || -> Vec<Vec<f64>> {
+        h.iter()
             .map(|h| {
                 let rms =
                     (h.iter().map(|v| v.norm_sqr()).sum::<f64>() / h.len().max(1) as f64).sqrt();
                 let s = if rms > 0.0 { 1.0 / rms } else { 1.0 };
                 vec![s; h.len()]
             })
-            .collect(),
+            .collect()
     };
-    let w_lscf = match weights {
-        Some(_) => h
+    let w: Vec<Vec<f64>> = match weights {
+        Some(ws) => ws
+            .iter()
+            .map(|w| idx.iter().map(|&k| w[k]).collect())
+            .collect(),
+        None => unit_rms(),
+    };
+    let w_lscf = match (weights, lscf_weighting) {
+        (Some(_), LscfWeighting::SignalToNoise) => h
             .iter()
             .zip(&w)
             .map(|(h, w)| h.iter().zip(w).map(|(h, w)| h.norm() * w).collect())
             .collect(),
-        None => w.clone(),
+        (Some(_), LscfWeighting::PerOutput) => unit_rms(),
+        (None, _) => w.clone(),
     };
     Ok(BandData {
         f_hz: idx.iter().map(|&k| f_hz[k]).collect(),
@@ -535,7 +604,8 @@ pub fn estimate_poles(
             step: cfg.order_step,
         });
     }
-    let data = band_data(f_hz, frfs, weights, cfg.band_hz)?;
+    let data = band_data(f_hz, frfs, weights, cfg.band_hz, cfg.lscf_weighting)?;
+    let cfg = &orders_for_peaks(cfg, &data, weights.is_some());
     let n_out = data.h.len();
     let lines = data.f_hz.len();
     let (lo, hi) = cfg.band_hz.unwrap_or((
@@ -740,6 +810,56 @@ pub fn estimate_poles(
     Ok(est)
 }
 
+/// The signal-to-noise ratio `|H|/σ` at which a peak counts for the model order.
+const PEAK_SNR: f64 = 10.0;
+
+/// `cfg` with [`PolesConfig::max_order`] and [`PolesConfig::order_step`] raised for a band dense
+/// with peaks (module documentation, "Model order"): the peaks of the summed `|H|` over the
+/// lines that carry weight and whose `|H|/σ` reaches [`PEAK_SNR`] on some output (only data
+/// with weights `1/σ`), times [`PolesConfig::order_per_peak`], bounded by
+/// [`PolesConfig::max_order_limit`] and by a quarter of the lines; as many orders evaluated as
+/// before, the step even so that every order is even.
+fn orders_for_peaks(cfg: &PolesConfig, data: &BandData, weighted: bool) -> PolesConfig {
+    if !weighted {
+        return cfg.clone();
+    }
+    let carried: Vec<usize> = (0..data.f_hz.len())
+        .filter(|&k| data.w.iter().any(|w| w[k] > 0.0))
+        .collect();
+    let f: Vec<f64> = carried.iter().map(|&k| data.f_hz[k]).collect();
+    let h: Vec<Vec<Complex64>> = data
+        .h
+        .iter()
+        .map(|h| carried.iter().map(|&k| h[k]).collect())
+        .collect();
+    let hs: Vec<&[Complex64]> = h.iter().map(Vec::as_slice).collect();
+    // A peak counts where it stands clear of the noise on some output: noise alone has peaks
+    // of any prominence between its deep minima.
+    let peaks = peak_pick(&f, &hs, cfg.peak_prominence_db)
+        .iter()
+        .filter(|p| {
+            let k = carried[p.line];
+            data.h
+                .iter()
+                .zip(&data.w)
+                .any(|(h, w)| h[k].norm() * w[k] >= PEAK_SNR)
+        })
+        .count();
+    let wanted = (cfg.order_per_peak * peaks)
+        .min(cfg.max_order_limit)
+        .min(data.f_hz.len() / SEGMENT_LINES_PER_ORDER);
+    if wanted <= cfg.max_order || cfg.order_step == 0 {
+        return cfg.clone();
+    }
+    let intervals = ((cfg.max_order - cfg.min_order) / cfg.order_step).max(1);
+    let step = (wanted - cfg.min_order).div_ceil(2 * intervals) * 2;
+    PolesConfig {
+        max_order: cfg.min_order + step * intervals,
+        order_step: step.max(cfg.order_step),
+        ..cfg.clone()
+    }
+}
+
 /// Drops the warnings about a rejected pole (`weak-pole`, `drifting-pole`) that lies on a
 /// reported one (within [`PolesConfig::cluster_df_rel`]): a second, poorer cluster of a mode
 /// that was found, not a close mode beside it.
@@ -821,6 +941,13 @@ pub fn estimate_poles_segmented(
     }
     // The segments made here are estimated as they are: split again, a segment widened to
     // hold enough lines (or one whose ratio rounds past R) would be cut the same way for ever.
+    let segments: Vec<PoleSegment> = segments
+        .into_iter()
+        .map(|band_hz| PoleSegment {
+            band_hz,
+            lscf_weighting: cfg.lscf_weighting,
+        })
+        .collect();
     estimate_over(f_hz, frfs, weights, cfg, &segments, false)
 }
 
@@ -846,7 +973,7 @@ pub fn estimate_poles_over(
     frfs: &[&[Complex64]],
     weights: Option<&[&[f64]]>,
     cfg: &PolesConfig,
-    segments: &[(f64, f64)],
+    segments: &[PoleSegment],
 ) -> Result<ModalEstimate, PolesError> {
     estimate_over(f_hz, frfs, weights, cfg, segments, true)
 }
@@ -858,14 +985,13 @@ fn estimate_over(
     frfs: &[&[Complex64]],
     weights: Option<&[&[f64]]>,
     cfg: &PolesConfig,
-    segments: &[(f64, f64)],
+    segments: &[PoleSegment],
     split: bool,
 ) -> Result<ModalEstimate, PolesError> {
-    let lo = segments.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
-    let hi = segments
-        .iter()
-        .map(|s| s.1)
-        .fold(f64::NEG_INFINITY, f64::max);
+    let bands: Vec<(f64, f64)> = segments.iter().map(|s| s.band_hz).collect();
+    let segments_hz = bands.as_slice();
+    let lo = bands.iter().map(|s| s.0).fold(f64::INFINITY, f64::min);
+    let hi = bands.iter().map(|s| s.1).fold(f64::NEG_INFINITY, f64::max);
     let mut out: Option<ModalEstimate> = None;
     let mut first_err = None;
     // The segments are estimated in parallel and merged in their order, so the result does not
@@ -876,7 +1002,8 @@ fn estimate_over(
             .par_iter()
             .map(|seg| {
                 let seg_cfg = PolesConfig {
-                    band_hz: Some(*seg),
+                    band_hz: Some(seg.band_hz),
+                    lscf_weighting: seg.lscf_weighting,
                     ..cfg.clone()
                 };
                 if split {
@@ -897,13 +1024,13 @@ fn estimate_over(
         };
         let kept: Vec<PhysicalPole> = std::mem::take(&mut est.poles)
             .into_iter()
-            .filter(|p| nearest_segment(segments, p.f_hz) == Some(i))
+            .filter(|p| nearest_segment(segments_hz, p.f_hz) == Some(i))
             .collect();
         // A warning about one pole counts from the segment that pole would be kept from:
         // another segment's view of it, near that segment's edge, is not the estimate.
         est.warnings.retain(|w| {
             w.f_hz
-                .is_none_or(|f| nearest_segment(segments, f) == Some(i))
+                .is_none_or(|f| nearest_segment(segments_hz, f) == Some(i))
         });
         match &mut out {
             None => {

@@ -219,7 +219,13 @@ pub fn fit_residues(
     upper_residual: bool,
     lower_residual: bool,
 ) -> Result<ResidueFit, PolesError> {
-    let data = band_data(f_hz, frfs, weights, band_hz)?;
+    let data = band_data(
+        f_hz,
+        frfs,
+        weights,
+        band_hz,
+        super::LscfWeighting::SignalToNoise,
+    )?;
     Ok(fit_band(&data, poles, upper_residual, lower_residual))
 }
 

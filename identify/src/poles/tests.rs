@@ -512,7 +512,7 @@ fn segmented_estimate_finds_a_low_sharp_mode_on_three_decades() {
         &refs(&noisy),
         Some(&refs(&w)),
         &PolesConfig::default(),
-        &[(5.0, 400.0), (300.0, 2000.0)],
+        &[(5.0, 400.0).into(), (300.0, 2000.0).into()],
     )
     .unwrap();
     check_modes(&over, &sys.modes, "3-dof, over two bands");
@@ -632,7 +632,7 @@ fn lscf_shapes_are_the_residue_vectors() {
     let f = grid(2.0, 15.0, 0.02);
     let h = pole_residue_frf(&modes, &shapes, &f);
     let cfg = PolesConfig::default();
-    let data = band_data(&f, &refs(&h), None, None).unwrap();
+    let data = band_data(&f, &refs(&h), None, None, LscfWeighting::default()).unwrap();
     let orders = lscf::lscf_orders(&data, &cfg).unwrap();
     let top = orders.last().unwrap();
     let truth = |r: usize| -> Vec<Complex64> {
@@ -674,7 +674,7 @@ fn local_refinement_is_not_pulled_by_a_mode_it_does_not_model() {
     let f = grid(2.0, 25.0, 0.02);
     let all: Vec<(f64, f64)> = modes.iter().copied().chain([missing]).collect();
     let h = pole_residue_frf(&all, &shapes, &f);
-    let data = band_data(&f, &refs(&h), None, None).unwrap();
+    let data = band_data(&f, &refs(&h), None, None, LscfWeighting::default()).unwrap();
     // Start from the truth, off by 0.3 % in f and 20 % in ζ.
     let start: Vec<Complex64> = modes
         .iter()
@@ -718,7 +718,7 @@ fn a_held_pole_keeps_its_value() {
     let shapes = [[1.0, -0.5, 0.9], [0.3, -1.0, 0.5], [0.6, -0.7, 1.0]];
     let f = grid(2.0, 25.0, 0.02);
     let h = pole_residue_frf(&modes, &shapes, &f);
-    let data = band_data(&f, &refs(&h), None, None).unwrap();
+    let data = band_data(&f, &refs(&h), None, None, LscfWeighting::default()).unwrap();
     let start: Vec<Complex64> = modes
         .iter()
         .map(|&(fr, z)| pole_from_f_zeta(fr * 1.002, z * 1.1))
@@ -791,7 +791,7 @@ fn a_held_neighbour_is_modelled_in_the_window() {
     let shapes = [[1.0, -0.5, 0.9], [0.8, 1.0, -0.6]];
     let f = grid(6.0, 10.0, 0.01);
     let h = pole_residue_frf(&modes, &shapes, &f);
-    let data = band_data(&f, &refs(&h), None, None).unwrap();
+    let data = band_data(&f, &refs(&h), None, None, LscfWeighting::default()).unwrap();
     let start = [
         pole_from_f_zeta(8.0 * 1.002, 0.011),
         pole_from_f_zeta(8.3, 0.01),
@@ -801,4 +801,86 @@ fn a_held_neighbour_is_modelled_in_the_window() {
     let (f0, z0) = pole_f_zeta(r.lambdas[0]);
     assert!((f0 - 8.0).abs() / 8.0 < 1e-6, "{f0}");
     assert!((z0 - 0.01).abs() / 0.01 < 1e-4, "{z0}");
+}
+
+/// Eighteen lightly damped modes in one band, more than order 40 can hold (two poles per mode
+/// and a margin): the order is raised with the peaks of the band, and every mode is found; with
+/// the order held at 40 some are missed.
+#[test]
+fn a_band_dense_with_modes_is_evaluated_to_a_higher_order() {
+    let mut rng = ChaCha8Rng::seed_from_u64(18);
+    let modes: Vec<(f64, f64)> = (0..18)
+        .map(|i| (150.0 * 1.15f64.powi(i), 0.002 + 0.0002 * i as f64))
+        .collect();
+    let shapes: Vec<[f64; 3]> = (0..modes.len())
+        .map(|_| {
+            let mut s = [0.0; 3];
+            for v in &mut s {
+                let x: f64 = StandardNormal.sample(&mut rng);
+                *v = 0.4 + x.abs();
+            }
+            s
+        })
+        .collect();
+    let f = grid(120.0, 2000.0, 0.5);
+    let h = pole_residue_frf(&modes, &shapes, &f);
+    let (noisy, w) = add_noise(&h, 0.01, 19);
+    let cfg = PolesConfig {
+        band_hz: Some((120.0, 2000.0)),
+        ..PolesConfig::default()
+    };
+    let est = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &cfg).unwrap();
+    check_modes(&est, &modes, "eighteen modes");
+    let top = est.stabilisation.last().unwrap().order;
+    assert!(top > 100, "evaluated to order {top}");
+    assert_eq!(
+        est.stabilisation.len(),
+        20,
+        "as many orders as 2..=40 in steps of 2"
+    );
+    let held = PolesConfig {
+        order_per_peak: 0,
+        ..cfg
+    };
+    let at_40 = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &held).unwrap();
+    assert_eq!(at_40.stabilisation.last().unwrap().order, 40);
+    assert!(
+        at_40.poles.len() < modes.len(),
+        "order 40 finds {} of {} modes",
+        at_40.poles.len(),
+        modes.len()
+    );
+}
+
+/// [`LscfWeighting::PerOutput`] leaves σ out of the LSCF stage: the stabilisation diagram is
+/// that of unweighted data, however σ varies from line to line; σ still weights the residues.
+#[test]
+fn per_output_weighting_keeps_sigma_out_of_the_lscf() {
+    let sys = three_dof_chain();
+    let f = grid(5.0, 400.0, 0.125);
+    let h = frf(&sys, &f, &[0, 1, 2]);
+    let (noisy, mut w) = add_noise(&h, 0.01, 3);
+    // A σ five times larger over a stretch of the band, as a sweep's residual is around a
+    // nonlinear mode.
+    for wo in &mut w {
+        for (k, v) in wo.iter_mut().enumerate() {
+            if f[k] > sys.modes[1].0 * 0.8 && f[k] < sys.modes[1].0 * 1.2 {
+                *v /= 5.0;
+            }
+        }
+    }
+    let cfg = PolesConfig::default();
+    let per_output = PolesConfig {
+        lscf_weighting: LscfWeighting::PerOutput,
+        ..cfg.clone()
+    };
+    let a = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &per_output).unwrap();
+    let b = estimate_poles(&f, &refs(&noisy), None, &cfg).unwrap();
+    let c = estimate_poles(&f, &refs(&noisy), Some(&refs(&w)), &cfg).unwrap();
+    assert_eq!(a.stabilisation, b.stabilisation);
+    assert_ne!(
+        a.stabilisation, c.stabilisation,
+        "σ shapes the signal-to-noise weighting"
+    );
+    check_modes(&a, &sys.modes, "per-output weighting");
 }
