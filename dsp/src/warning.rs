@@ -201,13 +201,20 @@ impl fmt::Display for Warning {
                 max_rate_hz_per_s,
                 max_rate_own,
                 unit,
-            } => write!(
-                f,
-                "the sweep passes the mode at {f_hz:.4} Hz (ζ {zeta:.4}) at {rate_hz_per_s:.4} Hz/s, \
-                 crossing its half-power band in less than one time constant: its response never \
-                 builds up there and the FRF's error is large; sweep at most \
-                 {max_rate_hz_per_s:.4} Hz/s there ({max_rate_own:.4} {unit})"
-            ),
+            } => {
+                write!(
+                    f,
+                    "the sweep passes the mode at {f_hz:.4} Hz (ζ {zeta:.4}) at {rate_hz_per_s:.4} \
+                     Hz/s, crossing its half-power band in less than one time constant: its \
+                     response never builds up there and the FRF's error is large; sweep at most \
+                     {max_rate_hz_per_s:.4} Hz/s there"
+                )?;
+                // A linear sweep's own unit is Hz/s: the rate is not said twice.
+                if *unit != "Hz/s" {
+                    write!(f, " ({max_rate_own:.4} {unit})")?;
+                }
+                Ok(())
+            }
             Warning::AnalysisSettingsUnused { keys, method } => write!(
                 f,
                 "[analysis] {} {} for Welch (noise) runs; this run is analysed by {method} and \
@@ -250,5 +257,32 @@ impl fmt::Display for Warning {
                  dominated by noise; raise the excitation level or average longer"
             ),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sweep_rate_is_said_in_its_own_unit_only_when_that_differs() {
+        let warning = |unit| Warning::SweepTooFast {
+            f_hz: 5.14,
+            zeta: 0.011,
+            rate_hz_per_s: 0.05,
+            max_rate_hz_per_s: 0.0427,
+            max_rate_own: if unit == "Hz/s" { 0.0427 } else { 0.012 },
+            unit,
+        };
+        let linear = warning("Hz/s").to_string();
+        assert!(
+            linear.ends_with("sweep at most 0.0427 Hz/s there"),
+            "{linear}"
+        );
+        let log = warning("octaves/s").to_string();
+        assert!(
+            log.ends_with("0.0427 Hz/s there (0.0120 octaves/s)"),
+            "{log}"
+        );
     }
 }
