@@ -430,10 +430,11 @@ fn decays_list_only_true_modes() {
 /// Calibration of `zeta_std` through the whole decay path (simulation with the fixture's sensors,
 /// band-pass separation of the modes, the four estimators, the selection rule): the free decays
 /// of fixtures/three-mass over 30 seeds. For an honest σ the truth lies within 1σ in 68 % of the
-/// cases; 60–80 % is accepted. Prints the figure per mode and channel.
-/// Run with `cargo test --test main robustness:: -- --ignored --nocapture`.
+/// cases; 60–80 % is accepted (over the 510 decays the binomial spread of the fraction is 2.1 %;
+/// the band allows for the correlation of a mode's decays on three channels of one release).
+/// Prints the figure per mode and channel with `-- --nocapture`. Runs in CI (about 20 s in a
+/// debug build).
 #[test]
-#[ignore = "slow: a 30-seed study, about 100 s in a debug build (20 s in release)"]
 fn three_mass_decay_sigma_is_calibrated() {
     let base: toml::Table = spec("three-mass-decays.toml").parse().unwrap();
     let seeds = 30;

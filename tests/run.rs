@@ -466,12 +466,13 @@ fn one_sigma_coverage(spec: &str) -> (f64, f64) {
 /// (68 % for a Gaussian estimate with a correct error), for the corrections and for the damping
 /// ratios. The truth's wires couple their violin modes into their stiffness; the damping ratios
 /// are the links' own because the refit holds that coupling (without it, the fitted ζ is the
-/// effective damping, 1.6–3.4σ above; bench/fit/calibrate.py prints the pulls).
+/// effective damping, 1.6–3.4σ above; bench/fit/calibrate.py prints the pulls). Over the 150
+/// values of each kind the binomial spread of the fraction is 3.8 %, so 60–80 % is about −2 to
+/// +3 of it around 68 %.
 ///
-/// Slow (50 simulations):
-/// `cargo test --release --test main run::three_mass_one_sigma -- --ignored --nocapture`.
+/// It runs in CI (50 simulations, about two minutes in a debug build);
+/// `cargo test --test main run::three_mass_one_sigma -- --nocapture` prints the figures.
 #[test]
-#[ignore]
 fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
     let spec = std::fs::read_to_string(root().join("fixtures/specs/three-mass.toml")).unwrap();
     let cut = spec

@@ -17,6 +17,10 @@ Gaussian estimate gives 68 %; the acceptance band is 60–80 %.
     cargo build --release
     python3 bench/fit/calibrate.py [--ident target/release/ident] [--seeds 50]
 
+`--spec two-mass --violin 6,0.6,0.002` studies another fixture's spec with a truth whose wires
+carry more violin orders, some of them above the analysed band (the model-form case of the
+calibration issue): every order below and above the band adds a loss the refit must hold.
+
 The same check is the ignored test `three_mass_one_sigma_is_calibrated_over_50_seeds` in
 tests/run.rs.
 """
@@ -33,13 +37,25 @@ ap.add_argument("--low-band-top", type=float, help="upper edge of chirp-low, Hz"
 ap.add_argument("--high-band-bottom", type=float, help="lower edge of chirp-high, Hz")
 ap.add_argument("--no-violin", action="store_true",
                 help="drop [truth.violin]: a truth the chain model describes exactly")
+ap.add_argument("--spec", default="three-mass", help="fixtures/specs/NAME.toml (default three-mass)")
+ap.add_argument("--runs", help="comma-separated runs to keep (default: every periodic-chirp run)")
+ap.add_argument("--violin", help="ORDERS,COUPLING,ZETA: the truth's [truth.violin] replaced")
 args = ap.parse_args()
-spec = (root / "fixtures/specs/three-mass.toml").read_text()
-spec = spec[: spec.index('[[run]]\nname = "sweep"')]
+text = (root / f"fixtures/specs/{args.spec}.toml").read_text()
+header, *blocks = text.split("[[run]]\n")
+keep = args.runs.split(",") if args.runs else None
+if args.low_only:
+    keep = ["chirp-low"]
+def run_name(block):
+    return re.search(r'^name = "([^"]+)"', block, re.M).group(1)
+blocks = [b for b in blocks if (run_name(b) in keep if keep else 'kind = "periodic-chirp"' in b)]
+if args.violin:
+    orders, coupling, zeta = args.violin.split(",")
+    header = re.sub(r"(\[truth\.violin\]\n)(?:[a-z_]+ = [^\n]+\n)+",
+                    f"\\g<1>coupling = {coupling}\ndamping_ratio = {zeta}\norders = {orders}\n", header)
+spec = header + "".join("[[run]]\n" + b for b in blocks)
 if args.periods:
     spec = re.sub(r"periods = \d+", f"periods = {args.periods}", spec)
-if args.low_only:
-    spec = spec[: spec.index('[[run]]\nname = "chirp-mid"')]
 if args.low_band_top:
     spec = spec.replace("band_hz = [5.0, 400.0]", f"band_hz = [5.0, {args.low_band_top}]")
 if args.high_band_bottom:
@@ -47,7 +63,7 @@ if args.high_band_bottom:
 if args.no_violin:
     a = spec.index("[truth.violin]")
     spec = spec[:a] + spec[spec.index("[sensor]"):]
-truth = tomllib.loads((root / "fixtures/three-mass/truth.toml").read_text())
+truth = tomllib.loads((root / f"fixtures/{args.spec}/truth.toml").read_text())
 KEYS = [("correction", "correction_std", "stiffness_factor"), ("zeta_fit", "zeta_fit_std", "damping_ratio")]
 
 
@@ -67,7 +83,7 @@ with tempfile.TemporaryDirectory() as tmp:
     tmp = pathlib.Path(tmp)
     clean = analyse(tmp, "clean", spec.replace("snr_db = 40.0", "snr_db = 150.0"))
     for i in range(args.seeds):
-        got = analyse(tmp, f"e{i}", spec.replace("seed = 1996", f"seed = {7000 + i}"))
+        got = analyse(tmp, f"e{i}", re.sub(r"^seed = \d+", f"seed = {7000 + i}", spec, flags=re.M))
         for link in truth["link"]:
             g = got[link["name"]]
             for key, std, tkey in KEYS:

@@ -264,10 +264,10 @@ fn invalid_inputs_are_errors() {
 }
 
 /// Over 50 seeds the truth lies within one reported σ of the reported ζ in 55–85 % of the runs,
-/// for white noise and for band-limited (coloured) noise of the same RMS.
-/// About a minute in an unoptimised build; run with `cargo test -- --ignored`.
+/// for white noise and for band-limited (coloured) noise of the same RMS (68 % expected; the
+/// binomial spread of the fraction over 50 runs is 6.6 %). Runs in CI (a few seconds in a debug
+/// build).
 #[test]
-#[ignore]
 fn reported_sigma_is_calibrated() {
     let (f, z, fs) = (15.2, 0.004, 1000.0);
     for coloured in [false, true] {

@@ -208,9 +208,10 @@ fn named_parameters_and_band_limit() {
 }
 
 /// Calibration of the reported 1σ over 60 seeds: the truth lies within 1σ in 60–80 % of
-/// cases (68 % expected). `cargo test -p identify --release calibration -- --ignored --nocapture`.
+/// cases (68 % expected; over 360 values the binomial spread of the fraction is 2.5 %, so the band
+/// is about ±3 of it). Runs in CI (a few seconds in a debug build);
+/// `cargo test -p identify calibration -- --nocapture` prints the figure.
 #[test]
-#[ignore]
 fn one_sigma_calibration_over_seeds() {
     let t = truth();
     let f = stitched_lines();

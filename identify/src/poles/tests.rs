@@ -421,10 +421,11 @@ fn invalid_inputs_are_errors() {
     ));
 }
 
-/// Over many noise seeds: worst errors and the fraction of truths within one reported σ.
-/// Slow in debug builds; run with `cargo test --release -- --ignored --nocapture`.
+/// Over 40 noise seeds: worst errors and the fraction of truths within one reported σ, 55–85 %
+/// of the 80–120 poles of each case (68 % expected; the binomial spread of the fraction is 4–5 %,
+/// so the band is about ±3 of it). Runs in CI (a few seconds in a debug build);
+/// `-- --nocapture` prints the figures.
 #[test]
-#[ignore]
 fn accuracy_and_sigma_calibration_over_seeds() {
     type Case = (&'static str, System, Vec<f64>, (f64, f64), Vec<usize>);
     let cases: Vec<Case> = vec![
