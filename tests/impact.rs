@@ -291,4 +291,10 @@ kind = "impact"
         .unwrap_or_else(|| panic!("no measured mode near {f_n} Hz: {modes:?}"));
     let z = m["zeta"].as_f64().unwrap();
     assert!((z / zeta - 1.0).abs() <= ZETA_TOL, "measured ζ {z}");
+    // The report draws the models through the hits' window, as the FRF was measured, and says so.
+    let html = std::fs::read_to_string(tmp.path().join("out/report.html")).unwrap();
+    assert!(
+        html.contains("the model curves are drawn through the same window"),
+        "the report does not say that its model curves are windowed"
+    );
 }

@@ -288,6 +288,14 @@ fn every_channel_and_decay_has_its_figures() {
     }
 }
 
+/// Only impact bands are measured through a window: a report of shaker runs draws the models in
+/// the steady state and says nothing of a window.
+#[test]
+fn a_shaker_report_does_not_speak_of_a_window() {
+    let html = html(three_mass());
+    assert!(!html.contains("drawn through the same window"));
+}
+
 #[test]
 fn the_report_is_self_contained() {
     let html = html(three_mass());

@@ -124,7 +124,7 @@ pub use poles::{
     StabilisationPole, estimate_poles, estimate_poles_over, estimate_poles_segmented, fit_residues,
     nearest_segment, peak_pick,
 };
-pub use quantity::{ChannelMap, Quantity};
+pub use quantity::{ChannelMap, Quantity, channel_frfs};
 pub use roots::{brent_root, golden_section_min};
 pub use seeds::{
     CartPendulum, InvertedPendulum, ModelUnits, NasaLateral2Dof, NasaLateral3Dof, NasaZeroG2Dof,

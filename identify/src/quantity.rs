@@ -133,6 +133,34 @@ impl ChannelMap {
     pub fn to_channel(&self, model: Complex64, f_hz: f64) -> Complex64 {
         model * self.factor(f_hz)
     }
+
+    /// A model value at the complex angular frequency `omega` in the channel's quantity, as it is
+    /// measured through an exponential window ([`window_omega`](crate::window_omega)).
+    pub fn to_channel_at(&self, model: Complex64, omega: Complex64) -> Complex64 {
+        model * self.factor_at(omega)
+    }
+}
+
+/// The FRF of `model` as each channel of `maps` measures it, at the complex angular frequencies
+/// `omega` ([`window_omega`](crate::window_omega): σ = 0 for a steady-state line, the window's
+/// decay rate for a line measured through an exponential window): one vector per map, one value
+/// per frequency. The model is evaluated once for every output.
+pub fn channel_frfs(
+    model: &dyn Model,
+    maps: &[ChannelMap],
+    omega: &[Complex64],
+) -> Result<Vec<Vec<Complex64>>> {
+    let h = model.frf_at(omega)?;
+    Ok(maps
+        .iter()
+        .map(|map| {
+            h[map.output]
+                .iter()
+                .zip(omega)
+                .map(|(&z, &w)| map.to_channel_at(z, w))
+                .collect()
+        })
+        .collect())
 }
 
 #[cfg(test)]
@@ -177,5 +205,49 @@ mod tests {
         .unwrap();
         assert!((v.factor(f) - Complex64::new(0.0, w)).norm() < 1e-12);
         assert!(ChannelMap::locate(&model, "q", Quantity::Velocity, None).is_err());
+    }
+
+    /// Through an exponential window exp(−σt) a channel sees the model at ω − iσ: for one mass on
+    /// a spring and damper, base acceleration in and acceleration out, the transmissibility
+    /// (k + sb)/(k + sb + s²m) at s = iω + σ, written out by hand; at σ = 0 the steady state.
+    #[test]
+    fn channel_frfs_through_a_window_are_the_model_at_the_shifted_frequency() {
+        let (m, k, zeta) = (2.0, 800.0, 0.02);
+        let model = ChainModel::new(ChainDef {
+            bodies: vec![Body::with_mass("m", m)],
+            links: vec![Link::spring("k", k, zeta)],
+            ..Default::default()
+        })
+        .unwrap();
+        let b = 2.0 * zeta * (k * m).sqrt();
+        let acc = ChannelMap::locate(
+            &model,
+            "m",
+            Quantity::Acceleration,
+            Some(Quantity::Acceleration),
+        )
+        .unwrap();
+        let f = [1.0, 3.18, 7.5];
+        for sigma in [0.0, 2.5] {
+            let omega: Vec<Complex64> = f.iter().map(|&f| crate::window_omega(f, sigma)).collect();
+            let h = channel_frfs(&model, &[acc], &omega).unwrap();
+            for (&w, &got) in omega.iter().zip(&h[0]) {
+                let s = Complex64::i() * w;
+                let expected = (k + s * b) / (k + s * b + s * s * m);
+                assert!(
+                    (got - expected).norm() <= 1e-12 * expected.norm(),
+                    "σ {sigma}, ω {w}: {got} vs {expected}"
+                );
+            }
+        }
+        // Two time derivatives more than the input (here: over a force sensor): the factor (iω)²
+        // is taken at the same shifted frequency.
+        let force =
+            ChannelMap::locate(&model, "m", Quantity::Acceleration, Some(Quantity::Force)).unwrap();
+        let w = crate::window_omega(3.18, 2.5);
+        let got = channel_frfs(&model, &[force], &[w]).unwrap()[0][0];
+        let s = Complex64::i() * w;
+        let expected = s * s * (k + s * b) / (k + s * b + s * s * m);
+        assert!((got - expected).norm() <= 1e-12 * expected.norm());
     }
 }

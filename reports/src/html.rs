@@ -258,6 +258,7 @@ struct ChannelView {
     has_modes_fit: bool,
     has_violin: bool,
     has_synthesis: bool,
+    models_through_window: bool,
     svg: String,
 }
 
@@ -601,6 +602,8 @@ fn channel_view(d: &ReportData, ch: &ChannelPlot) -> Result<ChannelView, Error> 
         has_modes_fit: !ch.modes_fit_hz.is_empty(),
         has_violin: !ch.violin_hz.is_empty(),
         has_synthesis: ch.synthesized.is_some(),
+        models_through_window: ch.models_through_window
+            && (ch.predicted.is_some() || ch.fitted.is_some() || ch.synthesized.is_some()),
         svg,
     })
 }

@@ -119,6 +119,11 @@ pub struct ChannelPlot {
     pub modes_fit_hz: Vec<f64>,
     /// Measured violin-mode frequencies, Hz (markers at the top of the magnitude plot).
     pub violin_hz: Vec<f64>,
+    /// Whether some of the lines were measured through an exponential window (impact bands):
+    /// there the model curves are the models at ω − iσ, as the measured FRF is, not their
+    /// steady state.
+    #[serde(default)]
+    pub models_through_window: bool,
 }
 
 /// A measured FRF: one value per frequency line.

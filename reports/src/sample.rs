@@ -209,6 +209,7 @@ pub fn three_mass() -> Sample {
             modes_pred_hz: modes_pred.clone(),
             modes_fit_hz: modes_fit.clone(),
             violin_hz,
+            models_through_window: false,
         });
     }
 

@@ -99,27 +99,20 @@ fn header(r: &RunResults) -> reports::ExperimentHeader {
     }
 }
 
-/// One model curve per output channel: the model's FRF evaluated once at `f_hz` for every
-/// output, in each channel's quantity.
+/// One model curve per output channel: the model's FRF evaluated once at the complex angular
+/// frequencies `omega` of the lines `f_hz` for every output, in each channel's quantity.
 fn model_curves(
     model: &dyn identify::Model,
     maps: &[identify::ChannelMap],
     f_hz: &[f64],
+    omega: &[dsp::Complex64],
 ) -> anyhow::Result<Vec<reports::ModelCurve>> {
-    let h = model.frf(f_hz)?;
-    Ok(maps
-        .iter()
-        .map(|map| {
-            let h: Vec<_> = h[map.output]
-                .iter()
-                .zip(f_hz)
-                .map(|(&z, &f)| map.to_channel(z, f))
-                .collect();
-            reports::ModelCurve {
-                f_hz: f_hz.to_vec(),
-                re: h.iter().map(|z| z.re).collect(),
-                im: h.iter().map(|z| z.im).collect(),
-            }
+    Ok(identify::channel_frfs(model, maps, omega)?
+        .into_iter()
+        .map(|h| reports::ModelCurve {
+            f_hz: f_hz.to_vec(),
+            re: h.iter().map(|z| z.re).collect(),
+            im: h.iter().map(|z| z.im).collect(),
         })
         .collect())
 }
@@ -141,10 +134,23 @@ fn channel_plots(
     let keep = m.grid.analysis_lines();
     let grid = m.grid.f_hz();
     let f_hz: Vec<f64> = keep.iter().map(|&k| grid[k]).collect();
+    // The models are drawn as the FRF was measured: through the exponential window of an impact
+    // band (at ω − iσ), in the steady state elsewhere.
+    let decay = m.window_decay_per_s();
+    let sigma: Vec<f64> = keep
+        .iter()
+        .map(|&k| decay.get(k).copied().unwrap_or(0.0))
+        .collect();
+    let omega: Vec<_> = f_hz
+        .iter()
+        .zip(&sigma)
+        .map(|(&f, &s)| identify::window_omega(f, s))
+        .collect();
+    let through_window = sigma.iter().any(|&s| s > 0.0);
     // One curve per output channel of a model, or none.
     let curves = |model: Option<&dyn identify::Model>| -> anyhow::Result<Vec<_>> {
         Ok(match model {
-            Some(model) => model_curves(model, r.maps, &f_hz)?
+            Some(model) => model_curves(model, r.maps, &f_hz, &omega)?
                 .into_iter()
                 .map(Some)
                 .collect(),
@@ -184,6 +190,7 @@ fn channel_plots(
             modes_pred_hz: mode_hz(|m| m.f_pred_hz),
             modes_fit_hz: mode_hz(|m| m.f_fit_hz),
             violin_hz: violin_hz.clone(),
+            models_through_window: through_window,
         });
     }
     Ok(plots)
