@@ -416,11 +416,21 @@ fn a_prediction_only_experiment_is_refused_and_nothing_is_written() {
     assert_eq!(entries(tmp.path()), ["experiment.toml"]);
 }
 
-/// Fractions of the 3 × 50 corrections and damping ratios whose 1σ holds the truth, over 50 seeds
-/// of `spec` (simulate → run).
-fn one_sigma_coverage(spec: &str) -> (f64, f64) {
+/// For each kind of reported value, how many of them its 1σ holds the truth for, and how many
+/// there are, over 50 seeds of `spec` (simulate → run): the links' corrections and damping
+/// ratios, the violin modes' f and ζ (matched to the truth by link and order) and the wires' ε,
+/// and the measured modes' f and ζ (matched to the truth's modes within 2 %).
+fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (usize, usize)> {
     let t = truth();
-    let (mut inside, mut inside_zeta, mut total) = (0usize, 0usize, 0usize);
+    let mut cells: std::collections::BTreeMap<&'static str, (usize, usize)> = Default::default();
+    let mut count = |kind: &'static str, value: &Value, std: &Value, truth: f64| {
+        if let (Some(v), Some(s)) = (value.as_f64(), std.as_f64()) {
+            let cell = cells.entry(kind).or_default();
+            cell.0 += usize::from((v - truth).abs() <= s);
+            cell.1 += 1;
+        }
+    };
+    let float = |v: &toml::Value| v.as_float().unwrap();
     let tmp = tempfile::tempdir().unwrap();
     for seed in 0..50u64 {
         let text = spec.replace("seed = 1996", &format!("seed = {}", 7000 + seed));
@@ -446,29 +456,90 @@ fn one_sigma_coverage(spec: &str) -> (f64, f64) {
                 .iter()
                 .find(|l| l["name"] == link["name"].as_str().unwrap())
                 .unwrap();
-            let (c, sd) = (num(&got["correction"]), num(&got["correction_std"]));
-            inside += usize::from((c - link["stiffness_factor"].as_float().unwrap()).abs() <= sd);
-            let (z, zsd) = (num(&got["zeta_fit"]), num(&got["zeta_fit_std"]));
-            inside_zeta +=
-                usize::from((z - link["damping_ratio"].as_float().unwrap()).abs() <= zsd);
-            total += 1;
+            for (kind, value, std, truth) in [
+                (
+                    "corrections",
+                    "correction",
+                    "correction_std",
+                    "stiffness_factor",
+                ),
+                ("link ζ", "zeta_fit", "zeta_fit_std", "damping_ratio"),
+            ] {
+                count(kind, &got[value], &got[std], float(&link[truth]));
+            }
+        }
+        let mut wires_counted = Vec::new();
+        for v in t["violin"].as_array().unwrap() {
+            let (link, order) = (
+                v["link"].as_str().unwrap(),
+                v["order"].as_integer().unwrap(),
+            );
+            let Some(got) =
+                s["violin"].as_array().unwrap().iter().find(|g| {
+                    g["link"] == link && g["order"] == order && !g["f_meas_hz"].is_null()
+                })
+            else {
+                continue;
+            };
+            for (kind, value, std, truth) in [
+                ("violin f", "f_meas_hz", "f_meas_std_hz", "f_hz"),
+                ("violin ζ", "zeta_meas", "zeta_meas_std", "damping_ratio"),
+            ] {
+                count(kind, &got[value], &got[std], float(&v[truth]));
+            }
+            // One coupling per wire, shared by its orders.
+            if !wires_counted.contains(&link) {
+                wires_counted.push(link);
+                count(
+                    "violin ε",
+                    &got["coupling"],
+                    &got["coupling_std"],
+                    float(&v["coupling"]),
+                );
+            }
+        }
+        for m in t["mode"].as_array().unwrap() {
+            let f = float(&m["f_hz"]);
+            let near = s["measured_modes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|g| (num(&g["f_hz"]) / f - 1.0).abs() <= 0.02)
+                .min_by(|a, b| {
+                    (num(&a["f_hz"]) - f)
+                        .abs()
+                        .total_cmp(&(num(&b["f_hz"]) - f).abs())
+                });
+            if let Some(g) = near {
+                count("measured-mode f", &g["f_hz"], &g["f_std_hz"], f);
+                count(
+                    "measured-mode ζ",
+                    &g["zeta"],
+                    &g["zeta_std"],
+                    float(&m["zeta"]),
+                );
+            }
         }
         std::fs::remove_dir_all(&exp).unwrap();
     }
-    (
-        inside as f64 / total as f64,
-        inside_zeta as f64 / total as f64,
-    )
+    cells
 }
 
 /// The reported 1σ is calibrated (issue #5): over 50 seeds of the three-mass spec (its FRF runs
-/// only), simulate → run, the truth lies within 1σ of the fitted value in 60–80 % of the cases
-/// (68 % for a Gaussian estimate with a correct error), for the corrections and for the damping
-/// ratios. The truth's wires couple their violin modes into their stiffness; the damping ratios
-/// are the links' own because the refit holds that coupling (without it, the fitted ζ is the
-/// effective damping, 1.6–3.4σ above; bench/fit/calibrate.py prints the pulls). Over the 150
-/// values of each kind the binomial spread of the fraction is 3.8 %, so 60–80 % is about −2 to
-/// +3 of it around 68 %.
+/// only), simulate → run, the truth lies within 1σ of the reported value in 60–80 % of the cases
+/// (68 % for a Gaussian estimate with a correct error), for the corrections, the links' damping
+/// ratios, the violin modes' f and ζ and the wires' ε. The truth's wires couple their violin
+/// modes into their stiffness; the damping ratios are the links' own because the refit holds that
+/// coupling (without it, the fitted ζ is the effective damping, 1.6–3.4σ above;
+/// bench/fit/calibrate.py prints the pulls). Over the 150–250 values of each kind the binomial
+/// spread of the fraction is 3–3.8 %, so 60–80 % is about −2 to +3 of it around 68 %.
+///
+/// The measured modes' f and ζ (the model-free pole estimate) are counted and printed but not
+/// held to the band: their σ is too small at this level (truth within 1σ in 43 % and 35 %, pull
+/// spread 1.5–2.1), most likely because the pole refinement treats the outputs as independent
+/// while the input channel's noise enters every output's FRF alike; the calibration issue (#16)
+/// has it. (The truth's [[mode]] ζ is the lumped model's, without the violin modes' loss, so the
+/// 142.6 Hz mode's measured ζ also sits 0.1 % above it, +1.7σ.)
 ///
 /// It runs in CI (50 simulations, about two minutes in a debug build);
 /// `cargo test --test main run::three_mass_one_sigma -- --nocapture` prints the figures.
@@ -478,13 +549,22 @@ fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
     let cut = spec
         .find("[[run]]\nname = \"sweep\"")
         .expect("the spec's FRF runs come first");
-    let (corrections, zeta) = one_sigma_coverage(&spec[..cut]);
-    println!("truth within 1σ: corrections {corrections:.3}, ζ {zeta:.3}");
-    assert!(
-        (0.6..=0.8).contains(&corrections),
-        "corrections: {corrections}"
-    );
-    assert!((0.6..=0.8).contains(&zeta), "damping: {zeta}");
+    let cells = one_sigma_coverage(&spec[..cut]);
+    for (kind, (inside, n)) in &cells {
+        println!(
+            "{kind}: truth within 1σ in {inside}/{n} = {:.3}",
+            *inside as f64 / *n as f64
+        );
+    }
+    for kind in ["corrections", "link ζ", "violin f", "violin ζ", "violin ε"] {
+        let (inside, n) = cells[kind];
+        assert!(n >= 100, "{kind}: only {n} values");
+        let frac = inside as f64 / n as f64;
+        assert!(
+            (0.6..=0.8).contains(&frac),
+            "{kind}: truth within 1σ in {frac:.3}"
+        );
+    }
 }
 
 /// The two-mass recordings fitted with a one-body model: the fit converges as far as a wrong

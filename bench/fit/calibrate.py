@@ -14,6 +14,10 @@ coupling would count in its damping ratios; `ident run` refits with the detected
 coupling in the model, so the damping ratios are judged against the truth's. A calibrated
 Gaussian estimate gives 68 %; the acceptance band is 60–80 %.
 
+It also counts, for the measured modes (`measured_modes`, matched to the truth's modes within
+2 % in frequency) and the violin modes (`violin`, matched by link and order), how often the
+reported f ± σ, ζ ± σ and the wires' ε ± σ hold the truth.
+
     cargo build --release
     python3 bench/fit/calibrate.py [--ident target/release/ident] [--seeds 50]
 
@@ -74,20 +78,52 @@ def analyse(tmp, name, text):
     subprocess.run([args.ident, "simulate", str(s), "--out", str(exp)], check=True, capture_output=True)
     subprocess.run([args.ident, "run", str(exp), "--quiet"], check=True, capture_output=True)
     summ = json.loads((exp / "report/summary.json").read_text())
+    exp_truth = tomllib.loads((exp / "truth.toml").read_text())
     subprocess.run(["rm", "-rf", str(exp)], check=True)
-    return {l["name"]: l for l in summ["links"]}
+    return summ, exp_truth
 
 
-rows = []  # (link, key, value, std, truth, noise-free)
+def modal_values(summ, exp_truth):
+    """{(name, key): (value, std, truth)} for the measured modes (matched to the truth's modes
+    within 2 % in frequency) and the violin modes (matched by link and order)."""
+    out = {}
+    for m in exp_truth.get("mode", []):
+        near = [g for g in summ["measured_modes"] if abs(g["f_hz"] / m["f_hz"] - 1) <= 0.02]
+        if near:
+            g = min(near, key=lambda g: abs(g["f_hz"] - m["f_hz"]))
+            out[(f"mode {m['index']}", "mode f")] = (g["f_hz"], g["f_std_hz"], m["f_hz"])
+            out[(f"mode {m['index']}", "mode ζ")] = (g["zeta"], g["zeta_std"], m["zeta"])
+    for v in exp_truth.get("violin", []):
+        for g in summ["violin"]:
+            if g.get("link") == v["link"] and g.get("order") == v["order"] and g.get("f_meas_hz"):
+                name = f"violin {v['link']} #{v['order']}"
+                for key, val, std, tv in [("violin f", "f_meas_hz", "f_meas_std_hz", "f_hz"),
+                                          ("violin ζ", "zeta_meas", "zeta_meas_std", "damping_ratio"),
+                                          ("violin ε", "coupling", "coupling_std", "coupling")]:
+                    if g.get(val) is not None and g.get(std) is not None:
+                        # One coupling per wire, shared by its orders.
+                        who = f"violin {v['link']}" if key == "violin ε" else name
+                        out[(who, key)] = (g[val], g[std], v[tv])
+    return out
+
+
+rows = []  # (name, key, value, std, truth, noise-free)
+modal = []  # the same for the measured and violin modes
 with tempfile.TemporaryDirectory() as tmp:
     tmp = pathlib.Path(tmp)
-    clean = analyse(tmp, "clean", spec.replace("snr_db = 40.0", "snr_db = 150.0"))
+    clean_summ, clean_truth = analyse(tmp, "clean", spec.replace("snr_db = 40.0", "snr_db = 150.0"))
+    clean = {l["name"]: l for l in clean_summ["links"]}
+    clean_modal = modal_values(clean_summ, clean_truth)
     for i in range(args.seeds):
-        got = analyse(tmp, f"e{i}", re.sub(r"^seed = \d+", f"seed = {7000 + i}", spec, flags=re.M))
+        summ, exp_truth = analyse(tmp, f"e{i}", re.sub(r"^seed = \d+", f"seed = {7000 + i}", spec, flags=re.M))
+        got = {l["name"]: l for l in summ["links"]}
         for link in truth["link"]:
             g = got[link["name"]]
             for key, std, tkey in KEYS:
                 rows.append((link["name"], key, g[key], g[std], link[tkey], clean[link["name"]][key]))
+        for (name, key), (v, s, tv) in modal_values(summ, exp_truth).items():
+            c = clean_modal.get((name, key), (float("nan"),))[0]
+            modal.append((name, key, v, s, tv, c))
 
 for ref, col in [("truth", 4), ("noise-free answer", 5)]:
     for key, _, _ in KEYS:
@@ -113,3 +149,19 @@ for name in sorted({r[0] for r in rows}):
         rms = (sum(x * x for x in sds) / len(sds)) ** 0.5
         print(f"    scatter of the estimates {emp:.3g}, rms reported σ {rms:.3g} "
               f"(ratio {emp / rms:.2f}), reported σ from {min(sds):.3g} to {max(sds):.3g}")
+
+print("measured and violin modes (each matched to the truth; found in how many seeds):")
+for key in ["mode f", "mode ζ", "violin f", "violin ζ", "violin ε"]:
+    sel = [r for r in modal if r[1] == key and r[3] and r[3] > 0]
+    if not sel:
+        continue
+    inside = sum(abs(r[2] - r[4]) <= r[3] for r in sel)
+    print(f"{key} against the truth: within 1σ in {inside}/{len(sel)} = {inside / len(sel):.3f}")
+    for name in sorted({r[0] for r in sel}):
+        one = [r for r in sel if r[0] == name]
+        v = [(r[2] - r[4]) / r[3] for r in one]
+        m = sum(v) / len(v)
+        sd = (sum((x - m) ** 2 for x in v) / max(len(v) - 1, 1)) ** 0.5
+        ins = sum(abs(x) <= 1 for x in v)
+        print(f"  {name}: {ins}/{len(one)} within 1σ, pull mean {m:+.2f}, std {sd:.2f}, "
+              f"truth {one[0][4]:.6g}, noise-free {one[0][5]:.7g}")
