@@ -7,6 +7,7 @@
 mod synth {
     use identify::{
         Body, ChainDef, ChainModel, FitChannel, FitData, Link, Material, Model, Parameterized,
+        window_omega,
     };
     use num_complex::Complex64;
     use rand::SeedableRng;

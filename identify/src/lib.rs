@@ -103,7 +103,7 @@ pub use identification::{
     IdentificationWarning, LinkResult, MAX_UNEXPLAINED, MODE_COHERENCE_LINES, MODE_MATCH,
     MeasuredModeResult, ModalSynthesis, ModeResult, REJECT_REDUCED_CHI2, ShapeEntry,
     VIOLIN_FALSE_ALARM, VIOLIN_GUARD, VIOLIN_ORDERS, VIOLIN_SAME_PEAK, ViolinResult,
-    attachment_stiffness, identify, identify_model_free, synthesis_agreement,
+    attachment_stiffness, identify, identify_model_free, line_omegas, synthesis_agreement,
 };
 pub use level::{
     LEVEL_MATCH_F_REL, LEVEL_MATCH_MAC, LEVEL_SIGMA, LEVEL_STEP, LevelModes, LevelPoint,

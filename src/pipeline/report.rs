@@ -136,17 +136,8 @@ fn channel_plots(
     let f_hz: Vec<f64> = keep.iter().map(|&k| grid[k]).collect();
     // The models are drawn as the FRF was measured: through the exponential window of an impact
     // band (at ω − iσ), in the steady state elsewhere.
-    let decay = m.window_decay_per_s();
-    let sigma: Vec<f64> = keep
-        .iter()
-        .map(|&k| decay.get(k).copied().unwrap_or(0.0))
-        .collect();
-    let omega: Vec<_> = f_hz
-        .iter()
-        .zip(&sigma)
-        .map(|(&f, &s)| identify::window_omega(f, s))
-        .collect();
-    let through_window = sigma.iter().any(|&s| s > 0.0);
+    let omega = identify::line_omegas(m, &keep);
+    let through_window = omega.iter().any(|w| w.im != 0.0);
     // One curve per output channel of a model, or none.
     let curves = |model: Option<&dyn identify::Model>| -> anyhow::Result<Vec<_>> {
         Ok(match model {

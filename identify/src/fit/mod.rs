@@ -85,7 +85,7 @@ pub(crate) mod synth {
     use super::{FitChannel, FitData};
     use crate::chain::{Body, ChainDef, ChainModel, Link};
     use crate::material::Material;
-    use crate::model::Model;
+    use crate::model::{Model, window_omega};
     use crate::params::Parameterized;
     use num_complex::Complex64;
     use rand::SeedableRng;

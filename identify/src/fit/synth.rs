@@ -80,10 +80,7 @@ pub fn synthesize_windowed(
     seed: u64,
 ) -> FitData {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let omega: Vec<Complex64> = f
-        .iter()
-        .map(|&f| Complex64::new(2.0 * std::f64::consts::PI * f, -sigma))
-        .collect();
+    let omega: Vec<Complex64> = f.iter().map(|&f| window_omega(f, sigma)).collect();
     let h = truth.frf_at(&omega).expect("truth FRF");
     let outputs = h
         .iter()

@@ -4,10 +4,24 @@
 //! ω − iσ, [`window_omega`](crate::window_omega)).
 
 use dsp::Measurement;
+use num_complex::Complex64;
 
 use crate::fit::{FitChannel, FitData};
 use crate::model::window_omega;
 use crate::quantity::ChannelMap;
+
+/// The complex angular frequency at which a model gives each of `lines` (indices into the grid
+/// of `measured`) as it was measured: ω − iσ with σ the decay rate of the exponential window of
+/// the line's dominant band (impact runs), the real ω (σ = 0) elsewhere
+/// ([`window_omega`](crate::window_omega)).
+pub fn line_omegas(measured: &Measurement, lines: &[usize]) -> Vec<Complex64> {
+    let grid = measured.grid.f_hz();
+    let decay = measured.window_decay_per_s();
+    lines
+        .iter()
+        .map(|&k| window_omega(grid[k], decay.get(k).copied().unwrap_or(0.0)))
+        .collect()
+}
 
 /// The stitched FRFs of `measured` at `lines` (indices into its grid), in the model's quantity.
 pub(crate) fn stitched_fit_data(
@@ -16,11 +30,10 @@ pub(crate) fn stitched_fit_data(
     lines: &[usize],
 ) -> FitData {
     let grid = measured.grid.f_hz();
-    let decay = measured.window_decay_per_s();
-    let sigma = |k: usize| decay.get(k).copied().unwrap_or(0.0);
+    let omega = line_omegas(measured, lines);
     FitData {
         f_hz: lines.iter().map(|&k| grid[k]).collect(),
-        window_decay_per_s: lines.iter().map(|&k| sigma(k)).collect(),
+        window_decay_per_s: omega.iter().map(|w| -w.im).collect(),
         outputs: maps
             .iter()
             .zip(&measured.stitched)
@@ -28,7 +41,8 @@ pub(crate) fn stitched_fit_data(
                 output_index: map.output,
                 h: lines
                     .iter()
-                    .map(|&k| map.to_model_at(st.h[k], window_omega(grid[k], sigma(k))))
+                    .zip(&omega)
+                    .map(|(&k, &w)| map.to_model_at(st.h[k], w))
                     .collect(),
                 rel_err: lines.iter().map(|&k| st.rel_err[k]).collect(),
                 coherence: lines.iter().map(|&k| st.coherence[k]).collect(),

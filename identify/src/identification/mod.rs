@@ -40,6 +40,7 @@ mod violin_search;
 mod warning;
 
 pub use acceptance::REJECT_REDUCED_CHI2;
+pub use fit_data::line_omegas;
 pub use matching::MODE_MATCH;
 pub use results::{
     FitParamResult, FitSummary, LinkResult, MeasuredModeResult, ModeResult, ShapeEntry,
