@@ -90,12 +90,24 @@ pub fn warning_codes(summary: &serde_json::Value) -> Vec<&str> {
         .collect()
 }
 
-/// The `[[mode]]` entries `(f_hz, zeta)` of a fixture's or simulation's `truth.toml`.
+/// The lumped truth model's modes `(f_lumped_hz, zeta_lumped)` of a fixture's or simulation's
+/// `truth.toml`: what a fitted lumped model's modes and the free decays (simulated from the
+/// lumped model) are compared with.
 pub fn truth_modes(t: &toml::Table) -> Vec<(f64, f64)> {
+    mode_pairs(t, "f_lumped_hz", "zeta_lumped")
+}
+
+/// The full truth model's poles `(f_hz, zeta)` of `truth.toml`'s `[[mode]]` (violin coupling
+/// included): what the model-free pole estimate of the FRFs is compared with.
+pub fn truth_poles(t: &toml::Table) -> Vec<(f64, f64)> {
+    mode_pairs(t, "f_hz", "zeta")
+}
+
+fn mode_pairs(t: &toml::Table, f: &str, zeta: &str) -> Vec<(f64, f64)> {
     t["mode"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|m| (m["f_hz"].as_float().unwrap(), m["zeta"].as_float().unwrap()))
+        .map(|m| (m[f].as_float().unwrap(), m[zeta].as_float().unwrap()))
         .collect()
 }

@@ -95,7 +95,7 @@ fn a_model_free_experiment_runs_end_to_end() {
     }
     let modes = s["measured_modes"].as_array().unwrap();
     let text = std::fs::read_to_string(fixture("three-mass/truth.toml")).unwrap();
-    let truth = truth_modes(&text.parse().unwrap());
+    let truth = truth_poles(&text.parse().unwrap());
     assert_eq!(modes.len(), truth.len(), "{modes:?}");
     for (i, (m, (f, zeta))) in modes.iter().zip(&truth).enumerate() {
         assert_eq!(m["index"], i + 1);

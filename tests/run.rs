@@ -261,22 +261,18 @@ fn free_decays_give_the_damping_of_the_mode_they_ring_in() {
     let tmp = tempfile::tempdir().unwrap();
     let s = run_three_mass(&tmp.path().join("report"));
     let t = truth();
-    let modes = t["mode"].as_array().unwrap();
+    // Free decays are simulated from the lumped truth model: they ring at its modes.
+    let modes = truth_modes(&t);
     let decays = s["decays"].as_array().unwrap();
     assert!(!decays.is_empty());
     let mut checked = 0;
     for d in decays {
         let f = num(&d["f_hz"]);
         // The truth mode this decay rings in.
-        let tm = modes
+        let &(ft, zt) = modes
             .iter()
-            .min_by(|a, b| {
-                let da = (a["f_hz"].as_float().unwrap() - f).abs();
-                let db = (b["f_hz"].as_float().unwrap() - f).abs();
-                da.total_cmp(&db)
-            })
+            .min_by(|a, b| (a.0 - f).abs().total_cmp(&(b.0 - f).abs()))
             .unwrap();
-        let ft = tm["f_hz"].as_float().unwrap();
         assert!(
             ((f - ft) / ft).abs() < 0.01,
             "decay at {f} Hz matches no mode"
@@ -284,7 +280,7 @@ fn free_decays_give_the_damping_of_the_mode_they_ring_in() {
         if d["zeta"].is_null() {
             continue;
         }
-        let (z, zt) = (num(&d["zeta"]), tm["zeta"].as_float().unwrap());
+        let z = num(&d["zeta"]);
         assert!(
             ((z - zt) / zt).abs() <= 0.02,
             "{} / {}: ζ {z}, truth {zt}",
@@ -528,18 +524,15 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
 /// The reported 1σ is calibrated (issue #5): over 50 seeds of the three-mass spec (its FRF runs
 /// only), simulate → run, the truth lies within 1σ of the reported value in 60–80 % of the cases
 /// (68 % for a Gaussian estimate with a correct error), for the corrections, the links' damping
-/// ratios, the violin modes' f and ζ and the wires' ε. The truth's wires couple their violin
-/// modes into their stiffness; the damping ratios are the links' own because the refit holds that
-/// coupling (without it, the fitted ζ is the effective damping, 1.6–3.4σ above;
-/// bench/fit/calibrate.py prints the pulls). Over the 150–250 values of each kind the binomial
-/// spread of the fraction is 3–3.8 %, so 60–80 % is about −2 to +3 of it around 68 %.
-///
-/// The measured modes' f and ζ (the model-free pole estimate) are counted and printed but not
-/// held to the band: their σ is too small at this level (truth within 1σ in 43 % and 35 %, pull
-/// spread 1.5–2.1), most likely because the pole refinement treats the outputs as independent
-/// while the input channel's noise enters every output's FRF alike; the calibration issue (#16)
-/// has it. (The truth's [[mode]] ζ is the lumped model's, without the violin modes' loss, so the
-/// 142.6 Hz mode's measured ζ also sits 0.1 % above it, +1.7σ.)
+/// ratios, the violin modes' f and ζ, the wires' ε and the measured modes' f and ζ. The truth's
+/// wires couple their violin modes into their stiffness; the damping ratios are the links' own
+/// because the refit holds that coupling (without it, the fitted ζ is the effective damping,
+/// 1.6–3.4σ above; bench/fit/calibrate.py prints the pulls). The measured modes (the model-free
+/// pole estimate) are held to the poles of the full truth model (`[[mode]]`, violin loss
+/// included: the lumped model's ζ of the 142.6 Hz mode is 0.1 % lower, 1.5σ), and their σ counts
+/// the input channel's noise, which enters every output's FRF alike (`LineNoise`; taken as
+/// independent, the outputs gave 43 % and 35 %). Over the 150–250 values of each kind the
+/// binomial spread of the fraction is 3–3.8 %, so 60–80 % is about −2 to +3 of it around 68 %.
 ///
 /// It runs in CI (50 simulations, about two minutes in a debug build);
 /// `cargo test --test main run::three_mass_one_sigma -- --nocapture` prints the figures.
@@ -556,7 +549,15 @@ fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
             *inside as f64 / *n as f64
         );
     }
-    for kind in ["corrections", "link ζ", "violin f", "violin ζ", "violin ε"] {
+    for kind in [
+        "corrections",
+        "link ζ",
+        "violin f",
+        "violin ζ",
+        "violin ε",
+        "measured-mode f",
+        "measured-mode ζ",
+    ] {
         let (inside, n) = cells[kind];
         assert!(n >= 100, "{kind}: only {n} values");
         let frac = inside as f64 / n as f64;
@@ -643,7 +644,7 @@ fn a_band_edge_pole_is_not_a_measured_mode() {
             .unwrap()
             .iter()
             .map(|v| v["f_hz"].as_float().unwrap());
-        let resonances: Vec<f64> = truth_modes(&truth)
+        let resonances: Vec<f64> = truth_poles(&truth)
             .into_iter()
             .map(|m| m.0)
             .chain(violins)

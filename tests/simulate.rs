@@ -311,7 +311,11 @@ fn committed_fixtures_regenerate_byte_identically() {
             "{stem}: {}",
             String::from_utf8_lossy(&o.stderr)
         );
-        let (want, got) = (files(&committed), files(&out));
+        // `ident run DIR` (the README's first command) writes DIR/report/, which git ignores and
+        // which is not part of the simulation.
+        let mut want = files(&committed);
+        want.retain(|path, _| !path.starts_with("report"));
+        let got = files(&out);
         assert_eq!(
             want.keys().collect::<Vec<_>>(),
             got.keys().collect::<Vec<_>>(),

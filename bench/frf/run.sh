@@ -30,9 +30,12 @@ measure() { # prints "wall_seconds max_rss_kb cpu_seconds"
   fi
 }
 
-best() { # the fastest of three runs
+# The fastest of RUNS runs of each side: this virtual machine's speed drifts between seconds,
+# and the fastest run is the one least disturbed by it. Both sides get the same count.
+RUNS="${RUNS:-7}"
+best() {
   local best_line="" best_t=""
-  for _ in 1 2 3; do
+  for _ in $(seq "$RUNS"); do
     line="$(measure "$@")"
     t="${line%% *}"
     if [ -z "$best_t" ] || [ "$(echo "$t < $best_t" | bc)" = 1 ]; then best_t="$t"; best_line="$line"; fi

@@ -114,15 +114,15 @@ pub use material::Material;
 pub use mck::{DynamicSystem, Input, Mck, MckModel};
 pub use model::{Frf, Model, steady, window_omega};
 pub use model_def::{BuiltModel, ModelDef, ModelKind};
-pub use modes::{LocusPoint, Mode, damped_modes, root_locus, undamped_modes};
+pub use modes::{LocusPoint, Mode, damped_modes, full_system_mode, root_locus, undamped_modes};
 /// The matrix and vector types of [`Mck`] (nalgebra), so that users need not depend on it.
 pub use nalgebra::{DMatrix, DVector};
 pub use params::Parameterized;
 pub use poles::{
-    LscfWeighting, ModalEstimate, Peak, PhysicalPole, PoleSegment, PolesConfig, PolesError,
-    PolesWarning, ResidueFit, SEGMENT_LINES_PER_ORDER, SEGMENT_RATIO, StabilisationOrder,
-    StabilisationPole, estimate_poles, estimate_poles_over, estimate_poles_segmented, fit_residues,
-    nearest_segment, peak_pick,
+    LineNoise, LscfWeighting, ModalEstimate, Peak, PhysicalPole, PoleSegment, PolesConfig,
+    PolesError, PolesWarning, ResidueFit, SEGMENT_LINES_PER_ORDER, SEGMENT_RATIO,
+    StabilisationOrder, StabilisationPole, estimate_poles, estimate_poles_over,
+    estimate_poles_segmented, fit_residues, nearest_segment, peak_pick,
 };
 pub use quantity::{ChannelMap, Quantity, channel_frfs};
 pub use roots::{brent_root, golden_section_min};

@@ -208,6 +208,50 @@ pub struct LocusPoint {
     pub modes: Vec<Mode>,
 }
 
+/// The damped mode `(f_hz, ζ)` of the lumped representation `mck` of `model`, moved to the
+/// nearest pole of the model's full dynamic stiffness (with the frequency-dependent parts the
+/// lumped one leaves out, such as violin coupling): the root of det Z(ω) at ω = −iλ (λ the
+/// lumped pole, `Z(ω) = −ω²M + iωB + K + …`, so that λ = iω), by Newton's method from there,
+/// with each row of Z scaled by its size at the start. The mode is returned unchanged where the
+/// full system equals the lumped one at the lumped pole (to 1e-12), and where Newton does not
+/// settle within 5 % of |λ| of it (no pole of the full system follows the lumped one).
+pub fn full_system_mode(model: &dyn Model, mck: &Mck, f_hz: f64, zeta: f64) -> Result<(f64, f64)> {
+    let i = Complex64::i();
+    let lambda = crate::poles::pole_from_f_zeta(f_hz, zeta);
+    let omega0 = -i * lambda;
+    let size = |z: &DMatrix<Complex64>| z.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let lumped = mck.dynamic_system(omega0).z;
+    let full = model.dynamic_system(omega0)?.z;
+    // Z at its pole is near zero: the parts' size is that of K and ω²M.
+    let real = |m: &DMatrix<f64>| m.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let parts = real(&mck.k) + omega0.norm_sqr() * real(&mck.m);
+    if size(&(&full - &lumped)) <= 1e-12 * parts {
+        return Ok((f_hz, zeta));
+    }
+    let row_scale: Vec<f64> = (0..full.nrows())
+        .map(|r| {
+            1.0 / full
+                .row(r)
+                .iter()
+                .map(|v| v.norm())
+                .fold(f64::MIN_POSITIVE, f64::max)
+        })
+        .collect();
+    let det = |omega: Complex64| -> Option<Complex64> {
+        let mut z = model.dynamic_system(omega).ok()?.z;
+        for (r, &s) in row_scale.iter().enumerate() {
+            z.row_mut(r).iter_mut().for_each(|v| *v *= s);
+        }
+        Some(z.lu().determinant())
+    };
+    match crate::roots::newton_complex(det, omega0, 1e-13) {
+        Some(omega) if (omega - omega0).norm() <= 0.05 * omega0.norm() => {
+            Ok(crate::poles::pole_f_zeta(i * omega))
+        }
+        _ => Ok((f_hz, zeta)),
+    }
+}
+
 /// The damped modes of `model` as parameter `name` takes each of `values` (root locus as data).
 pub fn root_locus(model: &dyn Model, name: &str, values: &[f64]) -> Result<Vec<LocusPoint>> {
     let mut m = model.clone_model();
@@ -248,6 +292,62 @@ mod tests {
     }
 
     /// Hand-solved 2×2: m1 = m2 = 1, k1 = k2 = 1 gives λ = (3 ∓ √5)/2.
+    /// A disk on one wire with one violin order: the full system's pole is a root of
+    /// (m s² + c s + k)(s² + 2ζ₁ω₁ s + ω₁²) + 2kεζ₁ω₁ s = 0 (Z = −ω²m + iωc + k·v(ω), s = iω),
+    /// found here as an eigenvalue of the quartic's companion matrix; the violin loss raises ζ.
+    #[test]
+    fn full_system_mode_is_the_root_of_the_characteristic_polynomial() {
+        use crate::chain::ChainModel;
+        use crate::params::Parameterized;
+        let def = crate::testutil::grail_disk_on_wire();
+        let (eps, zeta_v) = (0.05, 0.002);
+        let chain = ChainModel::new(def)
+            .unwrap()
+            .with_predicted_violin(1, eps, zeta_v)
+            .unwrap();
+        let mck = chain.mck().unwrap();
+        let lumped = damped_modes(&mck).unwrap()[0].clone();
+        let (f, zeta) = full_system_mode(&chain, &mck, lumped.f_hz, lumped.zeta).unwrap();
+        let (m, c, k) = (mck.m[(0, 0)], mck.b[(0, 0)], mck.k[(0, 0)]);
+        let w1 = 2.0 * PI * chain.get("violin.wire1.1.frequency").unwrap();
+        // Monic quartic s⁴ + a₃s³ + a₂s² + a₁s + a₀, from the product and the coupling term.
+        let (b1, b0) = (2.0 * zeta_v * w1, w1 * w1);
+        let a = [
+            k * b0 / m,
+            (c * b0 + k * b1 + k * eps * b1) / m,
+            (m * b0 + c * b1 + k) / m,
+            (m * b1 + c) / m,
+        ];
+        let mut companion = DMatrix::<f64>::zeros(4, 4);
+        for r in 1..4 {
+            companion[(r, r - 1)] = 1.0;
+        }
+        for (r, &ar) in a.iter().enumerate() {
+            companion[(r, 3)] = -ar;
+        }
+        let lambda0 = crate::poles::pole_from_f_zeta(lumped.f_hz, lumped.zeta);
+        let root = companion
+            .complex_eigenvalues()
+            .iter()
+            .copied()
+            .min_by(|x, y| (x - lambda0).norm().total_cmp(&(y - lambda0).norm()))
+            .unwrap();
+        let (f_ref, zeta_ref) = crate::poles::pole_f_zeta(root);
+        assert_rel_close(f, f_ref, 1e-9, "f");
+        assert_rel_close(zeta, zeta_ref, 1e-7, "ζ");
+        assert!(
+            zeta > lumped.zeta * 1.001,
+            "violin loss: ζ {zeta} vs lumped {}",
+            lumped.zeta
+        );
+        // Without the coupling the lumped mode is the full system's, unchanged.
+        let plain = chain
+            .with_params(&[("violin.wire1.coupling", 0.0)])
+            .unwrap();
+        let same = full_system_mode(&plain, &mck, lumped.f_hz, lumped.zeta).unwrap();
+        assert_eq!(same, (lumped.f_hz, lumped.zeta));
+    }
+
     #[test]
     fn two_mass_chain_hand_solution() {
         let modes = undamped_modes(&two_mass(1.0, 1.0, 1.0, 1.0)).unwrap();

@@ -1,8 +1,11 @@
-//! Bracketing root finding and one-dimensional minimisation.
+//! Root finding and one-dimensional minimisation.
 //!
-//! Roots use Brent's method (inverse quadratic interpolation with bisection fallback) on an
-//! interval with a sign change, so it never leaves the bracket. Minima use golden-section search
-//! on an interval assumed unimodal (the caller first scans to find that interval).
+//! Real roots use Brent's method (inverse quadratic interpolation with bisection fallback) on an
+//! interval with a sign change, so it never leaves the bracket. Complex roots of an analytic
+//! function near a good start use Newton's method ([`newton_complex`]). Minima use golden-section
+//! search on an interval assumed unimodal (the caller first scans to find that interval).
+
+use num_complex::Complex64;
 
 use crate::error::{Error, Result};
 
@@ -87,6 +90,35 @@ pub fn brent_root(f: impl Fn(f64) -> f64, lo: f64, hi: f64, tol: f64) -> Result<
     })
 }
 
+/// A root of the analytic function `g` by Newton's method from `z0`, the derivative a central
+/// difference of step `1e-7·|z|` (exact to O(h²) for an analytic function); stops when a step
+/// is below `tol·|z|`. `None` when `g` fails, the derivative vanishes or the iteration has not
+/// settled within 50 steps.
+pub fn newton_complex(
+    g: impl Fn(Complex64) -> Option<Complex64>,
+    z0: Complex64,
+    tol: f64,
+) -> Option<Complex64> {
+    let mut z = z0;
+    for _ in 0..50 {
+        let h = 1e-7 * z.norm().max(f64::MIN_POSITIVE);
+        let v = g(z)?;
+        let d = (g(z + h)? - g(z - h)?) / (2.0 * h);
+        if !(d.is_finite() && d.norm() > 0.0) {
+            return None;
+        }
+        let step = v / d;
+        z -= step;
+        if !z.is_finite() {
+            return None;
+        }
+        if step.norm() <= tol * z.norm() {
+            return Some(z);
+        }
+    }
+    None
+}
+
 /// Minimises `f` on `[lo, hi]` by golden-section search to an absolute tolerance `tol` in x.
 /// Returns `(x_min, f(x_min))`.
 pub fn golden_section_min(f: impl Fn(f64) -> f64, lo: f64, hi: f64, tol: f64) -> (f64, f64) {
@@ -118,6 +150,18 @@ pub fn golden_section_min(f: impl Fn(f64) -> f64, lo: f64, hi: f64, tol: f64) ->
 mod tests {
     use super::*;
     use crate::testutil::assert_abs_close;
+
+    #[test]
+    fn newton_finds_complex_roots_from_nearby_starts() {
+        // z² + 2z + 5 = 0: z = −1 ± 2i.
+        let g = |z: Complex64| Some(z * z + 2.0 * z + 5.0);
+        let r = newton_complex(g, Complex64::new(-0.8, 1.7), 1e-14).unwrap();
+        assert_abs_close(r.re, -1.0, 1e-12, "re");
+        assert_abs_close(r.im, 2.0, 1e-12, "im");
+        // A function without a root, and one that fails, give none.
+        assert!(newton_complex(|z| Some(z.exp()), Complex64::new(0.0, 1.0), 1e-14).is_none());
+        assert!(newton_complex(|_| None, Complex64::new(0.0, 1.0), 1e-14).is_none());
+    }
 
     #[test]
     fn brent_finds_cubic_root_and_refuses_no_bracket() {

@@ -1,4 +1,4 @@
-//! Named tolerance assertions shared by the unit tests.
+//! Named tolerance assertions and small models shared by the unit tests.
 
 /// Asserts |a − b| ≤ tol·max(|a|, |b|), naming the quantity on failure.
 #[track_caller]
@@ -30,4 +30,22 @@ pub(crate) fn assert_printed(value: f64, printed: f64, decimals: i32, what: &str
         (value - printed).abs() <= half * (1.0 + 1e-9),
         "{what}: computed {value:.6} does not round to the printed {printed} (±{half:e})"
     );
+}
+
+/// [GRAIL]'s one-mass pendulum as a chain: a 3.35 kg disk on one 0.7 mm steel wire of 0.151 m,
+/// damping ratio 0.01.
+pub(crate) fn grail_disk_on_wire() -> crate::chain::ChainDef {
+    use crate::chain::{Body, ChainDef, Link};
+    ChainDef {
+        bodies: vec![Body::with_mass("disk1", 3.35)],
+        links: vec![Link::wire(
+            "wire1",
+            crate::material::Material::steel(),
+            0.7e-3,
+            0.151,
+            1,
+            0.01,
+        )],
+        ..Default::default()
+    }
 }

@@ -392,19 +392,10 @@ fn shunt_damper_in_chain() {
 
 #[test]
 fn grail_link_predictions() {
-    let def = ChainDef {
-        bodies: vec![Body::with_mass("disk1", 3.35)],
-        links: vec![Link::wire(
-            "wire1",
-            Material::steel(),
-            0.7e-3,
-            L_WIRE,
-            1,
-            0.01,
-        )],
-        ..Default::default()
-    };
-    let p = ChainModel::new(def).unwrap().link_predictions(2).unwrap();
+    let p = ChainModel::new(crate::testutil::grail_disk_on_wire())
+        .unwrap()
+        .link_predictions(2)
+        .unwrap();
     assert_rel_close(p[0].violin_hz[0], 346.5, 2e-3, "violin");
     assert_rel_close(p[0].internal_hz[0], 17181.5, 2e-3, "internal");
     assert_eq!(p[0].violin_hz.len(), 2);

@@ -59,7 +59,8 @@ use crate::model::Model;
 use crate::model_def::BuiltModel;
 use crate::modes::damped_modes;
 use crate::poles::{
-    LscfWeighting, PhysicalPole, PoleSegment, PolesConfig, StabilisationOrder, estimate_poles_over,
+    LineNoise, LscfWeighting, PhysicalPole, PoleSegment, PolesConfig, StabilisationOrder,
+    estimate_poles_over,
 };
 use crate::quantity::ChannelMap;
 
@@ -298,6 +299,10 @@ struct AnalysisFrfs {
     f_hz: Vec<f64>,
     h: Vec<Vec<num_complex::Complex64>>,
     w: Vec<Vec<f64>>,
+    /// The input share of each output's error at each line (NaN where not known).
+    input_share: Vec<Vec<f64>>,
+    /// The band each output's line comes from.
+    source: Vec<Vec<usize>>,
 }
 
 impl AnalysisFrfs {
@@ -319,6 +324,16 @@ impl AnalysisFrfs {
                         .map(|&k| 1.0 / (st.rel_err[k].max(1e-6) * st.h[k].norm().max(1e-300)))
                         .collect()
                 })
+                .collect(),
+            input_share: measured
+                .stitched
+                .iter()
+                .map(|st| lines.iter().map(|&k| st.input_share[k]).collect())
+                .collect(),
+            source: measured
+                .stitched
+                .iter()
+                .map(|st| lines.iter().map(|&k| st.dominant_band[k]).collect())
                 .collect(),
         }
     }
@@ -471,11 +486,24 @@ fn nonparametric_poles(
 ) -> Vec<PhysicalPole> {
     let hs: Vec<&[num_complex::Complex64]> = analysis.h.iter().map(Vec::as_slice).collect();
     let ws: Vec<&[f64]> = analysis.w.iter().map(Vec::as_slice).collect();
+    let qs: Vec<&[f64]> = analysis.input_share.iter().map(Vec::as_slice).collect();
+    let sources: Vec<&[usize]> = analysis.source.iter().map(Vec::as_slice).collect();
+    let noise = LineNoise {
+        weights: &ws,
+        input_share: &qs,
+        source: &sources,
+    };
     let cfg = PolesConfig {
         band_hz: Some(range_hz),
         ..Default::default()
     };
-    match estimate_poles_over(&analysis.f_hz, &hs, Some(&ws), &cfg, &bands.pole_segments()) {
+    match estimate_poles_over(
+        &analysis.f_hz,
+        &hs,
+        Some(&noise),
+        &cfg,
+        &bands.pole_segments(),
+    ) {
         Ok(est) => {
             out.warnings
                 .extend(est.warnings.into_iter().map(IdentificationWarning::Poles));

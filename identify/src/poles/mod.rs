@@ -224,6 +224,34 @@ pub enum LscfWeighting {
     PerOutput,
 }
 
+/// What is known of the FRFs' random errors at each line: the weights `1/σ` and, for
+/// period-locked runs, the share of each line's error that the input's noise contributes. That
+/// share is the same error in every output of the run at the line (the measured input divides
+/// them all), so two outputs' errors correlate there with coefficient `√(q_a q_b)`, rotated by
+/// the phase between them; the refinement's covariance counts it (see the module documentation).
+#[derive(Debug, Clone, Copy)]
+pub struct LineNoise<'a> {
+    /// `1/σ` of each output at each line.
+    pub weights: &'a [&'a [f64]],
+    /// The input share `q` in [0, 1] of each output at each line (NaN where not known); empty
+    /// when not known at all.
+    pub input_share: &'a [&'a [f64]],
+    /// The run each output's value at each line comes from: errors correlate only within one
+    /// run. Empty when `input_share` is.
+    pub source: &'a [&'a [usize]],
+}
+
+impl<'a> LineNoise<'a> {
+    /// Weights `1/σ` alone, the outputs' errors independent.
+    pub fn independent(weights: &'a [&'a [f64]]) -> Self {
+        LineNoise {
+            weights,
+            input_share: &[],
+            source: &[],
+        }
+    }
+}
+
 /// One frequency segment of [`estimate_poles_over`], with the LSCF weighting of its data.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoleSegment {
@@ -423,6 +451,11 @@ pub(crate) struct BandData {
     pub w: Vec<Vec<f64>>,
     /// Weights of the LSCF equation error (`|H|/σ` when weights were given, else `w`).
     pub w_lscf: Vec<Vec<f64>>,
+    /// Input share of each output's error at each line (NaN where not known); empty when not
+    /// known ([`LineNoise::input_share`]).
+    pub share: Vec<Vec<f64>>,
+    /// The run each output's line comes from; empty with `share`.
+    pub source: Vec<Vec<usize>>,
 }
 
 impl BandData {
@@ -447,6 +480,12 @@ impl BandData {
                 .collect(),
             w: self.w.iter().map(|w| pick(w)).collect(),
             w_lscf: Vec::new(),
+            share: self.share.iter().map(|q| pick(q)).collect(),
+            source: self
+                .source
+                .iter()
+                .map(|s| lines.iter().map(|&i| s[i]).collect())
+                .collect(),
         }
     }
 }
@@ -455,10 +494,11 @@ impl BandData {
 pub(crate) fn band_data(
     f_hz: &[f64],
     frfs: &[&[Complex64]],
-    weights: Option<&[&[f64]]>,
+    noise: Option<&LineNoise>,
     band_hz: Option<(f64, f64)>,
     lscf_weighting: LscfWeighting,
 ) -> Result<BandData, PolesError> {
+    let weights = noise.map(|n| n.weights);
     if frfs.is_empty() {
         return Err(PolesError::NoFrf);
     }
@@ -525,6 +565,24 @@ pub(crate) fn band_data(
             }
         }
     }
+    let (share, source) = match noise {
+        Some(n) if !n.input_share.is_empty() => {
+            check_per_line(
+                n.input_share.iter().map(|q| q.len()),
+                frfs.len(),
+                f_hz.len(),
+                "input share",
+            )?;
+            check_per_line(
+                n.source.iter().map(|q| q.len()),
+                frfs.len(),
+                f_hz.len(),
+                "source",
+            )?;
+            (n.input_share, n.source)
+        }
+        _ => (&[][..], &[][..]),
+    };
     let (lo, hi) = band_hz.unwrap_or((
         f_hz.first().copied().unwrap_or(0.0),
         f_hz.last().copied().unwrap_or(0.0),
@@ -567,7 +625,43 @@ pub(crate) fn band_data(
         h,
         w,
         w_lscf,
+        share: share
+            .iter()
+            .map(|q| idx.iter().map(|&k| q[k]).collect())
+            .collect(),
+        source: source
+            .iter()
+            .map(|s| idx.iter().map(|&k| s[k]).collect())
+            .collect(),
     })
+}
+
+/// Checks that a per-output, per-line input has one vector per output of one value per line.
+fn check_per_line(
+    lens: impl ExactSizeIterator<Item = usize>,
+    outputs: usize,
+    lines: usize,
+    what: &'static str,
+) -> Result<(), PolesError> {
+    if lens.len() != outputs {
+        return Err(PolesError::LengthMismatch {
+            output: lens.len().min(outputs),
+            what,
+            got: lens.len(),
+            expected: outputs,
+        });
+    }
+    for (o, got) in lens.enumerate() {
+        if got != lines {
+            return Err(PolesError::LengthMismatch {
+                output: o,
+                what,
+                got,
+                expected: lines,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Converts a continuous pole to `(f_hz, zeta)` with `f = Im λ / 2π`, `ζ = −Re λ / |λ|`.
@@ -597,6 +691,21 @@ pub fn estimate_poles(
     weights: Option<&[&[f64]]>,
     cfg: &PolesConfig,
 ) -> Result<ModalEstimate, PolesError> {
+    estimate_with(
+        f_hz,
+        frfs,
+        weights.map(LineNoise::independent).as_ref(),
+        cfg,
+    )
+}
+
+/// [`estimate_poles`] with what is known of the lines' errors.
+fn estimate_with(
+    f_hz: &[f64],
+    frfs: &[&[Complex64]],
+    noise: Option<&LineNoise>,
+    cfg: &PolesConfig,
+) -> Result<ModalEstimate, PolesError> {
     if cfg.order_step == 0 || cfg.min_order == 0 || cfg.max_order < cfg.min_order {
         return Err(PolesError::BadOrders {
             min: cfg.min_order,
@@ -604,8 +713,8 @@ pub fn estimate_poles(
             step: cfg.order_step,
         });
     }
-    let data = band_data(f_hz, frfs, weights, cfg.band_hz, cfg.lscf_weighting)?;
-    let cfg = &orders_for_peaks(cfg, &data, weights.is_some());
+    let data = band_data(f_hz, frfs, noise, cfg.band_hz, cfg.lscf_weighting)?;
+    let cfg = &orders_for_peaks(cfg, &data, noise.is_some());
     let n_out = data.h.len();
     let lines = data.f_hz.len();
     let (lo, hi) = cfg.band_hz.unwrap_or((
@@ -913,12 +1022,27 @@ pub fn estimate_poles_segmented(
     weights: Option<&[&[f64]]>,
     cfg: &PolesConfig,
 ) -> Result<ModalEstimate, PolesError> {
+    segmented_with(
+        f_hz,
+        frfs,
+        weights.map(LineNoise::independent).as_ref(),
+        cfg,
+    )
+}
+
+/// [`estimate_poles_segmented`] with what is known of the lines' errors.
+fn segmented_with(
+    f_hz: &[f64],
+    frfs: &[&[Complex64]],
+    noise: Option<&LineNoise>,
+    cfg: &PolesConfig,
+) -> Result<ModalEstimate, PolesError> {
     let (lo, hi) = cfg.band_hz.unwrap_or((
         f_hz.first().copied().unwrap_or(0.0),
         f_hz.last().copied().unwrap_or(0.0),
     ));
     if !(lo > 0.0 && hi > lo) || hi / lo <= SEGMENT_RATIO {
-        return estimate_poles(f_hz, frfs, weights, cfg);
+        return estimate_with(f_hz, frfs, noise, cfg);
     }
     let step = SEGMENT_RATIO.sqrt();
     let min_lines = SEGMENT_LINES_PER_ORDER * cfg.max_order;
@@ -948,7 +1072,7 @@ pub fn estimate_poles_segmented(
             lscf_weighting: cfg.lscf_weighting,
         })
         .collect();
-    estimate_over(f_hz, frfs, weights, cfg, &segments, false)
+    estimate_over(f_hz, frfs, noise, cfg, &segments, false)
 }
 
 /// The segment of `segments` that [`estimate_poles_over`] keeps a pole at `f_hz` from: among
@@ -971,11 +1095,11 @@ pub fn nearest_segment(segments: &[(f64, f64)], f_hz: f64) -> Option<usize> {
 pub fn estimate_poles_over(
     f_hz: &[f64],
     frfs: &[&[Complex64]],
-    weights: Option<&[&[f64]]>,
+    noise: Option<&LineNoise>,
     cfg: &PolesConfig,
     segments: &[PoleSegment],
 ) -> Result<ModalEstimate, PolesError> {
-    estimate_over(f_hz, frfs, weights, cfg, segments, true)
+    estimate_over(f_hz, frfs, noise, cfg, segments, true)
 }
 
 /// [`estimate_poles_over`], each segment split by [`estimate_poles_segmented`] when `split`,
@@ -983,7 +1107,7 @@ pub fn estimate_poles_over(
 fn estimate_over(
     f_hz: &[f64],
     frfs: &[&[Complex64]],
-    weights: Option<&[&[f64]]>,
+    noise: Option<&LineNoise>,
     cfg: &PolesConfig,
     segments: &[PoleSegment],
     split: bool,
@@ -1007,9 +1131,9 @@ fn estimate_over(
                     ..cfg.clone()
                 };
                 if split {
-                    estimate_poles_segmented(f_hz, frfs, weights, &seg_cfg)
+                    segmented_with(f_hz, frfs, noise, &seg_cfg)
                 } else {
-                    estimate_poles(f_hz, frfs, weights, &seg_cfg)
+                    estimate_with(f_hz, frfs, noise, &seg_cfg)
                 }
             })
             .collect()

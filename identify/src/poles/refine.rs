@@ -4,7 +4,9 @@
 //! coefficients (residues, residuals). Each Levenberg–Marquardt step is computed on the full
 //! Jacobian; after a step only the poles are kept and the linear coefficients are re-solved
 //! (variable projection). The covariance `s² (JᵀJ)⁻¹` of the full problem gives the pole
-//! uncertainties, marginalised over the linear coefficients.
+//! uncertainties, marginalised over the linear coefficients; where the outputs' errors at a line
+//! share the input's noise (known input shares), the sandwich `s² A⁻¹ (JᵀΣJ) A⁻¹` with
+//! `A = JᵀJ` and `Σ` their correlation ([`correlated_meat`]).
 
 use super::BandData;
 use super::residues::{design, lstsq};
@@ -275,6 +277,51 @@ pub(crate) fn refine_local(
     out
 }
 
+/// `Sᵀ JᵀΣJ S` for the Jacobian of [`jacobian`] with column scales `S`, where `Σ` is the
+/// correlation of the weighted residuals: the identity, plus, between outputs `a` and `b` at the
+/// same line from the same run, the 2×2 block `√(q_a q_b) R(φ_a − φ_b)` (q the input shares, φ
+/// the phases of the measured FRFs, R the rotation by that angle). The input's noise is one
+/// relative error δ of every output at the line, `ΔH_a = H_a δ`; weighted by `1/(ε_a |H_a|)` it
+/// is `e^{iφ_a} δ / ε_a`, and two such errors, as (re, im) pairs, correlate by that block.
+/// `jtj` is `Sᵀ JᵀJ S`. `None` when no pair of outputs correlates.
+fn correlated_meat(
+    data: &BandData,
+    j: &DMatrix<f64>,
+    scale: &[f64],
+    jtj: &DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
+    let no = data.h.len();
+    if data.share.len() != no || no < 2 {
+        return None;
+    }
+    let nf = data.f_hz.len();
+    let mut js = j.clone();
+    for (c, &sc) in scale.iter().enumerate() {
+        js.column_mut(c).scale_mut(sc);
+    }
+    let mut meat = jtj.clone();
+    let mut any = false;
+    for k in 0..nf {
+        for a in 0..no {
+            for b in a + 1..no {
+                let rho = (data.share[a][k] * data.share[b][k]).sqrt();
+                if !(rho.is_finite() && rho > 0.0) || data.source[a][k] != data.source[b][k] {
+                    continue;
+                }
+                let dphi = data.h[a][k].arg() - data.h[b][k].arg();
+                let (sn, cs) = dphi.sin_cos();
+                let c = nalgebra::Matrix2::new(rho * cs, -rho * sn, rho * sn, rho * cs);
+                let ja = js.rows(2 * nf * a + 2 * k, 2);
+                let jb = js.rows(2 * nf * b + 2 * k, 2);
+                let t = ja.transpose() * (c * jb);
+                meat += &t + t.transpose();
+                any = true;
+            }
+        }
+    }
+    any.then_some(meat)
+}
+
 fn finish(
     data: &BandData,
     l: &[Complex64],
@@ -291,7 +338,11 @@ fn finish(
     let (jtj, _, scale) = normal(&j, &e, 2 * free.len(), data.h.len());
     let dof = (j.nrows() as f64 - j.ncols() as f64).max(1.0);
     let s2 = st.cost / dof;
-    let inv = jtj.try_inverse()?;
+    let inv = jtj.clone().try_inverse()?;
+    let inv = match correlated_meat(data, &j, &scale, &jtj) {
+        Some(meat) => &inv * meat * &inv,
+        None => inv,
+    };
     let mut out = vec![None; l.len()];
     for (q, &r) in free.iter().enumerate() {
         let lr = &l[r];

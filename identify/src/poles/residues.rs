@@ -222,7 +222,7 @@ pub fn fit_residues(
     let data = band_data(
         f_hz,
         frfs,
-        weights,
+        weights.map(super::LineNoise::independent).as_ref(),
         band_hz,
         super::LscfWeighting::SignalToNoise,
     )?;

@@ -484,6 +484,91 @@ fn accuracy_and_sigma_calibration_over_seeds() {
     }
 }
 
+/// Noise of RMS `rel · |H|` of which the share `q` is one relative error common to every output
+/// at the line (the input's noise, which divides them all) and the rest independent; the noisy
+/// FRFs and the weights `1/σ`.
+fn add_input_noise(
+    h: &[Vec<Complex64>],
+    rel: f64,
+    q: f64,
+    seed: u64,
+) -> (Vec<Vec<Complex64>>, Vec<Vec<f64>>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut normal = || -> Complex64 {
+        let (a, b): (f64, f64) = (
+            StandardNormal.sample(&mut rng),
+            StandardNormal.sample(&mut rng),
+        );
+        Complex64::new(a, b) / 2f64.sqrt()
+    };
+    let common: Vec<Complex64> = (0..h[0].len()).map(|_| normal() * rel * q.sqrt()).collect();
+    let noisy = h
+        .iter()
+        .map(|ho| {
+            ho.iter()
+                .zip(&common)
+                .map(|(v, d)| v * (1.0 + d) + normal() * v.norm() * rel * (1.0 - q).sqrt())
+                .collect()
+        })
+        .collect();
+    let weights = h
+        .iter()
+        .map(|ho| ho.iter().map(|v| 1.0 / (rel * v.norm())).collect())
+        .collect();
+    (noisy, weights)
+}
+
+/// Where most of the lines' error is the input's, common to the three outputs (q = 0.8), the
+/// refined poles' σ holds the truth as often as it claims only when the estimate is told so
+/// ([`LineNoise::input_share`]): over 40 seeds of the three-dof chain, 55–85 % of the 120 poles
+/// lie within 1σ in f and in ζ (68 % expected, binomial spread 4 %), while the same data taken
+/// as independent outputs give a σ too small (below 55 % in f or ζ: three outputs that share one
+/// error count it three times).
+#[test]
+fn input_noise_common_to_the_outputs_widens_the_pole_sigma() {
+    let sys = three_dof_chain();
+    let f = grid(5.0, 400.0, 0.125);
+    let h = frf(&sys, &f, &[0, 1, 2]);
+    let q = vec![vec![0.8; f.len()]; 3];
+    let source = vec![vec![0usize; f.len()]; 3];
+    let cfg = PolesConfig {
+        band_hz: Some((5.0, 400.0)),
+        ..PolesConfig::default()
+    };
+    let mut inside = [[0usize; 2]; 2];
+    let mut total = 0;
+    for seed in 0..40 {
+        let (noisy, w) = add_input_noise(&h, 0.01, 0.8, 2000 + seed);
+        let (ws, qs, ss) = (refs(&w), refs(&q), refs(&source));
+        let told = LineNoise {
+            weights: &ws,
+            input_share: &qs,
+            source: &ss,
+        };
+        let seg = [PoleSegment::from((5.0, 400.0))];
+        for (case, noise) in [told, LineNoise::independent(&ws)].iter().enumerate() {
+            let est = estimate_poles_over(&f, &refs(&noisy), Some(noise), &cfg, &seg).unwrap();
+            check_modes(&est, &sys.modes, "3-dof, common input noise");
+            for (p, &(ft, zt)) in est.poles.iter().zip(&sys.modes) {
+                inside[case][0] += usize::from((p.f_hz - ft).abs() <= p.f_std.unwrap());
+                inside[case][1] += usize::from((p.zeta - zt).abs() <= p.zeta_std.unwrap());
+            }
+        }
+        total += sys.modes.len();
+    }
+    let frac = |n: usize| n as f64 / total as f64;
+    println!(
+        "within 1 sigma, told the input share: f {:.2}, zeta {:.2}; taken as independent: f {:.2}, zeta {:.2} ({total} poles)",
+        frac(inside[0][0]),
+        frac(inside[0][1]),
+        frac(inside[1][0]),
+        frac(inside[1][1])
+    );
+    assert!((0.55..=0.85).contains(&frac(inside[0][0])), "f, told");
+    assert!((0.55..=0.85).contains(&frac(inside[0][1])), "ζ, told");
+    assert!(frac(inside[1][0].min(inside[1][1])) < 0.55, "independent");
+}
+
 #[test]
 fn sharp_peaks_with_few_lines_in_the_half_power_band() {
     // ζ = 0.003 at 15 Hz: half-power bandwidth 2ζf = 0.09 Hz, less than one 0.125 Hz line.
@@ -511,7 +596,7 @@ fn segmented_estimate_finds_a_low_sharp_mode_on_three_decades() {
     let over = estimate_poles_over(
         &f,
         &refs(&noisy),
-        Some(&refs(&w)),
+        Some(&LineNoise::independent(&refs(&w))),
         &PolesConfig::default(),
         &[(5.0, 400.0).into(), (300.0, 2000.0).into()],
     )

@@ -75,19 +75,7 @@ fn steady_state_of_one_dof_is_the_analytic_frf_on_a_sine() {
 /// response follows the coupled FRF, not the lumped one.
 #[test]
 fn steady_state_includes_violin_coupling() {
-    let def = ChainDef {
-        bodies: vec![Body::with_mass("disk1", 3.35)],
-        links: vec![Link::wire(
-            "wire1",
-            Material::steel(),
-            0.7e-3,
-            0.151,
-            1,
-            0.01,
-        )],
-        ..Default::default()
-    };
-    let plain = ChainModel::new(def).unwrap();
+    let plain = ChainModel::new(crate::testutil::grail_disk_on_wire()).unwrap();
     let violin = plain.clone().with_predicted_violin(1, 0.05, 0.002).unwrap();
     let f_v = violin.link_predictions(1).unwrap()[0].violin_hz[0];
     let (fs, n) = (4096.0, 16384);

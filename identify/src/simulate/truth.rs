@@ -10,7 +10,7 @@ use crate::element::Element;
 use crate::error::Result;
 use crate::model::Model;
 use crate::model_def::ModelDef;
-use crate::modes::damped_modes;
+use crate::modes::{damped_modes, full_system_mode};
 use crate::params::Parameterized;
 use crate::seeds::ModelUnits;
 
@@ -85,6 +85,11 @@ pub struct ModeTruth {
     pub f_hz: f64,
     /// Damping ratio.
     pub zeta: f64,
+    /// The damped frequency of the lumped truth model's mode, Hz (without the frequency-dependent
+    /// parts; free decays are simulated from the lumped model and ring at its modes).
+    pub f_lumped_hz: f64,
+    /// The lumped truth model's damping ratio of the mode.
+    pub zeta_lumped: f64,
     /// The nominal model's frequency, Hz.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub f_nominal_hz: Option<f64>,
@@ -185,23 +190,37 @@ impl Truth {
         })
     }
 
-    /// The damped modes of the true model (f > 0), with the nominal model's of the same index.
+    /// The damped modes of the true model (f > 0), with the nominal model's of the same index:
+    /// those of the lumped representation, each moved to the pole of the full model nearest it
+    /// ([`full_system_mode`]: the violin coupling of the truth's wires adds a loss below every
+    /// violin mode, which a model-free pole estimate sees in the chain's modes).
     pub fn modes(&self) -> Result<Vec<ModeTruth>> {
-        let modes = |m: &dyn Model| -> Result<Vec<(f64, f64)>> {
-            Ok(damped_modes(&m.mck()?)?
+        // Per mode: the full system's (f, ζ), the lumped model's (f, ζ).
+        type FullAndLumped = ((f64, f64), (f64, f64));
+        let modes = |m: &dyn Model| -> Result<Vec<FullAndLumped>> {
+            let mck = m.mck()?;
+            damped_modes(&mck)?
                 .into_iter()
-                .filter(|m| m.f_hz > 0.0)
-                .map(|m| (m.f_hz, m.zeta))
-                .collect())
+                .filter(|mode| mode.f_hz > 0.0)
+                .map(|mode| {
+                    let full = full_system_mode(m, &mck, mode.f_hz, mode.zeta)?;
+                    Ok((full, (mode.f_hz, mode.zeta)))
+                })
+                .collect()
         };
-        let nominal = modes(self.nominal.as_ref())?;
+        let nominal: Vec<(f64, f64)> = modes(self.nominal.as_ref())?
+            .into_iter()
+            .map(|(full, _)| full)
+            .collect();
         Ok(modes(self.model.as_ref())?
             .iter()
             .enumerate()
-            .map(|(i, &(f, z))| ModeTruth {
+            .map(|(i, &((f, z), (f_lumped, z_lumped)))| ModeTruth {
                 index: i + 1,
                 f_hz: f,
                 zeta: z,
+                f_lumped_hz: f_lumped,
+                zeta_lumped: z_lumped,
                 f_nominal_hz: nominal.get(i).map(|m| m.0),
                 zeta_nominal: nominal.get(i).map(|m| m.1),
             })

@@ -101,8 +101,10 @@ impl SimulationSpec {
         };
         let mut text = String::from(
             "# The truth behind this simulated experiment: what identification should recover.\n\
-             # Modes: damped modes of the lumped truth model (f = |ω_d|/2π, ζ = −σ/|s|); violin modes\n\
-             # are in [[violin]], not in [[mode]]. Units: SI for chains; the model's own for others.\n",
+             # Modes: poles of the true model (f = |ω_d|/2π, ζ = −σ/|s|), its lumped modes moved to the\n\
+             # full model's poles (violin coupling included); f_lumped_hz, zeta_lumped: the lumped\n\
+             # model's, which free decays ring at. Violin modes are in [[violin]], not in [[mode]].\n\
+             # Units: SI for chains; the model's own for others.\n",
         );
         text.push_str(&toml::to_string(&file).map_err(|e| toml_error(&self.file, e))?);
         Ok(text)
