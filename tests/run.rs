@@ -417,7 +417,6 @@ fn a_prediction_only_experiment_is_refused_and_nothing_is_written() {
 /// ratios, the violin modes' f and ζ (matched to the truth by link and order) and the wires' ε,
 /// and the measured modes' f and ζ (matched to the truth's modes within 2 %).
 fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (usize, usize)> {
-    let t = truth();
     let mut cells: std::collections::BTreeMap<&'static str, (usize, usize)> = Default::default();
     let mut count = |kind: &'static str, value: &Value, std: &Value, truth: f64| {
         if let (Some(v), Some(s)) = (value.as_f64(), std.as_f64()) {
@@ -445,6 +444,11 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
         let s: Value =
             serde_json::from_slice(&std::fs::read(exp.join("report/summary.json")).unwrap())
                 .unwrap();
+        // This seed's truth (its masses may be drawn, and its modes with them).
+        let t: toml::Table = std::fs::read_to_string(exp.join("truth.toml"))
+            .unwrap()
+            .parse()
+            .unwrap();
         for link in t["link"].as_array().unwrap() {
             let got = s["links"]
                 .as_array()
@@ -543,21 +547,33 @@ fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
         .find("[[run]]\nname = \"sweep\"")
         .expect("the spec's FRF runs come first");
     let cells = one_sigma_coverage(&spec[..cut]);
-    for (kind, (inside, n)) in &cells {
+    assert_calibrated(
+        &cells,
+        &[
+            "corrections",
+            "link ζ",
+            "violin f",
+            "violin ζ",
+            "violin ε",
+            "measured-mode f",
+            "measured-mode ζ",
+        ],
+    );
+}
+
+/// Prints every cell of a coverage study, and holds each of `kinds` (at least 100 values) to
+/// 60–80 % within 1σ.
+fn assert_calibrated(
+    cells: &std::collections::BTreeMap<&'static str, (usize, usize)>,
+    kinds: &[&str],
+) {
+    for (kind, (inside, n)) in cells {
         println!(
             "{kind}: truth within 1σ in {inside}/{n} = {:.3}",
             *inside as f64 / *n as f64
         );
     }
-    for kind in [
-        "corrections",
-        "link ζ",
-        "violin f",
-        "violin ζ",
-        "violin ε",
-        "measured-mode f",
-        "measured-mode ζ",
-    ] {
+    for kind in kinds {
         let (inside, n) = cells[kind];
         assert!(n >= 100, "{kind}: only {n} values");
         let frac = inside as f64 / n as f64;
@@ -566,6 +582,41 @@ fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
             "{kind}: truth within 1σ in {frac:.3}"
         );
     }
+}
+
+/// A second truth the model does not contain exactly: the three-mass spec with every body's
+/// mass known only to ±2 % (`mass_std_kg` in the manifest) and the true masses drawn from that
+/// spread per seed (`truth.draw_masses`), besides the violin coupling. The fit holds the nominal
+/// masses and adds their effect to each σ as its systematic part; over 50 seeds the corrections
+/// and the links' damping ratios hold the truth within 1σ in 60–80 % of the cases, where the
+/// random part alone would in under 5 % (bench/fit/calibrate.py --mass-std 0.02 prints both).
+/// The measured modes, which no mass enters, are held to the same band. The violin modes are
+/// printed, not held: with the masses off, the violin refit withholds most of their damping
+/// ratios (5 of about 250 reported) and the values it keeps come with a σ too wide (violin f
+/// 87 %, ε 89 % within 1σ); the calibration issue (#16) has it.
+#[test]
+fn three_mass_with_uncertain_masses_one_sigma_is_calibrated_over_50_seeds() {
+    let spec = std::fs::read_to_string(root().join("fixtures/specs/three-mass.toml")).unwrap();
+    let cut = spec
+        .find("[[run]]\nname = \"sweep\"")
+        .expect("the spec's FRF runs come first");
+    let mut spec = spec[..cut].to_string();
+    for (body, mass) in [("disk1", 3.35), ("disk2", 3.35), ("cylinder", 15.88)] {
+        let line = format!("name = \"{body}\"\nmass_kg = {mass}\n");
+        assert!(spec.contains(&line), "{body} in the spec");
+        spec = spec.replace(&line, &format!("{line}mass_std_kg = {:.6}\n", 0.02 * mass));
+    }
+    let spec = spec.replacen("[truth]\n", "[truth]\ndraw_masses = true\n", 1);
+    let cells = one_sigma_coverage(&spec);
+    assert_calibrated(
+        &cells,
+        &[
+            "corrections",
+            "link ζ",
+            "measured-mode f",
+            "measured-mode ζ",
+        ],
+    );
 }
 
 /// The two-mass recordings fitted with a one-body model: the fit converges as far as a wrong

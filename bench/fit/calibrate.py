@@ -21,6 +21,10 @@ reported f ± σ, ζ ± σ and the wires' ε ± σ hold the truth.
     cargo build --release
     python3 bench/fit/calibrate.py [--ident target/release/ident] [--seeds 50]
 
+`--mass-std 0.02` declares every body's mass to ±2 % and draws the truth's masses from that
+spread per seed (a truth the model does not contain exactly: the fit holds the nominal masses
+and adds their effect to each σ as its systematic part).
+
 `--spec two-mass --violin 6,0.6,0.002` studies another fixture's spec with a truth whose wires
 carry more violin orders, some of them above the analysed band (the model-form case of the
 calibration issue): every order below and above the band adds a loss the refit must hold.
@@ -44,6 +48,9 @@ ap.add_argument("--no-violin", action="store_true",
 ap.add_argument("--spec", default="three-mass", help="fixtures/specs/NAME.toml (default three-mass)")
 ap.add_argument("--runs", help="comma-separated runs to keep (default: every periodic-chirp run)")
 ap.add_argument("--violin", help="ORDERS,COUPLING,ZETA: the truth's [truth.violin] replaced")
+ap.add_argument("--mass-std", type=float, metavar="REL",
+                help="every body's mass known to ±REL (mass_std_kg in the manifest), the truth's "
+                     "masses drawn from that spread per seed (truth.draw_masses)")
 args = ap.parse_args()
 text = (root / f"fixtures/specs/{args.spec}.toml").read_text()
 header, *blocks = text.split("[[run]]\n")
@@ -64,6 +71,11 @@ if args.low_band_top:
     spec = spec.replace("band_hz = [5.0, 400.0]", f"band_hz = [5.0, {args.low_band_top}]")
 if args.high_band_bottom:
     spec = spec.replace("band_hz = [650.0, 2000.0]", f"band_hz = [{args.high_band_bottom}, 2000.0]")
+if args.mass_std:
+    spec = re.sub(r"^mass_kg = ([0-9.eE+-]+)$",
+                  lambda m: f"{m.group(0)}\nmass_std_kg = {args.mass_std * float(m.group(1)):.6g}",
+                  spec, flags=re.M)
+    spec = spec.replace("[truth]\n", "[truth]\ndraw_masses = true\n", 1)
 if args.no_violin:
     a = spec.index("[truth.violin]")
     spec = spec[:a] + spec[spec.index("[sensor]"):]
@@ -120,23 +132,38 @@ with tempfile.TemporaryDirectory() as tmp:
         for link in truth["link"]:
             g = got[link["name"]]
             for key, std, tkey in KEYS:
-                rows.append((link["name"], key, g[key], g[std], link[tkey], clean[link["name"]][key]))
+                if g[key] is None or g[std] is None:
+                    print(f"seed {7000 + i}: {link['name']} {key} not identified")
+                    continue
+                rows.append((link["name"], key, g[key], g[std], link[tkey], clean[link["name"]][key],
+                             g.get(std + "_systematic")))
         for (name, key), (v, s, tv) in modal_values(summ, exp_truth).items():
             c = clean_modal.get((name, key), (float("nan"),))[0]
             modal.append((name, key, v, s, tv, c))
 
 for ref, col in [("truth", 4), ("noise-free answer", 5)]:
     for key, _, _ in KEYS:
-        sel = [r for r in rows if r[1] == key]
+        sel = [r for r in rows if r[1] == key and r[col] is not None]
         inside = sum(abs(r[2] - r[col]) <= r[3] for r in sel)
         print(f"{key} against the {ref}: within 1σ in {inside}/{len(sel)} = {inside / len(sel):.3f}")
+        with_sys = [r for r in sel if r[6] is not None]
+        if ref == "truth" and with_sys:
+            # The random part alone, √(σ² − σ_sys²): what σ would be without the held masses.
+            rand = sum(abs(r[2] - r[4]) <= (max(r[3] ** 2 - r[6] ** 2, 0.0)) ** 0.5 for r in with_sys)
+            share = sum(r[6] / r[3] for r in with_sys) / len(with_sys)
+            print(f"  with the random part of σ only: {rand}/{len(with_sys)} = {rand / len(with_sys):.3f}"
+                  f" (systematic part {share:.0%} of σ on average)")
 for name in sorted({r[0] for r in rows}):
     for key, _, _ in KEYS:
         sel = [r for r in rows if r[0] == name and r[1] == key]
         t, c = sel[0][4], sel[0][5]
+        if c is None:
+            c = float("nan")
         print(f"  {name} {key}: truth {t:.6g}, noise-free {c:.7g} ({(c - t) / t:+.3%})")
         for ref, col in [("truth", 4), ("noise-free", 5)]:
-            v = [(r[2] - r[col]) / r[3] for r in sel]
+            v = [(r[2] - r[col]) / r[3] for r in sel if r[col] is not None]
+            if len(v) < 2:
+                continue
             m = sum(v) / len(v)
             sd = (sum((x - m) ** 2 for x in v) / (len(v) - 1)) ** 0.5
             print(f"    pull against the {ref}: mean {m:+.2f}, std {sd:.2f}")

@@ -94,9 +94,9 @@ pub use element::{
 };
 pub use error::{Error, Result};
 pub use fit::{
-    CORRELATION_LIMIT, FitChannel, FitConfig, FitData, FitError, FitParams, FitResult, FitResultOf,
-    FitStart, FitWarning, FittedParam, IDENTIFIED_MAX_REL_STD, LARGE_REDUCED_CHI2, LOW_COHERENCE,
-    MeasuredMode, ModeMatch, Tolerances, Weighting, fit_model,
+    CORRELATION_LIMIT, ConsiderParam, FitChannel, FitConfig, FitData, FitError, FitParams,
+    FitResult, FitResultOf, FitStart, FitWarning, FittedParam, IDENTIFIED_MAX_REL_STD,
+    LARGE_REDUCED_CHI2, LOW_COHERENCE, MeasuredMode, ModeMatch, Tolerances, Weighting, fit_model,
 };
 pub use identification::{
     ChannelSynthesis, FIT_COHERENCE_MIN, FitParamResult, FitSummary, Identification,

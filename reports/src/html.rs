@@ -339,10 +339,24 @@ const ZETA_DIGITS: usize = 3;
 const K_DIGITS: usize = 4;
 const C_DIGITS: usize = 3;
 
+/// The correction and ζ cells of a link row: value ± σ, and the systematic part of σ beside it
+/// when the manifest declares uncertain masses.
 pub(crate) fn link_row_cells(l: &LinkResult) -> (String, String) {
+    let with_systematic = |cell: String, value: Option<f64>, sys: Option<f64>| match (value, sys) {
+        (Some(_), Some(s)) if s.is_finite() => format!("{cell} (systematic {})", sig(s, 2)),
+        _ => cell,
+    };
     (
-        pm(l.correction, l.correction_std, C_DIGITS),
-        pm(l.zeta_fit, l.zeta_fit_std, ZETA_DIGITS),
+        with_systematic(
+            pm(l.correction, l.correction_std, C_DIGITS),
+            l.correction,
+            l.correction_std_systematic,
+        ),
+        with_systematic(
+            pm(l.zeta_fit, l.zeta_fit_std, ZETA_DIGITS),
+            l.zeta_fit,
+            l.zeta_fit_std_systematic,
+        ),
     )
 }
 
@@ -701,4 +715,39 @@ fn decay_view(d: &DecayPlot) -> Result<DecayPlotView, Error> {
             })
             .collect(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_link_with_uncertain_masses_shows_the_systematic_part() {
+        let mut l = LinkResult {
+            correction: Some(0.7012),
+            correction_std: Some(0.014),
+            zeta_fit: Some(0.01),
+            zeta_fit_std: Some(0.0002),
+            ..Default::default()
+        };
+        let (c, z) = link_row_cells(&l);
+        assert!(
+            !c.contains("systematic") && !z.contains("systematic"),
+            "{c} {z}"
+        );
+        l.correction_std_systematic = Some(0.0139);
+        l.zeta_fit_std_systematic = Some(0.00019);
+        let (c, z) = link_row_cells(&l);
+        assert!(
+            c.ends_with(&format!("(systematic {})", sig(0.0139, 2))),
+            "{c}"
+        );
+        assert!(
+            z.ends_with(&format!("(systematic {})", sig(0.00019, 2))),
+            "{z}"
+        );
+        // Withheld values carry no systematic part.
+        l.correction = None;
+        assert!(!link_row_cells(&l).0.contains("systematic"));
+    }
 }

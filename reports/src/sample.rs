@@ -316,6 +316,7 @@ pub fn three_mass() -> Sample {
             zeta_pred: Some(ZETA),
             zeta_fit: Some(zeta_fit[i]),
             zeta_fit_std: Some(0.0003),
+            ..Default::default()
         });
     }
     for (i, (fp, ff)) in modes_pred.iter().zip(&modes_fit).enumerate() {

@@ -51,6 +51,13 @@ pub struct Body {
     pub name: String,
     /// Mass, kg (required for axial and shear chains, and for loads on links).
     pub mass_kg: Option<f64>,
+    /// Standard deviation of `mass_kg`, kg: the mass is known only to ±this (a weighed body's
+    /// scale, a mass estimated from drawings). The fit holds the mass at `mass_kg`; the spread it
+    /// leaves on every fitted parameter enters that parameter's σ as a systematic part
+    /// ([`crate::FitConfig::consider`]). The body's inertia, when derived from the mass, has the
+    /// same relative uncertainty.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_std_kg: Option<f64>,
     /// Moment of inertia about the chain's rotation axis, kg·m² (torsion, rotation).
     pub inertia_kg_m2: Option<f64>,
     /// Radius, m (to derive the inertia from the mass).

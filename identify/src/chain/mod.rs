@@ -148,6 +148,27 @@ impl ChainModel {
         &self.def
     }
 
+    /// The inertia parameter of body `body` (`BODY.mass` in translation, `BODY.inertia` in
+    /// rotation).
+    pub fn inertia_param_name(&self, body: &str) -> String {
+        format!("{body}.{}", self.inertia_param())
+    }
+
+    /// The uncertain inertias: for each body with `mass_std_kg`, its inertia parameter and the
+    /// standard deviation of its current value (the mass's relative one: the inertia derived
+    /// from the mass is proportional to it).
+    pub fn inertia_uncertainties(&self) -> Vec<(String, f64)> {
+        self.def
+            .bodies
+            .iter()
+            .zip(&self.inertia)
+            .filter_map(|(b, &value)| {
+                let rel = b.mass_std_kg? / b.mass_kg?;
+                Some((self.inertia_param_name(&b.name), rel * value))
+            })
+            .collect()
+    }
+
     /// The current stiffness of every link, N/m.
     pub fn link_stiffnesses(&self) -> Vec<f64> {
         self.links.iter().map(|l| l.k).collect()

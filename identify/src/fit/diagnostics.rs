@@ -210,6 +210,7 @@ pub(crate) fn assess(
     out: &Outcome,
     x_start: &DVector<f64>,
     modes: &[Mode],
+    consider: &[super::ConsiderParam],
 ) -> FitResultOf<Report> {
     let n = out.x.len();
     let m = out.r.len();
@@ -231,20 +232,26 @@ pub(crate) fn assess(
         }
         (Weighting::Uniform, _) => model_cov,
     };
-    let mut correlation = DMatrix::from_element(n, n, f64::NAN);
-    for r in 0..n {
-        for c in 0..n {
-            let d = (cov[(r, r)] * cov[(c, c)]).sqrt();
-            if d.is_finite() && d > 0.0 {
-                correlation[(r, c)] = cov[(r, c)] / d;
-            }
-        }
-    }
+    // The held parameters' part (module documentation of `fit`): G = A⁻¹Jᵀ(∂r/∂ν·σ_ν), G·Gᵀ.
+    let systematic = if consider.is_empty() {
+        DMatrix::zeros(n, n)
+    } else {
+        let jc = problem.consider_jacobian(&out.x, consider)?;
+        let (a_inv, _) = determined_inverse(&out.jacobian);
+        let g = a_inv * (out.jacobian.transpose() * jc);
+        &g * g.transpose()
+    };
+    // Whether the data separate two parameters is a question of the random part alone: the
+    // held parameters' part is of low rank and correlates everything it moves.
+    let random_correlation = correlation_of(&cov);
+    let cov = cov + &systematic;
+    let correlation = correlation_of(&cov);
     let mut warnings = Vec::new();
     let mut params = Vec::with_capacity(n);
     for (i, p) in problem.free.iter().enumerate() {
         let xi = out.x[i];
         let sx = cov[(i, i)].sqrt();
+        let sx_sys = systematic[(i, i)].max(0.0).sqrt();
         let (value, factor, dv, df) = p.report(xi);
         let (start, _, _, _) = p.report(x_start[i]);
         let tol = 1e-9 * (1.0 + xi.abs());
@@ -272,6 +279,8 @@ pub(crate) fn assess(
             std: (dv * sx).abs(),
             factor,
             factor_std: (df * sx).abs(),
+            std_systematic: (dv * sx_sys).abs(),
+            factor_std_systematic: (df * sx_sys).abs(),
             start,
             at_bound: at_lower || at_upper,
         });
@@ -283,7 +292,7 @@ pub(crate) fn assess(
     }
     for r in 0..n {
         for c in r + 1..n {
-            let rho = correlation[(r, c)];
+            let rho = random_correlation[(r, c)];
             if rho.abs() > CORRELATION_LIMIT {
                 warnings.push(FitWarning::CorrelatedParameters {
                     a: problem.free[r].name.clone(),
@@ -304,6 +313,21 @@ pub(crate) fn assess(
         reduced_chi2,
         warnings,
     })
+}
+
+/// The correlation matrix of covariance `cov` (NaN where a variance is not finite and positive).
+fn correlation_of(cov: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = cov.nrows();
+    let mut correlation = DMatrix::from_element(n, n, f64::NAN);
+    for r in 0..n {
+        for c in 0..n {
+            let d = (cov[(r, r)] * cov[(c, c)]).sqrt();
+            if d.is_finite() && d > 0.0 {
+                correlation[(r, c)] = cov[(r, c)] / d;
+            }
+        }
+    }
+    correlation
 }
 
 /// Median coherence over each fitted mode's half-power band f(1 ± ζ), all channels pooled.

@@ -67,6 +67,13 @@
 //! JᵀJ below 1e-12 of the largest) give an infinite standard deviation. Problems are returned as
 //! [`FitWarning`] values.
 //!
+//! Parameters the fit holds but knows only to ±σ_ν ([`FitConfig::consider`], e.g. a mass weighed
+//! to ±2 %) add a systematic part (the "consider covariance" of orbit determination): at the
+//! optimum a change δν moves the fitted x by G δν, G = −A⁻¹Jᵀ(∂r/∂ν) (the Gauss–Newton step
+//! that the shifted residuals ask for), so the covariance of x gains G diag(σ_ν²) Gᵀ. That part is
+//! not scaled by the reduced χ² (σ_ν is a prior, not a misfit), and `FittedParam::std_systematic`
+//! reports it.
+//!
 //! # Turning a result into nulls
 //! A caller reports a parameter as identified only when [`FitResult::is_usable`] and
 //! [`FittedParam::is_identified`] both hold; otherwise it writes `null` (`summary.json`: a value that
@@ -306,6 +313,19 @@ pub struct FitConfig {
     /// `violin.wire1.coupling`, `violin.wire1.1.frequency` of a model that holds them. Names
     /// already selected are not freed twice.
     pub extra: Vec<String>,
+    /// Model parameters held at their values but known only to a standard deviation (a mass
+    /// weighed to ±2 %): each one's effect on the fitted parameters enters their covariance as a
+    /// systematic part (module documentation, "Uncertainties and diagnostics").
+    pub consider: Vec<ConsiderParam>,
+}
+
+/// A parameter the fit holds at its value, known to ±`std` (in the model's units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConsiderParam {
+    /// The model parameter name, e.g. `disk1.mass`.
+    pub name: String,
+    /// Its standard deviation.
+    pub std: f64,
 }
 
 impl Default for FitConfig {
@@ -322,6 +342,7 @@ impl Default for FitConfig {
             coherence_min: 0.0,
             modal_start: true,
             extra: Vec::new(),
+            consider: Vec::new(),
         }
     }
 }
@@ -391,6 +412,11 @@ pub struct FittedParam {
     pub factor: f64,
     /// Standard deviation of `factor`.
     pub factor_std: f64,
+    /// The part of `std` (in quadrature) that the held parameters' uncertainty leaves
+    /// ([`FitConfig::consider`]; 0 without them). The random part is √(std² − this²).
+    pub std_systematic: f64,
+    /// The same part of `factor_std`.
+    pub factor_std_systematic: f64,
     /// The value at the start of the FRF fit (after the modal start).
     pub start: f64,
     /// The fitted value sits on a bound.
@@ -624,6 +650,23 @@ pub fn fit_model(
     cfg: &FitConfig,
 ) -> FitResultOf<FitResult> {
     let free = params::select(model, cfg)?;
+    let names = model.param_names();
+    for c in &cfg.consider {
+        if !names.contains(&c.name) {
+            return Err(FitError::InvalidConfig {
+                what: format!("consider parameter {}", c.name),
+                expected: format!("one of the model's parameters ({})", names.join(", ")),
+                got: c.name.clone(),
+            });
+        }
+        if !(c.std.is_finite() && c.std > 0.0) {
+            return Err(FitError::InvalidConfig {
+                what: format!("standard deviation of {}", c.name),
+                expected: "finite and positive".into(),
+                got: format!("{}", c.std),
+            });
+        }
+    }
     let mut problem = problem::Problem::new(model, data, free, cfg)?;
     let mut x = problem.initial_x();
     let mut start_report = FitStart::default();
@@ -655,7 +698,7 @@ pub fn fit_model(
     outcome.iterations = iterations;
     let fitted = problem.model_at(&outcome.x)?;
     let modes = damped_modes(&fitted.mck()?)?;
-    let report = diagnostics::assess(&problem, &outcome, &x_start, &modes)?;
+    let report = diagnostics::assess(&problem, &outcome, &x_start, &modes, &cfg.consider)?;
     Ok(FitResult {
         model: fitted,
         params: report.params,

@@ -292,6 +292,46 @@ impl Problem {
         Ok(m)
     }
 
+    /// ∂r/∂ν·σ_ν at `x` for each held parameter of `consider` (one column each): the weighted
+    /// residuals' change per standard deviation of that parameter.
+    pub fn consider_jacobian(
+        &self,
+        x: &DVector<f64>,
+        consider: &[super::ConsiderParam],
+    ) -> FitResultOf<DMatrix<f64>> {
+        let model = self.model_at(x)?;
+        let names: Vec<[String; 1]> = consider.iter().map(|c| [c.name.clone()]).collect();
+        let dirs: Vec<Direction<'_>> = names
+            .iter()
+            .zip(consider)
+            .map(|(n, c)| Direction {
+                targets: n,
+                slopes: vec![c.std],
+            })
+            .collect();
+        let (h, dh) = self.eval.evaluate(model.as_ref(), &dirs)?;
+        let mut jac = DMatrix::zeros(2 * self.lines_used(), consider.len());
+        let mut row = 0;
+        for (c, ch) in self.channels.iter().enumerate() {
+            for (i, &j) in ch.line.iter().enumerate() {
+                let inv = h[c][j].inv();
+                for k in 0..dh.len() {
+                    let g = dh[k][c][j] * inv;
+                    if !g.is_finite() {
+                        return Err(FitError::Model(crate::error::Error::Singular {
+                            f_hz: self.eval.f_hz()[j],
+                        }));
+                    }
+                    jac[(row, k)] = ch.weight[i] * g.re;
+                    jac[(row + 1, k)] = ch.weight[i] * g.im;
+                }
+                row += 2;
+            }
+        }
+        self.eval.recycle((h, dh));
+        Ok(jac)
+    }
+
     fn evaluate(
         &self,
         x: &DVector<f64>,

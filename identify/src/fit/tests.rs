@@ -388,3 +388,56 @@ fn jacobian_matches_central_differences() {
         );
     }
 }
+
+/// A mass the fit holds but knows to ±2 % ([`FitConfig::consider`]): its systematic part of each
+/// fitted σ is the shift of the optimum per standard deviation of the mass. Checked against the
+/// shift itself: the same data fitted with the mass moved by ±¼σ move every correction and
+/// damping ratio by ±¼σ_sys, to 3 % (the linearisation; at ±1σ the curvature of wire1's
+/// response to disk2's mass makes it 14 %).
+/// Without the consider parameter, the σ is the random part alone.
+#[test]
+fn the_systematic_part_is_the_optimum_shift_per_sigma_of_a_held_mass() {
+    let t = truth();
+    let data = synthesize(&t, &stitched_lines(), Noise::snr40(), 3);
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let mass = nominal.get("disk2.mass").unwrap();
+    let std = 0.02 * mass;
+    let cfg = |consider: Vec<ConsiderParam>| FitConfig {
+        consider,
+        ..FitConfig::default()
+    };
+    let held = cfg(vec![ConsiderParam {
+        name: "disk2.mass".into(),
+        std,
+    }]);
+    let measured = picked_modes(&t);
+    let r = fit_model(&nominal, &data, &measured, &held).unwrap();
+    let plain = fit_model(&nominal, &data, &measured, &cfg(Vec::new())).unwrap();
+    let shifted = |dm: f64| {
+        let m = nominal.with_params(&[("disk2.mass", mass + dm)]).unwrap();
+        fit_model(&m, &data, &measured, &cfg(Vec::new())).unwrap()
+    };
+    let (up, down) = (shifted(0.25 * std), shifted(-0.25 * std));
+    for p in &r.params {
+        let (a, b) = (up.param(&p.name).unwrap(), down.param(&p.name).unwrap());
+        let moved = 2.0 * (a.value - b.value).abs();
+        assert_rel_close(p.std_systematic, moved, 0.03, &format!("{}: σ_sys", p.name));
+        let random = plain.param(&p.name).unwrap();
+        assert_eq!(random.std_systematic, 0.0);
+        assert_rel_close(
+            p.std,
+            (random.std.powi(2) + p.std_systematic.powi(2)).sqrt(),
+            1e-6,
+            &format!("{}: σ² = σ_random² + σ_sys²", p.name),
+        );
+    }
+    // An unknown name is refused.
+    let bad = cfg(vec![ConsiderParam {
+        name: "disk9.mass".into(),
+        std,
+    }]);
+    assert!(matches!(
+        fit_model(&nominal, &data, &measured, &bad),
+        Err(FitError::InvalidConfig { .. })
+    ));
+}

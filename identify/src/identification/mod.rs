@@ -54,7 +54,7 @@ pub use warning::IdentificationWarning;
 use dsp::Measurement;
 
 use crate::error::Result;
-use crate::fit::{FitConfig, FitParams, FitResult, MeasuredMode, fit_model};
+use crate::fit::{ConsiderParam, FitConfig, FitParams, FitResult, MeasuredMode, fit_model};
 use crate::model::Model;
 use crate::model_def::BuiltModel;
 use crate::modes::damped_modes;
@@ -172,9 +172,18 @@ pub fn identify(
         })
         .collect();
     measured_modes.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
+    // Masses known only to ±σ (manifest `mass_std_kg`) are held, their spread propagated.
+    let consider: Vec<ConsiderParam> = nominal
+        .chain()
+        .map(|c| c.inertia_uncertainties())
+        .unwrap_or_default()
+        .into_iter()
+        .map(|(name, std)| ConsiderParam { name, std })
+        .collect();
     let cfg = FitConfig {
         params: params.clone(),
         coherence_min: FIT_COHERENCE_MIN,
+        consider,
         ..Default::default()
     };
     let mut fit = match fit_model(model, &data, &measured_modes, &cfg) {
@@ -237,7 +246,7 @@ pub fn identify(
         }
     }
     if let Some(f) = &fit {
-        fill_fit(&mut out, f, model, supported);
+        fill_fit(&mut out, f, model, supported, &cfg.consider);
         // Whether the model describes the data: its residuals against the measured modes it
         // should hold, those the fit started from (the violin modes are the violin model's).
         let measured_hz: Vec<f64> = measured_modes
@@ -519,11 +528,18 @@ fn nonparametric_poles(
 
 /// Links, modes and diagnostics from a fit; `null` where not identified or not `supported` by
 /// the data.
-fn fill_fit(out: &mut Identification, f: &FitResult, nominal: &dyn Model, supported: bool) {
+fn fill_fit(
+    out: &mut Identification,
+    f: &FitResult,
+    nominal: &dyn Model,
+    supported: bool,
+    consider: &[ConsiderParam],
+) {
     // A large residual is reported as a warning and already widens every standard deviation
     // (scaled by the reduced χ²); values are withheld when the fit did not converge, the data
     // do not support it, or the parameter is not determined by the data.
     let usable = f.converged && supported;
+    let has_consider = !consider.is_empty();
     for link in &mut out.links {
         let k_name = format!("{}.stiffness", link.name);
         let z_name = format!("{}.damping_ratio", link.name);
@@ -534,6 +550,7 @@ fn fill_fit(out: &mut Identification, f: &FitResult, nominal: &dyn Model, suppor
             let k_pred = nominal.get(&k_name).ok().or(link.k_pred_n_per_m);
             link.correction = Some(p.factor);
             link.correction_std = Some(p.factor_std);
+            link.correction_std_systematic = has_consider.then_some(p.factor_std_systematic);
             link.k_fit_n_per_m = k_pred.map(|k| k * p.factor);
             link.k_attach_n_per_m = match (k_pred, link.k_fit_n_per_m) {
                 (Some(kp), Some(kf)) => attachment_stiffness(kp, kf),
@@ -546,6 +563,7 @@ fn fill_fit(out: &mut Identification, f: &FitResult, nominal: &dyn Model, suppor
         {
             link.zeta_fit = Some(p.value);
             link.zeta_fit_std = Some(p.std);
+            link.zeta_fit_std_systematic = has_consider.then_some(p.std_systematic);
         }
     }
     if usable {

@@ -29,6 +29,14 @@ pub struct LinkResult {
     pub zeta_fit: Option<f64>,
     /// One standard deviation of `zeta_fit`.
     pub zeta_fit_std: Option<f64>,
+    /// The systematic part of `correction_std` (in quadrature): what the uncertainty of the
+    /// parameters the fit holds (masses given with `mass_std_kg`) leaves on it. Absent when the
+    /// manifest declares no such uncertainty.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub correction_std_systematic: Option<f64>,
+    /// The systematic part of `zeta_fit_std`, likewise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zeta_fit_std_systematic: Option<f64>,
 }
 
 /// One mode, as predicted, fitted and measured.

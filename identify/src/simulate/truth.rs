@@ -30,6 +30,10 @@ pub struct TruthSpec {
     pub params: BTreeMap<String, f64>,
     /// Chain: violin coupling of every wire.
     pub violin: Option<ViolinTruthSpec>,
+    /// Chain: draw the true mass of every body with `mass_std_kg` from N(mass_kg, mass_std_kg²)
+    /// with a generator seeded by this (the spec's `truth.draw_masses`), in body order; the
+    /// inertia of a rotating body scales with it.
+    pub mass_seed: Option<u64>,
 }
 
 /// Violin coupling of every wire of a simulated chain (docs/physics.md, "Strings and violin
@@ -139,6 +143,20 @@ impl Truth {
                                 }
                             }));
                         }
+                    }
+                }
+                if let Some(seed) = spec.mass_seed {
+                    use rand::SeedableRng;
+                    use rand_distr::{Distribution, StandardNormal};
+                    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                    for b in &c.bodies {
+                        let (Some(std), Some(mass)) = (b.mass_std_kg, b.mass_kg) else {
+                            continue;
+                        };
+                        let name = chain.inertia_param_name(&b.name);
+                        let z: f64 = StandardNormal.sample(&mut rng);
+                        let value = chain.get(&name)?;
+                        chain.set(&name, value * (1.0 + z * std / mass))?;
                     }
                 }
                 let damping_param = match c.damping {

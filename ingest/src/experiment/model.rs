@@ -23,7 +23,14 @@ const CHAIN_KEYS: &[&str] = &[
     "skyhook",
     "shunt",
 ];
-const BODY_KEYS: &[&str] = &["name", "mass_kg", "inertia_kg_m2", "radius_m", "height_m"];
+const BODY_KEYS: &[&str] = &[
+    "name",
+    "mass_kg",
+    "mass_std_kg",
+    "inertia_kg_m2",
+    "radius_m",
+    "height_m",
+];
 const LINK_KEYS: &[&str] = &[
     "name",
     "element",
@@ -249,11 +256,19 @@ fn parse_body(b: Tbl<'_>, name: String, direction: Direction) -> Result<Body> {
     let body = Body {
         name,
         mass_kg: b.opt_f64("mass_kg", Rule::Positive)?,
+        mass_std_kg: b.opt_f64("mass_std_kg", Rule::Positive)?,
         inertia_kg_m2: b.opt_f64("inertia_kg_m2", Rule::Positive)?,
         radius_m: b.opt_f64("radius_m", Rule::Positive)?,
         height_m: b.opt_f64("height_m", Rule::Positive)?,
         ..Body::default()
     };
+    if body.mass_std_kg.is_some() && body.mass_kg.is_none() {
+        return Err(b.invalid(
+            "mass_std_kg",
+            "mass_kg beside it (the uncertainty of a given mass)",
+            "no mass_kg",
+        ));
+    }
     if body.mass_kg.is_some() && body.inertia_kg_m2.is_some() {
         return Err(b.invalid(
             "inertia_kg_m2",

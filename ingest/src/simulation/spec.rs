@@ -73,6 +73,7 @@ const TRUTH_KEYS: &[&str] = &[
     "damping_ratios",
     "params",
     "violin",
+    "draw_masses",
 ];
 const SENSOR_KEYS: &[&str] = &[
     "snr_db",
@@ -151,7 +152,7 @@ impl SimulationSpec {
         let sources = channel_sources(top, &experiment, nominal.model())?;
         let truth = match top.opt_table("truth")? {
             None => TruthSpec::default(),
-            Some(t) => parse_truth(t.view(), &model, nominal.model())?,
+            Some(t) => parse_truth(t.view(), &model, nominal.model(), seed)?,
         };
         let sensor = match top.opt_table("sensor")? {
             None => Sensor::default(),
@@ -267,8 +268,14 @@ fn number_map(t: Tbl<'_>, key: &str, rule: Rule) -> Result<BTreeMap<String, f64>
         .collect()
 }
 
-fn parse_truth(t: Tbl<'_>, def: &ModelDef, nominal: &dyn identify::Model) -> Result<TruthSpec> {
+fn parse_truth(
+    t: Tbl<'_>,
+    def: &ModelDef,
+    nominal: &dyn identify::Model,
+    seed: u64,
+) -> Result<TruthSpec> {
     t.check_keys(TRUTH_KEYS)?;
+    let draw_masses = t.opt_bool("draw_masses")?.unwrap_or(false);
     let note = t.opt_str("note")?.unwrap_or_default();
     let stiffness_factor = t.opt_f64("stiffness_factor", Rule::Positive)?;
     let stiffness_factors = number_map(t, "stiffness_factors", Rule::Positive)?;
@@ -360,6 +367,19 @@ fn parse_truth(t: Tbl<'_>, def: &ModelDef, nominal: &dyn identify::Model) -> Res
             source,
         })?;
     }
+    if draw_masses {
+        let uncertain = match def {
+            ModelDef::Chain(c) => c.bodies.iter().any(|b| b.mass_std_kg.is_some()),
+            _ => false,
+        };
+        if !uncertain {
+            return Err(t.invalid(
+                "draw_masses",
+                "a chain model with mass_std_kg on some [[experiment.model.body]]",
+                "no body with a mass uncertainty",
+            ));
+        }
+    }
     Ok(TruthSpec {
         note,
         stiffness_factor,
@@ -367,6 +387,8 @@ fn parse_truth(t: Tbl<'_>, def: &ModelDef, nominal: &dyn identify::Model) -> Res
         damping_ratios,
         params,
         violin,
+        // A stream of its own: the recordings' noise does not move when masses are drawn.
+        mass_seed: draw_masses.then_some(seed ^ 0x6D61_7373_6573_0001),
     })
 }
 
