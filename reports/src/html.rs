@@ -339,23 +339,30 @@ const ZETA_DIGITS: usize = 3;
 const K_DIGITS: usize = 4;
 const C_DIGITS: usize = 3;
 
-/// The correction and ζ cells of a link row: value ± σ, and the systematic part of σ beside it
-/// when the manifest declares uncertain masses.
+/// The correction and ζ cells of a link row: value ± σ, and when the manifest declares
+/// uncertain masses the systematic part of σ beside it (then both deviations to two significant
+/// digits, so that they compare).
 pub(crate) fn link_row_cells(l: &LinkResult) -> (String, String) {
-    let with_systematic = |cell: String, value: Option<f64>, sys: Option<f64>| match (value, sys) {
-        (Some(_), Some(s)) if s.is_finite() => format!("{cell} (systematic {})", sig(s, 2)),
-        _ => cell,
+    let cell = |value: Option<f64>, std: Option<f64>, sys: Option<f64>, digits: usize| match (
+        value, sys,
+    ) {
+        (Some(_), Some(s)) if s.is_finite() => {
+            format!("{} (systematic {})", pm2(value, std, digits), sig(s, 2))
+        }
+        _ => pm(value, std, digits),
     };
     (
-        with_systematic(
-            pm(l.correction, l.correction_std, C_DIGITS),
+        cell(
             l.correction,
+            l.correction_std,
             l.correction_std_systematic,
+            C_DIGITS,
         ),
-        with_systematic(
-            pm(l.zeta_fit, l.zeta_fit_std, ZETA_DIGITS),
+        cell(
             l.zeta_fit,
+            l.zeta_fit_std,
             l.zeta_fit_std_systematic,
+            ZETA_DIGITS,
         ),
     )
 }
@@ -738,10 +745,9 @@ mod tests {
         l.correction_std_systematic = Some(0.0139);
         l.zeta_fit_std_systematic = Some(0.00019);
         let (c, z) = link_row_cells(&l);
-        assert!(
-            c.ends_with(&format!("(systematic {})", sig(0.0139, 2))),
-            "{c}"
-        );
+        // Both deviations to two significant digits, so that they compare: ± 0.014, of which
+        // 0.014 systematic.
+        assert!(c.ends_with("± 0.014 (systematic 0.014)"), "{c}");
         assert!(
             z.ends_with(&format!("(systematic {})", sig(0.00019, 2))),
             "{z}"
