@@ -307,3 +307,27 @@ fn a_chain_takes_one_skyhook_and_known_materials() {
     );
     assert!(msg.contains("`steel`"), "{msg}");
 }
+
+/// `mass_std_kg` is the uncertainty of a given mass: parsed into the body, turned by the chain
+/// into the σ of its inertia parameter; refused without `mass_kg` beside it, or when not
+/// positive, naming the key.
+#[test]
+fn a_mass_uncertainty_is_parsed_and_needs_its_mass() {
+    let exp = parse(&ONE_MASS.replace("mass_kg = 3.35\n", "mass_kg = 3.35\nmass_std_kg = 0.067\n"));
+    let built = exp.build_model().unwrap().unwrap();
+    let chain = built.chain().expect("a chain");
+    assert_eq!(
+        chain.inertia_uncertainties(),
+        vec![("disk1.mass".to_string(), 0.067)]
+    );
+    let origin = Path::new("exp/experiment.toml");
+    for text in [
+        ONE_MASS.replace("mass_kg = 3.35\n", "mass_std_kg = 0.067\n"),
+        ONE_MASS.replace("mass_kg = 3.35\n", "mass_kg = 3.35\nmass_std_kg = -0.1\n"),
+    ] {
+        let msg = Experiment::from_str(&format!("{HEAD}{text}"), origin)
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("model.body[0].mass_std_kg"), "{msg}");
+    }
+}

@@ -204,3 +204,36 @@ fn errors_name_the_spec_and_the_key() {
     );
     assert!(Path::new(SIMULATION_SCHEMA).to_str().is_some());
 }
+
+/// `truth.draw_masses` draws each uncertain body's true mass from N(mass_kg, mass_std_kg²) with
+/// the spec's seed: the same seed gives the same mass, another seed another; the manifest keeps
+/// the nominal mass and its σ. Without any `mass_std_kg` the key is refused, naming it.
+#[test]
+fn drawn_masses_follow_the_seed_and_need_a_mass_uncertainty() {
+    let uncertain = EXPERIMENT.replace("mass_kg = 3.35\n", "mass_kg = 3.35\nmass_std_kg = 0.067\n");
+    let with_draw = RUNS.replace("[truth]\n", "[truth]\ndraw_masses = true\n");
+    let mass_of = |seed: u64| {
+        let text = format!("{uncertain}{with_draw}").replace("seed = 7", &format!("seed = {seed}"));
+        let spec = load(&text).unwrap();
+        assert!(spec.truth.mass_seed.is_some());
+        let truth = Truth::build(&spec.model, &spec.truth).unwrap();
+        truth.model.get("disk1.mass").unwrap()
+    };
+    let (a, b) = (mass_of(7), mass_of(8));
+    assert_eq!(a, mass_of(7), "the same seed, the same mass");
+    assert_ne!(a, b, "another seed, another mass");
+    for m in [a, b] {
+        assert!(
+            m != 3.35 && (m - 3.35).abs() < 5.0 * 0.067,
+            "drawn mass {m}"
+        );
+    }
+    // Without the key the truth keeps the nominal mass.
+    let spec = load(&format!("{uncertain}{RUNS}")).unwrap();
+    let truth = Truth::build(&spec.model, &spec.truth).unwrap();
+    assert_eq!(truth.model.get("disk1.mass").unwrap(), 3.35);
+    refused(
+        &format!("{EXPERIMENT}{with_draw}"),
+        &["truth.draw_masses", "mass_std_kg"],
+    );
+}
