@@ -314,22 +314,38 @@ impl Problem {
         let mut row = 0;
         for (c, ch) in self.channels.iter().enumerate() {
             for (i, &j) in ch.line.iter().enumerate() {
-                let inv = h[c][j].inv();
-                for k in 0..dh.len() {
-                    let g = dh[k][c][j] * inv;
-                    if !g.is_finite() {
-                        return Err(FitError::Model(crate::error::Error::Singular {
-                            f_hz: self.eval.f_hz()[j],
-                        }));
-                    }
-                    jac[(row, k)] = ch.weight[i] * g.re;
-                    jac[(row + 1, k)] = ch.weight[i] * g.im;
-                }
+                self.log_derivative_rows(&mut jac, row, ch.weight[i], h[c][j].inv(), &dh, c, j)?;
                 row += 2;
             }
         }
         self.eval.recycle((h, dh));
         Ok(jac)
+    }
+
+    /// Rows `row`, `row + 1` of a Jacobian of the weighted log residual: w·Re, w·Im of
+    /// dH/dx_k · (1/H) for every direction k of `dh`, at channel `c`, evaluator line `j`.
+    #[allow(clippy::too_many_arguments)]
+    fn log_derivative_rows(
+        &self,
+        jac: &mut DMatrix<f64>,
+        row: usize,
+        w: f64,
+        inv: Complex64,
+        dh: &[Vec<Vec<Complex64>>],
+        c: usize,
+        j: usize,
+    ) -> FitResultOf<()> {
+        for (k, d) in dh.iter().enumerate() {
+            let g = d[c][j] * inv;
+            if !g.is_finite() {
+                return Err(FitError::Model(crate::error::Error::Singular {
+                    f_hz: self.eval.f_hz()[j],
+                }));
+            }
+            jac[(row, k)] = w * g.re;
+            jac[(row + 1, k)] = w * g.im;
+        }
+        Ok(())
     }
 
     fn evaluate(
@@ -368,17 +384,7 @@ impl Problem {
                 r[row] = w * d.re;
                 r[row + 1] = w * wrap(d.im);
                 if let Some(jm) = jac.as_mut() {
-                    let inv = hm.inv();
-                    for k in 0..dh.len() {
-                        let g = dh[k][c][j] * inv;
-                        if !g.is_finite() {
-                            return Err(FitError::Model(crate::error::Error::Singular {
-                                f_hz: self.eval.f_hz()[j],
-                            }));
-                        }
-                        jm[(row, k)] = w * g.re;
-                        jm[(row + 1, k)] = w * g.im;
-                    }
+                    self.log_derivative_rows(jm, row, w, hm.inv(), &dh, c, j)?;
                 }
                 row += 2;
             }
