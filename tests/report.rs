@@ -128,7 +128,9 @@ fn assert_shows(cell: &str, want: &Value, what: &str) {
 
 /// The value and σ of a `value ± σ` cell.
 fn split_pm(cell: &str) -> (&str, &str) {
-    cell.split_once(" ± ").unwrap_or((cell, "—"))
+    let (value, std) = cell.split_once(" ± ").unwrap_or((cell, "—"));
+    // "σ (systematic s)": the σ alone.
+    (value, std.split(" (systematic").next().unwrap_or(std))
 }
 
 #[test]

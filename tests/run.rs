@@ -428,7 +428,7 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
     let float = |v: &toml::Value| v.as_float().unwrap();
     let tmp = tempfile::tempdir().unwrap();
     for seed in 0..50u64 {
-        let text = spec.replace("seed = 1996", &format!("seed = {}", 7000 + seed));
+        let text = with_seed(spec, 7000 + seed);
         let spec_path = tmp.path().join(format!("s{seed}.toml"));
         std::fs::write(&spec_path, text).unwrap();
         let exp = tmp.path().join(format!("e{seed}"));
@@ -525,6 +525,13 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
     cells
 }
 
+/// `spec` with its top-level `seed = …` line set to `seed`.
+fn with_seed(spec: &str, seed: u64) -> String {
+    let at = spec.find("\nseed = ").expect("a spec has a seed") + 1;
+    let end = at + spec[at..].find('\n').unwrap();
+    format!("{}seed = {seed}{}", &spec[..at], &spec[end..])
+}
+
 /// The reported 1σ is calibrated (issue #5): over 50 seeds of the three-mass spec (its FRF runs
 /// only), simulate → run, the truth lies within 1σ of the reported value in 60–80 % of the cases
 /// (68 % for a Gaussian estimate with a correct error), for the corrections, the links' damping
@@ -542,24 +549,37 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
 /// `cargo test --test main run::three_mass_one_sigma -- --nocapture` prints the figures.
 #[test]
 fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
-    let spec = std::fs::read_to_string(root().join("fixtures/specs/three-mass.toml")).unwrap();
-    let cut = spec
-        .find("[[run]]\nname = \"sweep\"")
-        .expect("the spec's FRF runs come first");
-    let cells = one_sigma_coverage(&spec[..cut]);
-    assert_calibrated(
-        &cells,
-        &[
-            "corrections",
-            "link ζ",
-            "violin f",
-            "violin ζ",
-            "violin ε",
-            "measured-mode f",
-            "measured-mode ζ",
-        ],
-    );
+    let cells = one_sigma_coverage(&spec_before_run("three-mass", "sweep"));
+    assert_calibrated(&cells, &EVERY_KIND);
 }
+
+/// The spec `fixtures/specs/NAME.toml` up to its run `until` (the FRF runs come first).
+fn spec_before_run(name: &str, until: &str) -> String {
+    let spec = std::fs::read_to_string(root().join(format!("fixtures/specs/{name}.toml"))).unwrap();
+    let cut = spec
+        .find(&format!("[[run]]\nname = \"{until}\""))
+        .expect("the spec's FRF runs come first");
+    spec[..cut].to_string()
+}
+
+/// Every kind of value [`one_sigma_coverage`] counts.
+const EVERY_KIND: [&str; 7] = [
+    "corrections",
+    "link ζ",
+    "violin f",
+    "violin ζ",
+    "violin ε",
+    "measured-mode f",
+    "measured-mode ζ",
+];
+
+/// The kinds no violin mode enters.
+const CHAIN_KINDS: [&str; 4] = [
+    "corrections",
+    "link ζ",
+    "measured-mode f",
+    "measured-mode ζ",
+];
 
 /// Prints every cell of a coverage study, and holds each of `kinds` (at least 100 values) to
 /// 60–80 % within 1σ.
@@ -596,27 +616,59 @@ fn assert_calibrated(
 /// 87 %, ε 89 % within 1σ); the calibration issue (#16) has it.
 #[test]
 fn three_mass_with_uncertain_masses_one_sigma_is_calibrated_over_50_seeds() {
-    let spec = std::fs::read_to_string(root().join("fixtures/specs/three-mass.toml")).unwrap();
-    let cut = spec
-        .find("[[run]]\nname = \"sweep\"")
-        .expect("the spec's FRF runs come first");
-    let mut spec = spec[..cut].to_string();
+    let mut spec = spec_before_run("three-mass", "sweep");
     for (body, mass) in [("disk1", 3.35), ("disk2", 3.35), ("cylinder", 15.88)] {
         let line = format!("name = \"{body}\"\nmass_kg = {mass}\n");
         assert!(spec.contains(&line), "{body} in the spec");
         spec = spec.replace(&line, &format!("{line}mass_std_kg = {:.6}\n", 0.02 * mass));
     }
     let spec = spec.replacen("[truth]\n", "[truth]\ndraw_masses = true\n", 1);
-    let cells = one_sigma_coverage(&spec);
-    assert_calibrated(
-        &cells,
-        &[
-            "corrections",
-            "link ζ",
-            "measured-mode f",
-            "measured-mode ζ",
-        ],
+    assert_calibrated(&one_sigma_coverage(&spec), &CHAIN_KINDS);
+}
+
+/// A truth whose recordings are timed off: the three-mass spec with every output channel's
+/// sampling instant known only to ±100 ns relative to the input (`skew_std_s` in the manifest)
+/// and the true skews drawn from that spread per seed (`truth.draw_skews`): the outputs' FRFs
+/// carry e^{−iωτ}, a phase growing with frequency that a fit taking it as exact reads as
+/// damping. The fit holds τ = 0 and adds its spread to each σ as a systematic part (the whole of
+/// the damping ratios' σ, 81 % of the corrections'); the corrections and the links' damping
+/// ratios hold the truth within 1σ in 60–80 % of the cases (random part alone: 30 % and 10 %),
+/// the measured modes, which so small a phase does not move, likewise.
+#[test]
+fn three_mass_with_channel_skews_one_sigma_is_calibrated_over_50_seeds() {
+    let spec = spec_before_run("three-mass", "sweep");
+    assert_eq!(spec.matches("role = \"output\"\n").count(), 3);
+    let spec = spec
+        .replace(
+            "role = \"output\"\n",
+            "role = \"output\"\nskew_std_s = 1e-7\n",
+        )
+        .replacen("[truth]\n", "[truth]\ndraw_skews = true\n", 1);
+    assert_calibrated(&one_sigma_coverage(&spec), &CHAIN_KINDS);
+}
+
+/// A third truth the model does not contain exactly, with violin orders above the band: the
+/// two-mass spec's two-band runs (5–400 and 650–2000 Hz) with strongly coupled violin modes
+/// (ε = 0.6) whose series each wire draws per seed (`[truth.violin] orders_max`,
+/// `damping_ratio_spread`): 4 to 8 orders, each ζₙ log-normal around 0.002 with σ(ln ζ) = 0.3.
+/// wire1's series (490 Hz apart) reaches the band's top after four orders and goes on above it
+/// for 0–4 more, which no line of the band shows but whose loss below their frequency counts in
+/// wire1's damping; the refit holds them at their expected damping, with the spread of the
+/// stopping point and of the measured violin damping ratios as the systematic part of every σ
+/// (without it wire1's ζ is 0 of 50 within 1σ: bench/fit/calibrate.py prints the random part
+/// alone). wires2's series (200 Hz apart) ends inside the band, where the data show it. Every
+/// kind of value holds the truth within 1σ in 60–80 % of the cases.
+#[test]
+fn two_mass_with_violin_orders_above_the_band_one_sigma_is_calibrated_over_50_seeds() {
+    let spec = spec_before_run("two-mass", "decay-disk2");
+    let violin = "[truth.violin]\ncoupling = 0.03\ndamping_ratio = 0.0015\norders = 2\n";
+    assert!(spec.contains(violin), "the spec's violin truth");
+    let spec = spec.replace(
+        violin,
+        "[truth.violin]\ncoupling = 0.6\ndamping_ratio = 0.002\norders = 4\norders_max = 8\n\
+         damping_ratio_spread = 0.3\n",
     );
+    assert_calibrated(&one_sigma_coverage(&spec), &EVERY_KIND);
 }
 
 /// The two-mass recordings fitted with a one-body model: the fit converges as far as a wrong

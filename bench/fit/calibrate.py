@@ -25,6 +25,10 @@ reported f ± σ, ζ ± σ and the wires' ε ± σ hold the truth.
 spread per seed (a truth the model does not contain exactly: the fit holds the nominal masses
 and adds their effect to each σ as its systematic part).
 
+`--skew-std 2e-8` declares every output channel's timing to ±20 ns relative to the input and
+draws the truth's skews from that spread per seed (a delay the fit holds at zero, adding its
+spread to each σ as a systematic part).
+
 `--spec two-mass --violin 6,0.6,0.002` studies another fixture's spec with a truth whose wires
 carry more violin orders, some of them above the analysed band (the model-form case of the
 calibration issue): every order below and above the band adds a loss the refit must hold.
@@ -48,6 +52,14 @@ ap.add_argument("--no-violin", action="store_true",
 ap.add_argument("--spec", default="three-mass", help="fixtures/specs/NAME.toml (default three-mass)")
 ap.add_argument("--runs", help="comma-separated runs to keep (default: every periodic-chirp run)")
 ap.add_argument("--violin", help="ORDERS,COUPLING,ZETA: the truth's [truth.violin] replaced")
+ap.add_argument("--violin-draw", metavar="ORDERS_MAX,SPREAD",
+                help="draw each wire's violin series per seed: its number of orders uniformly from "
+                     "the spec's orders to ORDERS_MAX, each order's ζ log-normally with σ(ln ζ) = "
+                     "SPREAD ([truth.violin] orders_max, damping_ratio_spread)")
+ap.add_argument("--skew-std", type=float, metavar="SECONDS",
+                help="every output channel's sampling instant known to ±SECONDS relative to the "
+                     "input (skew_std_s in the manifest), the truth's skews drawn from that spread "
+                     "per seed (truth.draw_skews)")
 ap.add_argument("--mass-std", type=float, metavar="REL",
                 help="every body's mass known to ±REL (mass_std_kg in the manifest), the truth's "
                      "masses drawn from that spread per seed (truth.draw_masses)")
@@ -64,6 +76,10 @@ if args.violin:
     orders, coupling, zeta = args.violin.split(",")
     header = re.sub(r"(\[truth\.violin\]\n)(?:[a-z_]+ = [^\n]+\n)+",
                     f"\\g<1>coupling = {coupling}\ndamping_ratio = {zeta}\norders = {orders}\n", header)
+if args.violin_draw:
+    most, spread = args.violin_draw.split(",")
+    header = header.replace("[truth.violin]\n",
+                            f"[truth.violin]\norders_max = {most}\ndamping_ratio_spread = {spread}\n")
 spec = header + "".join("[[run]]\n" + b for b in blocks)
 if args.periods:
     spec = re.sub(r"periods = \d+", f"periods = {args.periods}", spec)
@@ -76,6 +92,9 @@ if args.mass_std:
                   lambda m: f"{m.group(0)}\nmass_std_kg = {args.mass_std * float(m.group(1)):.6g}",
                   spec, flags=re.M)
     spec = spec.replace("[truth]\n", "[truth]\ndraw_masses = true\n", 1)
+if args.skew_std:
+    spec = spec.replace('role = "output"\n', f'role = "output"\nskew_std_s = {args.skew_std:g}\n')
+    spec = spec.replace("[truth]\n", "[truth]\ndraw_skews = true\n", 1)
 if args.no_violin:
     a = spec.index("[truth.violin]")
     spec = spec[:a] + spec[spec.index("[sensor]"):]

@@ -132,8 +132,9 @@ pub use seeds::{
 };
 pub use simulate::{
     ChannelSource, Decay, DecayConfig, Hold, LinkTruth, Measured, ModeTruth, Release,
-    SWEEP_TAIL_TIME_CONSTANTS, Sensor, SimExcitation, SteadyState, Truth, TruthSpec, ViolinTruth,
-    ViolinTruthSpec, decay_time_s, free_decay, measure, simulate_run, steady_state,
+    SWEEP_TAIL_TIME_CONSTANTS, Sensor, SimExcitation, SteadyState, Truth, TruthSpec, ViolinDraw,
+    ViolinTruth, ViolinTruthSpec, decay_time_s, drawn_delays, free_decay, measure, simulate_run,
+    steady_state,
 };
 pub use violin::{ViolinCoupling, ViolinMode, ViolinParam};
 pub use violin_match::{

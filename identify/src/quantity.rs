@@ -67,8 +67,9 @@ impl Quantity {
 }
 
 /// Where a measured channel reads the model, and in which quantity: measured FRF =
-/// (iω)^`order` · model FRF of output row `output`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// (iω)^`order` · model FRF of output row `output` (· e^{−iωτ} for a channel sampled τ after the
+/// input; τ is taken as 0, known to ±`skew_std_s`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ChannelMap {
     /// The row of [`Model::frf`] (an index into [`Model::outputs`]).
     pub output: usize,
@@ -76,6 +77,10 @@ pub struct ChannelMap {
     pub dof: usize,
     /// Time derivatives between the model's quantity and the channel's.
     pub order: i32,
+    /// Standard deviation of the channel's sampling instant relative to the input channel's, s
+    /// (a DAQ's channel-to-channel skew; 0: exact). The fit holds the skew at zero and counts
+    /// its spread in every σ as a systematic part.
+    pub skew_std_s: f64,
 }
 
 impl ChannelMap {
@@ -103,6 +108,7 @@ impl ChannelMap {
             output,
             dof: index,
             order: quantity.derivative_order() - input.map_or(0, Quantity::derivative_order),
+            skew_std_s: 0.0,
         })
     }
 

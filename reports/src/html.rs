@@ -339,14 +339,19 @@ const ZETA_DIGITS: usize = 3;
 const K_DIGITS: usize = 4;
 const C_DIGITS: usize = 3;
 
-/// The correction and ζ cells of a link row: value ± σ, and when the manifest declares
-/// uncertain masses the systematic part of σ beside it (then both deviations to two significant
+/// The systematic part of a σ is shown when it is at least this share of it (a hundredth of the
+/// variance): a smaller part does not change the σ's digits.
+pub(crate) const SYSTEMATIC_SHOWN: f64 = 0.1;
+
+/// The correction and ζ cells of a link row: value ± σ, and when the fit held parameters known
+/// only to ±σ (uncertain masses, violin orders it could not measure) the systematic part of σ
+/// beside it if it reaches [`SYSTEMATIC_SHOWN`] of σ (then both deviations to two significant
 /// digits, so that they compare).
 pub(crate) fn link_row_cells(l: &LinkResult) -> (String, String) {
     let cell = |value: Option<f64>, std: Option<f64>, sys: Option<f64>, digits: usize| match (
         value, sys,
     ) {
-        (Some(_), Some(s)) if s.is_finite() => {
+        (Some(_), Some(s)) if s.is_finite() && std.is_some_and(|sd| s >= SYSTEMATIC_SHOWN * sd) => {
             format!("{} (systematic {})", pm2(value, std, digits), sig(s, 2))
         }
         _ => pm(value, std, digits),
@@ -752,7 +757,11 @@ mod tests {
             z.ends_with(&format!("(systematic {})", sig(0.00019, 2))),
             "{z}"
         );
+        // A part under a tenth of σ is not shown.
+        l.correction_std_systematic = Some(0.0013);
+        assert!(!link_row_cells(&l).0.contains("systematic"));
         // Withheld values carry no systematic part.
+        l.correction_std_systematic = Some(0.0139);
         l.correction = None;
         assert!(!link_row_cells(&l).0.contains("systematic"));
     }

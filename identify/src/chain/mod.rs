@@ -186,8 +186,7 @@ impl ChainModel {
         Ok(())
     }
 
-    /// Adds violin coupling to every wire link with known geometry: the first `orders` predicted
-    /// violin modes ([`ChainModel::link_predictions`]), each with damping ratio `zeta`, and
+    /// The index of link `name`.
     pub(crate) fn link_index(&self, name: &str) -> Result<usize> {
         self.links
             .iter()

@@ -26,7 +26,9 @@ pub struct LinkPrediction {
 }
 
 impl ChainModel {
-    /// coupling `coupling`. The truth model of simulations uses this.
+    /// Adds violin coupling to every wire link with known geometry: the first `orders` predicted
+    /// violin modes ([`ChainModel::link_predictions`]), each with damping ratio `zeta`, and
+    /// coupling `coupling` (a truth with the same series on every wire).
     pub fn with_predicted_violin(
         mut self,
         orders: usize,
@@ -60,6 +62,39 @@ impl ChainModel {
     /// Per-link predictions: stiffness, the first `orders` violin modes and internal
     /// longitudinal modes.
     pub fn link_predictions(&self, orders: usize) -> Result<Vec<LinkPrediction>> {
+        self.predictions(orders, |strand| strand.violin_frequencies_hz(orders))
+    }
+
+    /// Per-link predictions with every violin order up to `f_max_hz` (at most `max_orders` per
+    /// strand: a string's orders lie near n·f₁), and the first three internal longitudinal modes.
+    pub fn link_predictions_up_to(
+        &self,
+        f_max_hz: f64,
+        max_orders: usize,
+    ) -> Result<Vec<LinkPrediction>> {
+        self.predictions(3, |strand| {
+            // The orders lie near n·f₁ (a little below: the string's own mass), so f_max/f₁ + 1
+            // orders is a start; more are asked while the last is still inside.
+            let f1 = strand.violin_frequencies_hz(1)?[0];
+            let mut n = ((f_max_hz / f1).floor() as usize + 1).clamp(1, max_orders);
+            loop {
+                let mut f = strand.violin_frequencies_hz(n)?;
+                if n == max_orders || f.last().is_none_or(|&l| l > f_max_hz) {
+                    f.retain(|&x| x <= f_max_hz);
+                    return Ok(f);
+                }
+                n = (2 * n).min(max_orders);
+            }
+        })
+    }
+
+    /// Predictions with `internal` internal modes and the violin orders `violin(strand)` per
+    /// link.
+    fn predictions(
+        &self,
+        internal: usize,
+        violin: impl Fn(&StringModel) -> Result<Vec<f64>>,
+    ) -> Result<Vec<LinkPrediction>> {
         self.links
             .iter()
             .map(|l| {
@@ -74,10 +109,10 @@ impl ChainModel {
                             g.load_kg / f64::from(g.count),
                         )
                     };
-                    violin_hz = strand.violin_frequencies_hz(orders)?;
+                    violin_hz = violin(&strand)?;
                     let rod =
                         LongitudinalRod::new(&g.material, g.area_total_m2, g.length_m, g.load_kg);
-                    internal_hz = rod.mode_frequencies_hz(orders + 1)?;
+                    internal_hz = rod.mode_frequencies_hz(internal + 1)?;
                     internal_hz.remove(0);
                 }
                 Ok(LinkPrediction {

@@ -417,6 +417,32 @@ fn grail_link_predictions() {
     );
 }
 
+/// Every violin order up to a frequency: the orders of `link_predictions` that are not above it,
+/// whatever their count (346.5 Hz apart: 11 below 4 kHz), and no more than the cap.
+#[test]
+fn violin_orders_up_to_a_frequency() {
+    let chain = ChainModel::new(crate::testutil::grail_disk_on_wire()).unwrap();
+    let many = chain.link_predictions(20).unwrap()[0].violin_hz.clone();
+    for f_max in [300.0, 346.0, 1000.0, 4000.0] {
+        let up = chain.link_predictions_up_to(f_max, 32).unwrap();
+        let expected: Vec<f64> = many.iter().copied().filter(|&f| f <= f_max).collect();
+        assert_eq!(up[0].violin_hz, expected, "up to {f_max} Hz");
+        assert_eq!(up[0].internal_hz.len(), 3);
+    }
+    assert_eq!(
+        chain.link_predictions_up_to(4000.0, 32).unwrap()[0]
+            .violin_hz
+            .len(),
+        11
+    );
+    assert_eq!(
+        chain.link_predictions_up_to(4000.0, 5).unwrap()[0]
+            .violin_hz
+            .len(),
+        5
+    );
+}
+
 #[test]
 fn inertia_formulas_and_other_directions() {
     let disk = Body {

@@ -233,7 +233,7 @@ pub(crate) fn assess(
         (Weighting::Uniform, _) => model_cov,
     };
     // The held parameters' part (module documentation of `fit`): G = A⁻¹Jᵀ(∂r/∂ν·σ_ν), G·Gᵀ.
-    let systematic = if consider.is_empty() {
+    let systematic = if !problem.holds_uncertain(consider) {
         DMatrix::zeros(n, n)
     } else {
         let jc = problem.consider_jacobian(&out.x, consider)?;

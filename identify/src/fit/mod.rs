@@ -70,9 +70,12 @@
 //! Parameters the fit holds but knows only to ±σ_ν ([`FitConfig::consider`], e.g. a mass weighed
 //! to ±2 %) add a systematic part (the "consider covariance" of orbit determination): at the
 //! optimum a change δν moves the fitted x by G δν, G = −A⁻¹Jᵀ(∂r/∂ν) (the Gauss–Newton step
-//! that the shifted residuals ask for), so the covariance of x gains G diag(σ_ν²) Gᵀ. That part is
+//! that the shifted residuals ask for), so the covariance of x gains G C_ν Gᵀ (C_ν = diag(σ_ν²)
+//! for independent ones; correlated ones are given as the directions of a factor of C_ν). That part is
 //! not scaled by the reduced χ² (σ_ν is a prior, not a misfit), and `FittedParam::std_systematic`
-//! reports it.
+//! reports it. A channel whose sampling instant is known only to ±σ_τ
+//! ([`FitChannel::skew_std_s`]) is held the same way at τ = 0: a skew multiplies its model by
+//! e^{−iωτ}, so ∂r/∂τ = (0, −ω·w) on its rows.
 //!
 //! # Turning a result into nulls
 //! A caller reports a parameter as identified only when [`FitResult::is_usable`] and
@@ -319,13 +322,49 @@ pub struct FitConfig {
     pub consider: Vec<ConsiderParam>,
 }
 
-/// A parameter the fit holds at its value, known to ±`std` (in the model's units).
+/// Parameters the fit holds at their values, known to one standard deviation along a direction:
+/// moving every `targets[i]` by `steps[i]` together is one σ (in the model's units). One target
+/// is a parameter known to ±σ ([`ConsiderParam::single`]); several correlated ones are given as
+/// several directions, the columns of a factor of their covariance ([`ConsiderParam::factor`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConsiderParam {
-    /// The model parameter name, e.g. `disk1.mass`.
-    pub name: String,
-    /// Its standard deviation.
-    pub std: f64,
+    /// The model parameter names, e.g. `disk1.mass`.
+    pub targets: Vec<String>,
+    /// The step of each target per standard deviation.
+    pub steps: Vec<f64>,
+}
+
+impl ConsiderParam {
+    /// One parameter known to ±`std`.
+    pub fn single(name: impl Into<String>, std: f64) -> Self {
+        Self {
+            targets: vec![name.into()],
+            steps: vec![std],
+        }
+    }
+
+    /// Parameters `targets` with covariance `cov` (symmetric, positive semi-definite): one
+    /// direction per positive eigenvalue λ with eigenvector v, steps √λ·v (their outer products
+    /// sum to `cov`).
+    pub fn factor(targets: &[String], cov: &nalgebra::DMatrix<f64>) -> Vec<Self> {
+        let eig = nalgebra::SymmetricEigen::new(cov.clone());
+        let top = eig.eigenvalues.iter().fold(0.0f64, |a, &b| a.max(b));
+        (0..eig.eigenvalues.len())
+            .filter(|&k| eig.eigenvalues[k] > 1e-12 * top)
+            .map(|k| {
+                let scale = eig.eigenvalues[k].sqrt();
+                Self {
+                    targets: targets.to_vec(),
+                    steps: eig
+                        .eigenvectors
+                        .column(k)
+                        .iter()
+                        .map(|v| v * scale)
+                        .collect(),
+                }
+            })
+            .collect()
+    }
 }
 
 impl Default for FitConfig {
@@ -366,6 +405,11 @@ pub struct FitChannel {
     /// The recording each line's estimate comes from (any label; empty: the same for all lines
     /// and channels).
     pub source: Vec<usize>,
+    /// Standard deviation of the channel's sampling instant relative to the input's, s (0:
+    /// exact). A skew τ multiplies the measured FRF by e^{−iωτ}; the fit holds τ at zero and
+    /// adds its spread to the covariance as a systematic part, like a held parameter
+    /// ([`FitConfig::consider`]).
+    pub skew_std_s: f64,
 }
 
 /// Measured FRFs on a common set of lines (not necessarily sorted or evenly spaced).
@@ -652,18 +696,34 @@ pub fn fit_model(
     let free = params::select(model, cfg)?;
     let names = model.param_names();
     for c in &cfg.consider {
-        if !names.contains(&c.name) {
+        if c.targets.is_empty() || c.targets.len() != c.steps.len() {
             return Err(FitError::InvalidConfig {
-                what: format!("consider parameter {}", c.name),
-                expected: format!("one of the model's parameters ({})", names.join(", ")),
-                got: c.name.clone(),
+                what: "consider direction".into(),
+                expected: "one step per target, at least one target".into(),
+                got: format!("{} targets, {} steps", c.targets.len(), c.steps.len()),
             });
         }
-        if !(c.std.is_finite() && c.std > 0.0) {
+        for (t, &step) in c.targets.iter().zip(&c.steps) {
+            if !names.contains(t) {
+                return Err(FitError::InvalidConfig {
+                    what: format!("consider parameter {t}"),
+                    expected: format!("one of the model's parameters ({})", names.join(", ")),
+                    got: t.clone(),
+                });
+            }
+            if !step.is_finite() {
+                return Err(FitError::InvalidConfig {
+                    what: format!("standard deviation of {t}"),
+                    expected: "finite".into(),
+                    got: format!("{step}"),
+                });
+            }
+        }
+        if c.steps.iter().all(|&s| s == 0.0) {
             return Err(FitError::InvalidConfig {
-                what: format!("standard deviation of {}", c.name),
-                expected: "finite and positive".into(),
-                got: format!("{}", c.std),
+                what: format!("standard deviation of {}", c.targets.join(", ")),
+                expected: "positive".into(),
+                got: "0".into(),
             });
         }
     }

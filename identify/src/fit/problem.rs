@@ -28,6 +28,10 @@ pub(crate) struct Channel {
     pub input_share: Vec<f64>,
     /// Recording of each used line.
     pub source: Vec<usize>,
+    /// Angular frequency of each used line, rad/s.
+    pub omega: Vec<f64>,
+    /// Standard deviation of the channel's skew, s ([`super::FitChannel::skew_std_s`]).
+    pub skew_std_s: f64,
 }
 
 /// The fit problem.
@@ -231,6 +235,12 @@ impl Problem {
                     .iter()
                     .map(|&j| ch.source.get(j).copied().unwrap_or(0))
                     .collect(),
+                omega: k.iter().map(|&j| 2.0 * PI * data.f_hz[j]).collect(),
+                skew_std_s: if ch.skew_std_s.is_finite() && ch.skew_std_s > 0.0 {
+                    ch.skew_std_s
+                } else {
+                    0.0
+                },
             })
             .collect();
         if cfg.weighting == Weighting::RandomError {
@@ -292,21 +302,54 @@ impl Problem {
         Ok(m)
     }
 
-    /// ∂r/∂ν·σ_ν at `x` for each held parameter of `consider` (one column each): the weighted
-    /// residuals' change per standard deviation of that parameter.
+    /// Whether the fit holds anything known only to ±σ: parameters of `consider`, or the skew of
+    /// a channel.
+    pub fn holds_uncertain(&self, consider: &[super::ConsiderParam]) -> bool {
+        !consider.is_empty() || self.channels.iter().any(|c| c.skew_std_s > 0.0)
+    }
+
+    /// ∂r/∂ν·σ_ν at `x` for each held direction of `consider` and each channel with a skew
+    /// uncertainty (one column each): the weighted residuals' change per standard deviation
+    /// along that direction. A skew τ multiplies the channel's model by e^{−iωτ}: its column is
+    /// w·(0, −ω·σ_τ) on the channel's rows and zero elsewhere.
     pub fn consider_jacobian(
         &self,
         x: &DVector<f64>,
         consider: &[super::ConsiderParam],
     ) -> FitResultOf<DMatrix<f64>> {
+        let params = self.consider_param_jacobian(x, consider)?;
+        let skewed: Vec<usize> = (0..self.channels.len())
+            .filter(|&c| self.channels[c].skew_std_s > 0.0)
+            .collect();
+        let mut jac = params.resize_horizontally(consider.len() + skewed.len(), 0.0);
+        let mut row = 0;
+        for (c, ch) in self.channels.iter().enumerate() {
+            let col = skewed.iter().position(|&s| s == c);
+            for (i, &w) in ch.weight.iter().enumerate() {
+                if let Some(k) = col {
+                    jac[(row + 1, consider.len() + k)] = -w * ch.omega[i] * ch.skew_std_s;
+                }
+                row += 2;
+            }
+        }
+        Ok(jac)
+    }
+
+    /// The columns of [`Problem::consider_jacobian`] for the model parameters of `consider`.
+    fn consider_param_jacobian(
+        &self,
+        x: &DVector<f64>,
+        consider: &[super::ConsiderParam],
+    ) -> FitResultOf<DMatrix<f64>> {
+        if consider.is_empty() {
+            return Ok(DMatrix::zeros(2 * self.lines_used(), 0));
+        }
         let model = self.model_at(x)?;
-        let names: Vec<[String; 1]> = consider.iter().map(|c| [c.name.clone()]).collect();
-        let dirs: Vec<Direction<'_>> = names
+        let dirs: Vec<Direction<'_>> = consider
             .iter()
-            .zip(consider)
-            .map(|(n, c)| Direction {
-                targets: n,
-                slopes: vec![c.std],
+            .map(|c| Direction {
+                targets: &c.targets,
+                slopes: c.steps.clone(),
             })
             .collect();
         let (h, dh) = self.eval.evaluate(model.as_ref(), &dirs)?;

@@ -389,6 +389,30 @@ fn jacobian_matches_central_differences() {
     }
 }
 
+/// `r` held something known to ±σ, `plain` is the same fit without it, `up` and `down` take it
+/// ¼σ off either way: every σ_sys of `r` is the optimum's shift per σ (to 3 %, the
+/// linearisation), and σ² = σ_random² + σ_sys².
+fn assert_systematic_is_the_shift(
+    r: &FitResult,
+    plain: &FitResult,
+    up: &FitResult,
+    down: &FitResult,
+) {
+    for p in &r.params {
+        let (a, b) = (up.param(&p.name).unwrap(), down.param(&p.name).unwrap());
+        let moved = 2.0 * (a.value - b.value).abs();
+        assert_rel_close(p.std_systematic, moved, 0.03, &format!("{}: σ_sys", p.name));
+        let random = plain.param(&p.name).unwrap();
+        assert_eq!(random.std_systematic, 0.0);
+        assert_rel_close(
+            p.std,
+            (random.std.powi(2) + p.std_systematic.powi(2)).sqrt(),
+            1e-6,
+            &format!("{}: σ² = σ_random² + σ_sys²", p.name),
+        );
+    }
+}
+
 /// A mass the fit holds but knows to ±2 % ([`FitConfig::consider`]): its systematic part of each
 /// fitted σ is the shift of the optimum per standard deviation of the mass. Checked against the
 /// shift itself: the same data fitted with the mass moved by ±¼σ move every correction and
@@ -406,10 +430,7 @@ fn the_systematic_part_is_the_optimum_shift_per_sigma_of_a_held_mass() {
         consider,
         ..FitConfig::default()
     };
-    let held = cfg(vec![ConsiderParam {
-        name: "disk2.mass".into(),
-        std,
-    }]);
+    let held = cfg(vec![ConsiderParam::single("disk2.mass", std)]);
     let measured = picked_modes(&t);
     let r = fit_model(&nominal, &data, &measured, &held).unwrap();
     let plain = fit_model(&nominal, &data, &measured, &cfg(Vec::new())).unwrap();
@@ -418,26 +439,40 @@ fn the_systematic_part_is_the_optimum_shift_per_sigma_of_a_held_mass() {
         fit_model(&m, &data, &measured, &cfg(Vec::new())).unwrap()
     };
     let (up, down) = (shifted(0.25 * std), shifted(-0.25 * std));
-    for p in &r.params {
-        let (a, b) = (up.param(&p.name).unwrap(), down.param(&p.name).unwrap());
-        let moved = 2.0 * (a.value - b.value).abs();
-        assert_rel_close(p.std_systematic, moved, 0.03, &format!("{}: σ_sys", p.name));
-        let random = plain.param(&p.name).unwrap();
-        assert_eq!(random.std_systematic, 0.0);
-        assert_rel_close(
-            p.std,
-            (random.std.powi(2) + p.std_systematic.powi(2)).sqrt(),
-            1e-6,
-            &format!("{}: σ² = σ_random² + σ_sys²", p.name),
-        );
-    }
+    assert_systematic_is_the_shift(&r, &plain, &up, &down);
     // An unknown name is refused.
-    let bad = cfg(vec![ConsiderParam {
-        name: "disk9.mass".into(),
-        std,
-    }]);
+    let bad = cfg(vec![ConsiderParam::single("disk9.mass", std)]);
     assert!(matches!(
         fit_model(&nominal, &data, &measured, &bad),
         Err(FitError::InvalidConfig { .. })
     ));
+}
+
+/// A channel whose timing is known to ±σ_τ ([`FitChannel::skew_std_s`]): the fit holds its skew
+/// at zero and its systematic part of each σ is the shift of the optimum per σ_τ. Checked
+/// against the shift itself: the same data with that channel delayed by ±¼σ_τ (its FRF times
+/// e^{∓iωσ_τ/4}) move every correction and damping ratio by ±¼σ_sys, to 3 %.
+#[test]
+fn the_systematic_part_is_the_optimum_shift_per_sigma_of_a_channel_skew() {
+    let t = truth();
+    let data = synthesize(&t, &stitched_lines(), Noise::snr40(), 3);
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let measured = picked_modes(&t);
+    // 20 ns on the cylinder's channel: 2.5e-4 rad at 2 kHz, against a random error of 1e-2 per
+    // line.
+    const SKEW_STD_S: f64 = 2e-8;
+    let mut skewed = data.clone();
+    skewed.outputs[2].skew_std_s = SKEW_STD_S;
+    let cfg = FitConfig::default();
+    let r = fit_model(&nominal, &skewed, &measured, &cfg).unwrap();
+    let plain = fit_model(&nominal, &data, &measured, &cfg).unwrap();
+    let delayed = |tau: f64| {
+        let mut d = data.clone();
+        for (h, &f) in d.outputs[2].h.iter_mut().zip(&data.f_hz) {
+            *h *= Complex64::from_polar(1.0, -2.0 * std::f64::consts::PI * f * tau);
+        }
+        fit_model(&nominal, &d, &measured, &cfg).unwrap()
+    };
+    let (up, down) = (delayed(0.25 * SKEW_STD_S), delayed(-0.25 * SKEW_STD_S));
+    assert_systematic_is_the_shift(&r, &plain, &up, &down);
 }

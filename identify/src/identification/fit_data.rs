@@ -48,6 +48,7 @@ pub(crate) fn stitched_fit_data(
                 coherence: lines.iter().map(|&k| st.coherence[k]).collect(),
                 input_share: lines.iter().map(|&k| st.input_share[k]).collect(),
                 source: lines.iter().map(|&k| st.dominant_band[k]).collect(),
+                skew_std_s: map.skew_std_s,
             })
             .collect(),
     }

@@ -69,8 +69,14 @@ use refit::ViolinRefit;
 
 /// Relative half-width of the window around a predicted violin frequency left out of the fit.
 pub const VIOLIN_GUARD: f64 = 0.03;
-/// Violin orders predicted per wire.
+/// Violin orders predicted per wire without measured FRFs.
 pub const VIOLIN_ORDERS: usize = 3;
+/// With measured FRFs, every violin order up to this multiple of the analysis range's top is
+/// predicted: those inside are guarded, searched for and held by the refit, those in the octave
+/// above are held by the refit for their loss below their frequency (`crate::violin_couplings`).
+pub const VIOLIN_ABOVE_BAND: f64 = 2.0;
+/// At most this many violin orders per wire.
+pub const VIOLIN_MAX_ORDERS: usize = 32;
 /// Lines with a lower coherence are left out of the fit: there the output is dominated by noise,
 /// the first-order random-error formula no longer describes the scatter of ln H, and the line
 /// carries almost no information about the model.
@@ -116,9 +122,12 @@ pub fn identify(
 ) -> Result<Identification> {
     let model = nominal.model();
     let pred_modes = damped_modes(&model.mck()?)?;
-    let link_pred = match nominal.chain() {
-        Some(c) => c.link_predictions(VIOLIN_ORDERS)?,
-        None => Vec::new(),
+    let link_pred = match (nominal.chain(), measured) {
+        (Some(c), Some(m)) => {
+            c.link_predictions_up_to(VIOLIN_ABOVE_BAND * m.grid.range_hz().1, VIOLIN_MAX_ORDERS)?
+        }
+        (Some(c), None) => c.link_predictions(VIOLIN_ORDERS)?,
+        (None, _) => Vec::new(),
     };
     let mut out = Identification {
         links: link_pred
@@ -178,7 +187,7 @@ pub fn identify(
         .map(|c| c.inertia_uncertainties())
         .unwrap_or_default()
         .into_iter()
-        .map(|(name, std)| ConsiderParam { name, std })
+        .map(|(name, std)| ConsiderParam::single(name, std))
         .collect();
     let cfg = FitConfig {
         params: params.clone(),
@@ -246,7 +255,7 @@ pub fn identify(
         }
     }
     if let Some(f) = &fit {
-        fill_fit(&mut out, f, model, supported, &cfg.consider);
+        fill_fit(&mut out, f, model, supported);
         // Whether the model describes the data: its residuals against the measured modes it
         // should hold, those the fit started from (the violin modes are the violin model's).
         let measured_hz: Vec<f64> = measured_modes
@@ -528,18 +537,14 @@ fn nonparametric_poles(
 
 /// Links, modes and diagnostics from a fit; `null` where not identified or not `supported` by
 /// the data.
-fn fill_fit(
-    out: &mut Identification,
-    f: &FitResult,
-    nominal: &dyn Model,
-    supported: bool,
-    consider: &[ConsiderParam],
-) {
+fn fill_fit(out: &mut Identification, f: &FitResult, nominal: &dyn Model, supported: bool) {
     // A large residual is reported as a warning and already widens every standard deviation
     // (scaled by the reduced χ²); values are withheld when the fit did not converge, the data
     // do not support it, or the parameter is not determined by the data.
     let usable = f.converged && supported;
-    let has_consider = !consider.is_empty();
+    // The systematic parts are reported when the fit held parameters known to ±σ: masses
+    // (`mass_std_kg`) or the damping of violin orders it could not measure.
+    let has_consider = f.params.iter().any(|p| p.std_systematic > 0.0);
     for link in &mut out.links {
         let k_name = format!("{}.stiffness", link.name);
         let z_name = format!("{}.damping_ratio", link.name);

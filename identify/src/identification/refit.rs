@@ -2,8 +2,8 @@
 //! ([`crate::violin_couplings`] has the rules of which orders enter the model).
 //!
 //! Its lines are the analysis range less the ±[`super::VIOLIN_GUARD`] windows of the predicted
-//! violin orders the model does not hold (wires with no detected violin mode, orders above the
-//! band) and of the orders it holds without having seen them (too weak to carry information on
+//! violin orders the model does not hold (wires with no detected violin mode, orders the data
+//! showed absent) and of the orders it holds without having seen them (too weak to carry information on
 //! their peaks, kept for their loss below). Its result replaces the first fit when it converges;
 //! its damping ratios are then the links' own, not their effective damping.
 
@@ -66,14 +66,17 @@ impl ViolinRefit<'_> {
         }
         let mut model = self.chain.clone();
         let mut extra = Vec::new();
+        let mut consider = self.cfg.consider.clone();
         for w in &wires {
             model.set_violin(&w.link, w.coupling.clone())?;
             extra.extend(w.free_params());
+            consider.extend(w.consider_params());
         }
         let refit_lines = refit_lines(measured.grid.f_hz(), self.lines, self.link_pred, &wires);
         let data = stitched_fit_data(measured, maps, &refit_lines);
         let cfg = FitConfig {
             extra,
+            consider,
             ..self.cfg.clone()
         };
         let f = fit_model(&model, &data, self.measured, &cfg)?;
@@ -150,6 +153,9 @@ mod tests {
                 modes: vec![mode(490.0), mode(980.0)],
             },
             detected: vec![true, false],
+            above_band: 0,
+            damping_mean: 1e-3,
+            damping_std: 5e-4,
         }];
         let kept = refit_lines(&f, &lines, &link_pred, &wires);
         let has = |x: f64| kept.contains(&(x as usize));

@@ -7,8 +7,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use std::f64::consts::{PI, SQRT_2};
 
-/// What the sensors and the acquisition do to a clean signal, in this order: roll-off, noise,
-/// clipping, quantisation.
+/// What the sensors and the acquisition do to a clean signal, in this order: roll-off and
+/// sampling delay, noise, clipping, quantisation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sensor {
     /// Noise RMS as a signal-to-noise ratio in dB relative to the channel's clean RMS (after
@@ -26,6 +26,10 @@ pub struct Sensor {
     /// Clip at this fraction of the peak (0, 1]: the ADC rails sit there and the signal is
     /// clamped to them (`headroom` is then unused).
     pub clip_fraction: Option<f64>,
+    /// Per channel (in the order of the signals measured), the instant each is sampled after the
+    /// true time, s: the record is x(t − τ), its spectrum times e^{−iωτ} (a DAQ's
+    /// channel-to-channel skew). Empty or shorter: 0 for the channels not given.
+    pub delays_s: Vec<f64>,
 }
 
 impl Default for Sensor {
@@ -37,8 +41,25 @@ impl Default for Sensor {
             adc_bits: 24,
             headroom: 1.25,
             clip_fraction: None,
+            delays_s: Vec::new(),
         }
     }
+}
+
+/// Skews for [`Sensor::delays_s`]: channel c's drawn from N(0, `std_s[c]`²) when it has one (in
+/// channel order, from a generator seeded by `seed`), 0 otherwise.
+pub fn drawn_delays(std_s: &[Option<f64>], seed: u64) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    std_s
+        .iter()
+        .map(|s| match s {
+            Some(std) => {
+                let z: f64 = rng.sample(StandardNormal);
+                z * std
+            }
+            None => 0.0,
+        })
+        .collect()
 }
 
 /// Measured channels: counts and the scale that maps them back to the signal's units.
@@ -72,7 +93,11 @@ pub fn measure(
     check(sensor)?;
     let filtered: Vec<Vec<f64>> = clean
         .iter()
-        .map(|x| rolloff(x, fs, sensor.rolloff_hz, periodic))
+        .enumerate()
+        .map(|(c, x)| {
+            let delay = sensor.delays_s.get(c).copied().unwrap_or(0.0);
+            filter(x, fs, sensor.rolloff_hz, delay, periodic)
+        })
         .collect();
     let clean_rms: Vec<f64> = filtered.iter().map(|x| rms(x)).collect();
     let loudest = clean_rms.iter().copied().fold(0.0, f64::max);
@@ -149,6 +174,13 @@ fn check(s: &Sensor) -> Result<()> {
         Error::non_negative("sensor: noise_rms", r)?;
     }
     Error::non_negative("sensor: rolloff_hz", s.rolloff_hz)?;
+    if let Some(&d) = s.delays_s.iter().find(|d| !d.is_finite()) {
+        return Err(Error::InvalidValue {
+            what: "sensor: delays_s".into(),
+            expected: "finite delays".into(),
+            got: d,
+        });
+    }
     if !(2..=32).contains(&s.adc_bits) {
         return Err(Error::InvalidValue {
             what: "sensor: adc_bits".into(),
@@ -183,23 +215,41 @@ fn rms(x: &[f64]) -> f64 {
 }
 
 /// The 2nd-order Butterworth high-pass s²/(s² + √2ω_c s + ω_c²), applied by DFT.
+#[cfg(test)]
 pub(crate) fn rolloff(x: &[f64], fs: f64, corner_hz: f64, periodic: bool) -> Vec<f64> {
-    if corner_hz <= 0.0 || x.is_empty() {
+    filter(x, fs, corner_hz, 0.0, periodic)
+}
+
+/// The roll-off ([`rolloff`], `corner_hz` 0: none) and a delay of `delay_s` (e^{−iωτ}), applied
+/// by DFT: circularly for a periodic record, else on the record padded with zeros.
+fn filter(x: &[f64], fs: f64, corner_hz: f64, delay_s: f64, periodic: bool) -> Vec<f64> {
+    if (corner_hz <= 0.0 && delay_s == 0.0) || x.is_empty() {
         return x.to_vec();
     }
     let wc = 2.0 * PI * corner_hz;
     let mut n = x.len();
     if !periodic {
-        n += x.len().max((40.0 / wc * fs).ceil() as usize);
+        let settle = if corner_hz > 0.0 {
+            (40.0 / wc * fs).ceil() as usize
+        } else {
+            0
+        };
+        n += x.len().max(settle);
         n += n % 2;
     }
     let mut spec = dsp::rfft(x, n);
     let n_bins = spec.len();
     for (k, v) in spec.iter_mut().enumerate() {
-        let s = Complex64::new(0.0, 2.0 * PI * k as f64 * fs / n as f64);
-        *v *= s * s / (s * s + SQRT_2 * wc * s + wc * wc);
+        let w = 2.0 * PI * k as f64 * fs / n as f64;
+        let s = Complex64::new(0.0, w);
+        if corner_hz > 0.0 {
+            *v *= s * s / (s * s + SQRT_2 * wc * s + wc * wc);
+        }
+        *v *= Complex64::from_polar(1.0, -w * delay_s);
     }
-    spec[0] = Complex64::new(0.0, 0.0);
+    if corner_hz > 0.0 {
+        spec[0] = Complex64::new(0.0, 0.0);
+    }
     if n.is_multiple_of(2) {
         spec[n_bins - 1].im = 0.0;
     }

@@ -351,3 +351,45 @@ fn clipping_puts_samples_on_the_rails() {
     };
     assert!(measure(&clean, fs, true, &bad, 1, 0).is_err());
 }
+
+/// A channel sampled τ late (`Sensor::delays_s`) records x(t − τ): a periodic sine, delayed by
+/// a fraction of a sample, against the sine evaluated at t − τ; the channels without a delay are
+/// unchanged, and the drawn delays follow their seed and spread.
+#[test]
+fn a_delayed_channel_records_the_signal_late() {
+    let (fs, n, f) = (1024.0, 4096, 37.0);
+    let clean = vec![sine(n, fs, f, 1.0, 0.0), sine(n, fs, f, 1.0, 0.0)];
+    const TAU: f64 = 0.3 / 1024.0;
+    let sensor = Sensor {
+        adc_bits: 32,
+        headroom: 1.0,
+        delays_s: vec![0.0, TAU],
+        ..Sensor::default()
+    };
+    let m = measure(&clean, fs, true, &sensor, 1, 0).unwrap();
+    let read = |c: usize| -> Vec<f64> {
+        m.counts[c]
+            .iter()
+            .map(|&v| f64::from(v) * m.scale[c])
+            .collect()
+    };
+    let late = sine(n, fs, f, 1.0, -2.0 * PI * f * TAU);
+    // 32-bit quantisation of a unit sine: 5e-10 per sample.
+    for (k, (a, b)) in read(1).iter().zip(&late).enumerate() {
+        assert_abs_close(*a, *b, 1e-8, &format!("delayed sample {k}"));
+    }
+    for (k, (a, b)) in read(0).iter().zip(&clean[0]).enumerate() {
+        assert_abs_close(*a, *b, 1e-8, &format!("undelayed sample {k}"));
+    }
+    let stds = [None, Some(1e-6), Some(2e-6)];
+    let d = drawn_delays(&stds, 9);
+    assert_eq!(d, drawn_delays(&stds, 9));
+    assert_ne!(d, drawn_delays(&stds, 10));
+    assert_eq!(d[0], 0.0);
+    assert!(d[1] != 0.0 && d[1].abs() < 5e-6 && d[2].abs() < 1e-5);
+    let bad = Sensor {
+        delays_s: vec![f64::NAN],
+        ..Sensor::default()
+    };
+    assert!(measure(&clean, fs, true, &bad, 1, 0).is_err());
+}

@@ -13,6 +13,7 @@ use crate::model_def::ModelDef;
 use crate::modes::{damped_modes, full_system_mode};
 use crate::params::Parameterized;
 use crate::seeds::ModelUnits;
+use crate::violin::{ViolinCoupling, ViolinMode};
 
 /// How the simulated system differs from the nominal one (a spec's `[truth]`). The spec's
 /// reader has checked every name against the model.
@@ -34,6 +35,10 @@ pub struct TruthSpec {
     /// with a generator seeded by this (the spec's `truth.draw_masses`), in body order; the
     /// inertia of a rotating body scales with it.
     pub mass_seed: Option<u64>,
+    /// Draw the skew of every output channel with `skew_std_s` from N(0, skew_std_s²) with a
+    /// generator seeded by this (the spec's `truth.draw_skews`), in channel order: the
+    /// acquisition's part of the truth, applied by the sensor model ([`crate::Sensor::delays_s`]).
+    pub skew_seed: Option<u64>,
 }
 
 /// Violin coupling of every wire of a simulated chain (docs/physics.md, "Strings and violin
@@ -42,10 +47,25 @@ pub struct TruthSpec {
 pub struct ViolinTruthSpec {
     /// ε.
     pub coupling: f64,
-    /// ζₙ of every order.
+    /// ζₙ of every order (the median, when drawn).
     pub damping_ratio: f64,
-    /// Orders per wire, at the frequencies of each wire's tension.
+    /// Orders per wire, at the frequencies of each wire's tension (the fewest, when drawn).
     pub orders: usize,
+    /// Draws, when set: a truth the fitted model does not contain exactly.
+    pub draw: Option<ViolinDraw>,
+}
+
+/// How the violin orders of each wire are drawn, with a generator of their own, wire by wire in
+/// link order: the number of orders uniformly from `orders..=orders_max`, then each order's
+/// ζₙ = damping_ratio·exp(spread·z), z standard normal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViolinDraw {
+    /// The most orders a wire has.
+    pub orders_max: usize,
+    /// Standard deviation of ln ζₙ.
+    pub damping_spread: f64,
+    /// The generator's seed.
+    pub seed: u64,
 }
 
 /// One link of the truth.
@@ -126,23 +146,52 @@ impl Truth {
             (ModelDef::Chain(c), Some(nominal_chain)) => {
                 let mut chain = nominal_chain.clone();
                 if let Some(v) = &spec.violin {
-                    chain = chain.with_predicted_violin(v.orders, v.coupling, v.damping_ratio)?;
-                    for p in chain.link_predictions(v.orders)? {
+                    use rand::{Rng, SeedableRng};
+                    use rand_distr::{Distribution, StandardNormal};
+                    let most = v.draw.map_or(v.orders, |d| d.orders_max.max(v.orders));
+                    let mut rng = v
+                        .draw
+                        .map(|d| rand_chacha::ChaCha8Rng::seed_from_u64(d.seed));
+                    for p in chain.link_predictions(most)? {
                         let is_wire = c
                             .links
                             .iter()
                             .any(|l| l.name == p.name && l.element == Element::Wire);
-                        if is_wire {
-                            violin.extend(p.violin_hz.iter().enumerate().map(|(n, &f)| {
-                                ViolinTruth {
-                                    link: p.name.clone(),
-                                    order: n + 1,
-                                    f_hz: f,
-                                    damping_ratio: v.damping_ratio,
-                                    coupling: v.coupling,
-                                }
-                            }));
+                        if !is_wire || p.violin_hz.is_empty() {
+                            continue;
                         }
+                        let count = match &mut rng {
+                            Some(r) => r.random_range(v.orders..=most),
+                            None => v.orders,
+                        };
+                        let mut modes = Vec::with_capacity(count);
+                        for (n, &f) in p.violin_hz.iter().take(count).enumerate() {
+                            let zeta = match (&mut rng, v.draw) {
+                                (Some(r), Some(d)) => {
+                                    let z: f64 = StandardNormal.sample(r);
+                                    v.damping_ratio * (d.damping_spread * z).exp()
+                                }
+                                _ => v.damping_ratio,
+                            };
+                            modes.push(ViolinMode {
+                                frequency_hz: f,
+                                damping_ratio: zeta,
+                            });
+                            violin.push(ViolinTruth {
+                                link: p.name.clone(),
+                                order: n + 1,
+                                f_hz: f,
+                                damping_ratio: zeta,
+                                coupling: v.coupling,
+                            });
+                        }
+                        chain.set_violin(
+                            &p.name,
+                            ViolinCoupling {
+                                coupling: v.coupling,
+                                modes,
+                            },
+                        )?;
                     }
                 }
                 if let Some(seed) = spec.mass_seed {

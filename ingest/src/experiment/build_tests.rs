@@ -53,6 +53,7 @@ fn one_mass_grail_chain_is_at_63_6_hz() {
             output: 0,
             dof: 0,
             order: 0,
+            skew_std_s: 0.0,
         }]
     );
 }
@@ -216,6 +217,7 @@ fn mck_manifest_reproduces_its_matrices_and_input() {
             output: 1,
             dof: 1,
             order: 0,
+            skew_std_s: 0.0,
         }]
     );
 

@@ -98,9 +98,20 @@ pub struct ChannelSpec {
     /// The model body or dof it sits on (required for outputs when there is a model, absent
     /// without one), by its current name.
     pub body: Option<String>,
+    /// Output channels: the standard deviation of the channel's sampling instant relative to the
+    /// input channel's, s (the acquisition's channel-to-channel skew), when it is not exact.
+    pub skew_std_s: Option<f64>,
 }
 
-const CHANNEL_KEYS: &[&str] = &["name", "role", "quantity", "unit", "sensitivity", "body"];
+const CHANNEL_KEYS: &[&str] = &[
+    "name",
+    "role",
+    "quantity",
+    "unit",
+    "sensitivity",
+    "body",
+    "skew_std_s",
+];
 
 /// Every `[[channel]]`; a body given by an older dof name is read as the new one, with a
 /// warning.
@@ -134,6 +145,14 @@ pub(crate) fn parse_channels(
             ));
         }
         let sensitivity = c.opt_f64("sensitivity", Rule::Positive)?.unwrap_or(1.0);
+        let skew_std_s = c.opt_f64("skew_std_s", Rule::Positive)?;
+        if skew_std_s.is_some() && role == ChannelRole::Input {
+            return Err(c.invalid(
+                "skew_std_s",
+                "no skew on the input channel: the outputs' skews are relative to it",
+                "a skew on the input",
+            ));
+        }
         let mut body = c.opt_str("body")?;
         match model {
             None => {
@@ -184,6 +203,7 @@ pub(crate) fn parse_channels(
             unit,
             sensitivity,
             body,
+            skew_std_s,
         });
     }
     Ok(channels)

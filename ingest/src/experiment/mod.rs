@@ -200,10 +200,16 @@ impl Experiment {
             .filter(|(_, c)| c.role == ChannelRole::Output)
             .map(|(i, c)| {
                 let body = c.body.as_deref().unwrap_or_default();
-                ChannelMap::locate(model, body, c.quantity, input).map_err(|source| Error::Model {
-                    file: self.manifest(),
-                    path: format!("channel[{i}].body"),
-                    source,
+                let map = ChannelMap::locate(model, body, c.quantity, input).map_err(|source| {
+                    Error::Model {
+                        file: self.manifest(),
+                        path: format!("channel[{i}].body"),
+                        source,
+                    }
+                })?;
+                Ok(ChannelMap {
+                    skew_std_s: c.skew_std_s.unwrap_or(0.0),
+                    ..map
                 })
             })
             .collect()

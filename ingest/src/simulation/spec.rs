@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use identify::{ChannelSource, Hold, ModelDef, Quantity, SimExcitation};
-use identify::{Sensor, TruthSpec, ViolinTruthSpec};
+use identify::{Sensor, TruthSpec, ViolinDraw, ViolinTruthSpec};
 use toml::{Table, Value};
 
 use crate::error::{Error, Result};
@@ -74,6 +74,7 @@ const TRUTH_KEYS: &[&str] = &[
     "params",
     "violin",
     "draw_masses",
+    "draw_skews",
 ];
 const SENSOR_KEYS: &[&str] = &[
     "snr_db",
@@ -154,10 +155,24 @@ impl SimulationSpec {
             None => TruthSpec::default(),
             Some(t) => parse_truth(t.view(), &model, nominal.model(), seed)?,
         };
-        let sensor = match top.opt_table("sensor")? {
+        let mut sensor = match top.opt_table("sensor")? {
             None => Sensor::default(),
             Some(t) => parse_sensor(t.view())?,
         };
+        if let Some(seed) = truth.skew_seed {
+            let stds: Vec<Option<f64>> = experiment.channels.iter().map(|c| c.skew_std_s).collect();
+            sensor.delays_s = identify::drawn_delays(&stds, seed);
+            if sensor.delays_s.iter().all(|&d| d == 0.0) {
+                let t = top
+                    .opt_table("truth")?
+                    .expect("draw_skews is a [truth] key");
+                return Err(t.view().invalid(
+                    "draw_skews",
+                    "an output [[experiment.channel]] with skew_std_s",
+                    "no channel with a skew uncertainty",
+                ));
+            }
+        }
         let mut runs: Vec<SimulatedRun> = Vec::new();
         for (i, r) in top.array_of_tables("run")?.iter().enumerate() {
             let r = r.view();
@@ -276,6 +291,7 @@ fn parse_truth(
 ) -> Result<TruthSpec> {
     t.check_keys(TRUTH_KEYS)?;
     let draw_masses = t.opt_bool("draw_masses")?.unwrap_or(false);
+    let draw_skews = t.opt_bool("draw_skews")?.unwrap_or(false);
     let note = t.opt_str("note")?.unwrap_or_default();
     let stiffness_factor = t.opt_f64("stiffness_factor", Rule::Positive)?;
     let stiffness_factors = number_map(t, "stiffness_factors", Rule::Positive)?;
@@ -292,11 +308,36 @@ fn parse_truth(
         None => None,
         Some(v) => {
             let v = v.view();
-            v.check_keys(&["coupling", "damping_ratio", "orders"])?;
+            v.check_keys(&[
+                "coupling",
+                "damping_ratio",
+                "orders",
+                "orders_max",
+                "damping_ratio_spread",
+            ])?;
+            let orders = v.opt_int("orders", 1)?.unwrap_or(1) as usize;
+            let orders_max = v.opt_int("orders_max", 1)?.map(|n| n as usize);
+            let spread = v.opt_f64("damping_ratio_spread", Rule::NonNegative)?;
+            if let Some(most) = orders_max
+                && most < orders
+            {
+                return Err(v.invalid(
+                    "orders_max",
+                    format!("at least orders ({orders})"),
+                    most.to_string(),
+                ));
+            }
+            // Either key draws the wires' orders per seed, on a stream of their own.
+            let draw = (orders_max.is_some() || spread.is_some()).then(|| ViolinDraw {
+                orders_max: orders_max.unwrap_or(orders),
+                damping_spread: spread.unwrap_or(0.0),
+                seed: seed ^ 0x7669_6F6C_696E_0001,
+            });
             Some(ViolinTruthSpec {
                 coupling: v.req_f64("coupling", Rule::Positive)?,
                 damping_ratio: v.req_f64("damping_ratio", Rule::Positive)?,
-                orders: v.opt_int("orders", 1)?.unwrap_or(1) as usize,
+                orders,
+                draw,
             })
         }
     };
@@ -389,6 +430,7 @@ fn parse_truth(
         violin,
         // A stream of its own: the recordings' noise does not move when masses are drawn.
         mass_seed: draw_masses.then_some(seed ^ 0x6D61_7373_6573_0001),
+        skew_seed: draw_skews.then_some(seed ^ 0x736B_6577_7300_0001),
     })
 }
 
@@ -423,6 +465,7 @@ fn parse_sensor(t: Tbl<'_>) -> Result<Sensor> {
             other => other.unwrap_or(d.headroom),
         },
         clip_fraction: t.opt_f64("clip_fraction", Rule::OpenClosed(0.0, 1.0))?,
+        delays_s: Vec::new(),
     })
 }
 

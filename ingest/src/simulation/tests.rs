@@ -237,3 +237,125 @@ fn drawn_masses_follow_the_seed_and_need_a_mass_uncertainty() {
         &["truth.draw_masses", "mass_std_kg"],
     );
 }
+
+/// `[truth.violin] orders_max` and `damping_ratio_spread` draw each wire's violin series from the
+/// spec's seed: its number of orders within `orders..=orders_max`, each ζₙ log-normal around
+/// `damping_ratio`; the same seed gives the same series, and the truth lists what was drawn.
+/// Without them every wire has `orders` orders at `damping_ratio`; `orders_max` below `orders`
+/// is refused, naming the key.
+#[test]
+fn drawn_violin_series_follow_the_seed_and_stay_in_their_range() {
+    let drawn = RUNS.replace(
+        "damping_ratio = 0.0015\n",
+        "damping_ratio = 0.0015\norders = 2\norders_max = 6\ndamping_ratio_spread = 0.3\n",
+    );
+    let series = |seed: u64| {
+        let text = format!("{EXPERIMENT}{drawn}").replace("seed = 7", &format!("seed = {seed}"));
+        let spec = load(&text).unwrap();
+        let truth = Truth::build(&spec.model, &spec.truth).unwrap();
+        truth
+            .violin
+            .iter()
+            .map(|v| (v.order, v.damping_ratio))
+            .collect::<Vec<_>>()
+    };
+    let all: Vec<Vec<(usize, f64)>> = (0..40).map(series).collect();
+    assert_eq!(all[3], series(3), "the same seed, the same series");
+    let counts: Vec<usize> = all.iter().map(Vec::len).collect();
+    assert!(counts.iter().all(|n| (2..=6).contains(n)), "{counts:?}");
+    // 40 draws from five counts: each is missed with probability 0.8⁴⁰ ≈ 1e-4.
+    for n in 2..=6 {
+        assert!(counts.contains(&n), "{n} orders never drawn: {counts:?}");
+    }
+    let ln: Vec<f64> = all
+        .iter()
+        .flatten()
+        .map(|(_, z)| (z / 0.0015).ln())
+        .collect();
+    let mean = ln.iter().sum::<f64>() / ln.len() as f64;
+    let sd = (ln.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (ln.len() - 1) as f64).sqrt();
+    // About 160 draws: the sample σ is within 0.3·(1 ± 0.25) and the mean within 0.1 of 0 at
+    // well over 3σ of their sampling spread.
+    assert!(
+        (sd - 0.3).abs() < 0.075 && mean.abs() < 0.1,
+        "ln ζ: mean {mean}, σ {sd}"
+    );
+    let orders: Vec<usize> = all[0].iter().map(|(n, _)| *n).collect();
+    assert_eq!(
+        orders,
+        (1..=orders.len()).collect::<Vec<_>>(),
+        "orders 1, 2, … in turn"
+    );
+    // Without the keys: two orders at the given damping.
+    let fixed = RUNS.replace(
+        "damping_ratio = 0.0015\n",
+        "damping_ratio = 0.0015\norders = 2\n",
+    );
+    let spec = load(&format!("{EXPERIMENT}{fixed}")).unwrap();
+    assert!(spec.truth.violin.unwrap().draw.is_none());
+    let truth = Truth::build(&spec.model, &spec.truth).unwrap();
+    assert_eq!(truth.violin.len(), 2);
+    assert!(truth.violin.iter().all(|v| v.damping_ratio == 0.0015));
+    refused(
+        &format!(
+            "{EXPERIMENT}{}",
+            RUNS.replace(
+                "damping_ratio = 0.0015\n",
+                "damping_ratio = 0.0015\norders = 3\norders_max = 2\n"
+            )
+        ),
+        &["truth.violin.orders_max", "at least orders (3)"],
+    );
+}
+
+/// `skew_std_s` on an output channel reaches the channel's map (the fit holds the skew at zero,
+/// known to that σ); on the input it is refused, naming the key. `truth.draw_skews` draws each
+/// such channel's skew from the spec's seed into the sensor model and `truth.toml`'s
+/// `[sensor.skew_s]`; without any `skew_std_s` it is refused.
+#[test]
+fn channel_skews_are_declared_on_outputs_and_drawn_from_the_seed() {
+    let skewed = EXPERIMENT.replace(
+        "body = \"disk1\"\nquantity = \"acceleration\"",
+        "body = \"disk1\"\nskew_std_s = 1e-7\nquantity = \"acceleration\"",
+    );
+    assert_ne!(skewed, EXPERIMENT);
+    let spec = load(&format!("{skewed}{RUNS}")).unwrap();
+    let model = spec.experiment.build_model().unwrap().unwrap();
+    let maps = spec.experiment.channel_maps(model.model()).unwrap();
+    assert_eq!(maps[0].skew_std_s, 1e-7);
+    assert!(
+        spec.sensor.delays_s.is_empty(),
+        "not drawn without draw_skews"
+    );
+    let drawn = RUNS.replace("[truth]\n", "[truth]\ndraw_skews = true\n");
+    let delays = |seed: u64| {
+        let text = format!("{skewed}{drawn}").replace("seed = 7", &format!("seed = {seed}"));
+        load(&text).unwrap().sensor.delays_s
+    };
+    let d = delays(7);
+    assert_eq!(d.len(), 2, "one per channel");
+    assert_eq!(d[0], 0.0, "the input is the reference");
+    assert!(d[1] != 0.0 && d[1].abs() < 5e-7, "{d:?}");
+    assert_eq!(d, delays(7));
+    assert_ne!(d, delays(8));
+    let spec = load(&format!("{skewed}{drawn}")).unwrap();
+    let truth = Truth::build(&spec.model, &spec.truth).unwrap();
+    let text: toml::Table = spec.truth_text(&truth).unwrap().parse().unwrap();
+    assert_eq!(
+        text["sensor"]["skew_s"]["acc1"].as_float(),
+        Some(d[1]),
+        "truth.toml lists the drawn skew"
+    );
+    refused(
+        &format!("{EXPERIMENT}{drawn}"),
+        &["truth.draw_skews", "skew_std_s"],
+    );
+    let on_input = EXPERIMENT.replace(
+        "role = \"input\"\n",
+        "role = \"input\"\nskew_std_s = 1e-7\n",
+    );
+    refused(
+        &format!("{on_input}{RUNS}"),
+        &["channel[0].skew_std_s", "input"],
+    );
+}

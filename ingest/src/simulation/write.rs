@@ -89,6 +89,14 @@ impl SimulationSpec {
                 adc_bits: s.adc_bits,
                 headroom: s.headroom,
                 clip_fraction: s.clip_fraction,
+                skew_s: self
+                    .experiment
+                    .channels
+                    .iter()
+                    .zip(&s.delays_s)
+                    .filter(|(_, d)| **d != 0.0)
+                    .map(|(c, &d)| (c.name.clone(), d))
+                    .collect(),
             },
             link: &truth.links,
             mode: truth.modes().map_err(|source| Error::Model {
@@ -330,4 +338,7 @@ struct SensorTruth {
     headroom: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     clip_fraction: Option<f64>,
+    /// The drawn skew of each output channel that has one, s.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    skew_s: BTreeMap<String, f64>,
 }
