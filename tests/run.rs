@@ -415,7 +415,8 @@ fn a_prediction_only_experiment_is_refused_and_nothing_is_written() {
 /// For each kind of reported value, how many of them its 1σ holds the truth for, and how many
 /// there are, over 50 seeds of `spec` (simulate → run): the links' corrections and damping
 /// ratios, the violin modes' f and ζ (matched to the truth by link and order) and the wires' ε,
-/// and the measured modes' f and ζ (matched to the truth's modes within 2 %).
+/// the measured modes' f and ζ (matched to the truth's modes within 2 %), and the free decays' ζ
+/// (matched to the lumped truth's modes, which they ring at, within 2 %).
 fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (usize, usize)> {
     let mut cells: std::collections::BTreeMap<&'static str, (usize, usize)> = Default::default();
     let mut count = |kind: &'static str, value: &Value, std: &Value, truth: f64| {
@@ -520,6 +521,28 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
                 );
             }
         }
+        // Free decays ring at the lumped model's modes (they are simulated from it).
+        for d in s["decays"].as_array().unwrap() {
+            let f = num(&d["f_hz"]);
+            let near = t["mode"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|m| (f / float(&m["f_lumped_hz"]) - 1.0).abs() <= 0.02)
+                .min_by(|a, b| {
+                    (float(&a["f_lumped_hz"]) - f)
+                        .abs()
+                        .total_cmp(&(float(&b["f_lumped_hz"]) - f).abs())
+                });
+            if let Some(m) = near {
+                count(
+                    "decay ζ",
+                    &d["zeta"],
+                    &d["zeta_std"],
+                    float(&m["zeta_lumped"]),
+                );
+            }
+        }
         std::fs::remove_dir_all(&exp).unwrap();
     }
     cells
@@ -532,10 +555,11 @@ fn with_seed(spec: &str, seed: u64) -> String {
     format!("{}seed = {seed}{}", &spec[..at], &spec[end..])
 }
 
-/// The reported 1σ is calibrated (issue #5): over 50 seeds of the three-mass spec (its FRF runs
-/// only), simulate → run, the truth lies within 1σ of the reported value in 60–80 % of the cases
+/// The reported 1σ is calibrated (issue #5): over 50 seeds of the three-mass spec (its
+/// periodic-chirp and free-decay runs), simulate → run, the truth lies within 1σ of the reported value in 60–80 % of the cases
 /// (68 % for a Gaussian estimate with a correct error), for the corrections, the links' damping
-/// ratios, the violin modes' f and ζ, the wires' ε and the measured modes' f and ζ. The truth's
+/// ratios, the violin modes' f and ζ, the wires' ε, the measured modes' f and ζ and the free
+/// decays' ζ (about 17 per seed: three modes on three channels of two decays). The truth's
 /// wires couple their violin modes into their stiffness; the damping ratios are the links' own
 /// because the refit holds that coupling (without it, the fitted ζ is the effective damping,
 /// 1.6–3.4σ above; bench/fit/calibrate.py prints the pulls). The measured modes (the model-free
@@ -549,21 +573,41 @@ fn with_seed(spec: &str, seed: u64) -> String {
 /// `cargo test --test main run::three_mass_one_sigma -- --nocapture` prints the figures.
 #[test]
 fn three_mass_one_sigma_is_calibrated_over_50_seeds() {
-    let cells = one_sigma_coverage(&spec_before_run("three-mass", "sweep"));
+    let cells = one_sigma_coverage(&spec_with_runs("three-mass", &THREE_MASS_RUNS));
     assert_calibrated(&cells, &EVERY_KIND);
 }
 
-/// The spec `fixtures/specs/NAME.toml` up to its run `until` (the FRF runs come first).
-fn spec_before_run(name: &str, until: &str) -> String {
+/// The spec `fixtures/specs/NAME.toml` with only the runs `keep`.
+fn spec_with_runs(name: &str, keep: &[&str]) -> String {
     let spec = std::fs::read_to_string(root().join(format!("fixtures/specs/{name}.toml"))).unwrap();
-    let cut = spec
-        .find(&format!("[[run]]\nname = \"{until}\""))
-        .expect("the spec's FRF runs come first");
-    spec[..cut].to_string()
+    let mut parts = spec.split("[[run]]\n");
+    let mut out = parts.next().unwrap().to_string();
+    let mut kept = 0;
+    for run in parts {
+        if keep
+            .iter()
+            .any(|k| run.starts_with(&format!("name = \"{k}\"\n")))
+        {
+            out.push_str("[[run]]\n");
+            out.push_str(run);
+            kept += 1;
+        }
+    }
+    assert_eq!(kept, keep.len(), "{keep:?} in {name}");
+    out
 }
 
+/// The three-mass spec's periodic-chirp and free-decay runs.
+const THREE_MASS_RUNS: [&str; 5] = [
+    "chirp-low",
+    "chirp-mid",
+    "chirp-high",
+    "decay-cylinder",
+    "decay-disk1",
+];
+
 /// Every kind of value [`one_sigma_coverage`] counts.
-const EVERY_KIND: [&str; 7] = [
+const EVERY_KIND: [&str; 8] = [
     "corrections",
     "link ζ",
     "violin f",
@@ -571,14 +615,16 @@ const EVERY_KIND: [&str; 7] = [
     "violin ε",
     "measured-mode f",
     "measured-mode ζ",
+    "decay ζ",
 ];
 
 /// The kinds no violin mode enters.
-const CHAIN_KINDS: [&str; 4] = [
+const CHAIN_KINDS: [&str; 5] = [
     "corrections",
     "link ζ",
     "measured-mode f",
     "measured-mode ζ",
+    "decay ζ",
 ];
 
 /// Prints every cell of a coverage study, and holds each of `kinds` (at least 100 values) to
@@ -610,13 +656,14 @@ fn assert_calibrated(
 /// masses and adds their effect to each σ as its systematic part; over 50 seeds the corrections
 /// and the links' damping ratios hold the truth within 1σ in 60–80 % of the cases, where the
 /// random part alone would in under 5 % (bench/fit/calibrate.py --mass-std 0.02 prints both).
-/// The measured modes, which no mass enters, are held to the same band. The violin modes are
+/// The measured modes and the free decays (model-free: a mass off moves the truth, not the
+/// estimate's σ) are held to the same band. The violin modes are
 /// printed, not held: with the masses off, the violin refit withholds most of their damping
 /// ratios (5 of about 250 reported) and the values it keeps come with a σ too wide (violin f
 /// 87 %, ε 89 % within 1σ); the calibration issue (#16) has it.
 #[test]
 fn three_mass_with_uncertain_masses_one_sigma_is_calibrated_over_50_seeds() {
-    let mut spec = spec_before_run("three-mass", "sweep");
+    let mut spec = spec_with_runs("three-mass", &THREE_MASS_RUNS);
     for (body, mass) in [("disk1", 3.35), ("disk2", 3.35), ("cylinder", 15.88)] {
         let line = format!("name = \"{body}\"\nmass_kg = {mass}\n");
         assert!(spec.contains(&line), "{body} in the spec");
@@ -633,10 +680,10 @@ fn three_mass_with_uncertain_masses_one_sigma_is_calibrated_over_50_seeds() {
 /// damping. The fit holds τ = 0 and adds its spread to each σ as a systematic part (the whole of
 /// the damping ratios' σ, 81 % of the corrections'); the corrections and the links' damping
 /// ratios hold the truth within 1σ in 60–80 % of the cases (random part alone: 30 % and 10 %),
-/// the measured modes, which so small a phase does not move, likewise.
+/// the measured modes and the free decays, which so small a phase does not move, likewise.
 #[test]
 fn three_mass_with_channel_skews_one_sigma_is_calibrated_over_50_seeds() {
-    let spec = spec_before_run("three-mass", "sweep");
+    let spec = spec_with_runs("three-mass", &THREE_MASS_RUNS);
     assert_eq!(spec.matches("role = \"output\"\n").count(), 3);
     let spec = spec
         .replace(
@@ -660,7 +707,7 @@ fn three_mass_with_channel_skews_one_sigma_is_calibrated_over_50_seeds() {
 /// kind of value holds the truth within 1σ in 60–80 % of the cases.
 #[test]
 fn two_mass_with_violin_orders_above_the_band_one_sigma_is_calibrated_over_50_seeds() {
-    let spec = spec_before_run("two-mass", "decay-disk2");
+    let spec = spec_with_runs("two-mass", &["chirp-low", "chirp-high", "decay-disk2"]);
     let violin = "[truth.violin]\ncoupling = 0.03\ndamping_ratio = 0.0015\norders = 2\n";
     assert!(spec.contains(violin), "the spec's violin truth");
     let spec = spec.replace(
