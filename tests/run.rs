@@ -298,7 +298,9 @@ fn free_decays_give_the_damping_of_the_mode_they_ring_in() {
 }
 
 /// Every `coarse-sampling` warning names a reported decay of its run and channel, and every
-/// reported decay with fewer than 8 samples per period (the 142.6 Hz mode at 1024 Hz) has one.
+/// reported decay with fewer than 8 samples per period has one. The three-mass decays are
+/// sampled at 1280 Hz, 9 samples per period of its 142.6 Hz mode, so it has none (at 1024 Hz it
+/// had five; `decay::tests::coarse_sampling_is_warned_for_the_reported_mode` makes one).
 fn coarse_sampling_is_warned_for_reported_decays_only(s: &Value) {
     let decays = s["decays"].as_array().unwrap();
     // (run, channel, f_hz) of every warning: "run `R`, channel `C`: … of the F Hz mode; …".
@@ -350,8 +352,7 @@ fn coarse_sampling_is_warned_for_reported_decays_only(s: &Value) {
             );
         }
     }
-    assert!(coarse > 0, "the 142.6 Hz mode is sampled coarsely");
-    assert_eq!(warned.len(), coarse);
+    assert_eq!(warned.len(), coarse, "{warned:?}");
 }
 
 #[test]

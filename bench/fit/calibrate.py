@@ -163,6 +163,9 @@ with tempfile.TemporaryDirectory() as tmp:
 for ref, col in [("truth", 4), ("noise-free answer", 5)]:
     for key, _, _ in KEYS:
         sel = [r for r in rows if r[1] == key and r[col] is not None]
+        if not sel:
+            print(f"{key} against the {ref}: no value")
+            continue
         inside = sum(abs(r[2] - r[col]) <= r[3] for r in sel)
         print(f"{key} against the {ref}: within 1σ in {inside}/{len(sel)} = {inside / len(sel):.3f}")
         with_sys = [r for r in sel if r[6] is not None]

@@ -17,43 +17,61 @@
 //! # Plans
 //!
 //! A plan (twiddle factors and the factorisation of `n`) is built the first time a length is
-//! transformed on a thread and kept for the thread's lifetime: one cache per thread and per kind
-//! (real forward, real inverse, complex), keyed by length. The plans themselves are shared,
-//! read-only and usable from any thread; the same length always gets the same algorithm, so a
-//! transform gives the same bits on every thread.
+//! transformed and kept for the process's lifetime: one cache per kind (real forward, real
+//! inverse, complex forward, complex inverse), keyed by length, shared by every thread. Each plan
+//! is made by a planner of its own: a planner that has already planned other lengths may build a
+//! length from the sub-plans it holds, so the algorithm (and the last bits of the result) would
+//! depend on which lengths the thread transformed before, which is a matter of scheduling. The
+//! plans themselves are read-only and usable from any thread; the same length always gets the
+//! same algorithm, so a transform gives the same bits on every thread and in every run.
 
-use std::cell::RefCell;
-use std::sync::Arc;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use num_complex::Complex64;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::{Fft, FftPlanner};
 
-thread_local! {
-    static REAL: RefCell<RealFftPlanner<f64>> = RefCell::new(RealFftPlanner::new());
-    static COMPLEX: RefCell<FftPlanner<f64>> = RefCell::new(FftPlanner::new());
+/// A process-wide cache of plans by length.
+struct PlanCache<T: ?Sized>(OnceLock<Mutex<HashMap<usize, Arc<T>>>>);
+
+impl<T: ?Sized> PlanCache<T> {
+    const fn new() -> Self {
+        Self(OnceLock::new())
+    }
+
+    /// The plan of length `n`, made by `make` the first time.
+    fn get(&self, n: usize, make: impl FnOnce() -> Arc<T>) -> Arc<T> {
+        let map = self.0.get_or_init(|| Mutex::new(HashMap::new()));
+        // A poisoned lock only means another thread panicked while planning: the map itself is
+        // still consistent (a plan is inserted whole or not at all).
+        let mut map = map.lock().unwrap_or_else(|e| e.into_inner());
+        map.entry(n).or_insert_with(make).clone()
+    }
 }
+
+static REAL_FORWARD: PlanCache<dyn RealToComplex<f64>> = PlanCache::new();
+static REAL_INVERSE: PlanCache<dyn ComplexToReal<f64>> = PlanCache::new();
+static COMPLEX_FORWARD: PlanCache<dyn Fft<f64>> = PlanCache::new();
+static COMPLEX_INVERSE: PlanCache<dyn Fft<f64>> = PlanCache::new();
 
 /// The cached real forward plan of length `n`.
 pub(crate) fn real_forward_plan(n: usize) -> Arc<dyn RealToComplex<f64>> {
-    REAL.with(|p| p.borrow_mut().plan_fft_forward(n))
+    REAL_FORWARD.get(n, || RealFftPlanner::new().plan_fft_forward(n))
 }
 
 /// The cached real inverse plan of length `n`.
 fn real_inverse_plan(n: usize) -> Arc<dyn ComplexToReal<f64>> {
-    REAL.with(|p| p.borrow_mut().plan_fft_inverse(n))
+    REAL_INVERSE.get(n, || RealFftPlanner::new().plan_fft_inverse(n))
 }
 
 /// The cached complex plan of length `n`, forward or inverse.
 fn complex_plan(n: usize, forward: bool) -> Arc<dyn Fft<f64>> {
-    COMPLEX.with(|p| {
-        let mut p = p.borrow_mut();
-        if forward {
-            p.plan_fft_forward(n)
-        } else {
-            p.plan_fft_inverse(n)
-        }
-    })
+    if forward {
+        COMPLEX_FORWARD.get(n, || FftPlanner::new().plan_fft_forward(n))
+    } else {
+        COMPLEX_INVERSE.get(n, || FftPlanner::new().plan_fft_inverse(n))
+    }
 }
 
 /// The one-sided spectrum (`n/2 + 1` lines) of `x` zero-padded to `n` samples (no lines for
@@ -255,5 +273,46 @@ mod tests {
         let here = rfft(&x, 1024);
         let there = std::thread::spawn(move || rfft(&x, 1024)).join().unwrap();
         assert_eq!(here, there);
+    }
+
+    /// A length's transform has the same bits whichever lengths a thread transformed before:
+    /// rustfft's and realfft's planners build some lengths from the sub-plans they already hold
+    /// (with a planner that had planned 215, 144, 864, 430, 432, 12800, 6400 and 1280 first, 431
+    /// came out different in its last bits, as did 432, 643, 1103, 1139 and 1153), so per-thread
+    /// planners made the results depend on scheduling.
+    #[test]
+    fn a_transform_does_not_depend_on_the_lengths_planned_before() {
+        for n in [431usize, 432, 643, 1103] {
+            let x = random_signal(n, 3 + n as u64);
+            let alone = {
+                let x = x.clone();
+                std::thread::spawn(move || rfft(&x, n)).join().unwrap()
+            };
+            let after_others = {
+                let x = x.clone();
+                std::thread::spawn(move || {
+                    for m in [n / 2, n / 3 + 1, 2 * n + 2, n - 1, n + 1, 12800, 6400, 1280] {
+                        rfft(&vec![1.0; m], m);
+                    }
+                    rfft(&x, n)
+                })
+                .join()
+                .unwrap()
+            };
+            assert!(alone == after_others, "n = {n}: the bits differ");
+            let back_alone = irfft(alone.clone(), n);
+            let back_after = std::thread::spawn(move || {
+                for m in [n / 2, 2 * n + 2, n + 1] {
+                    irfft(vec![Complex64::new(1.0, 0.0); m / 2 + 1], m);
+                }
+                irfft(after_others, n)
+            })
+            .join()
+            .unwrap();
+            assert!(
+                back_alone == back_after,
+                "inverse, n = {n}: the bits differ"
+            );
+        }
     }
 }
