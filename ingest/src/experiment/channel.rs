@@ -145,7 +145,8 @@ pub(crate) fn parse_channels(
             ));
         }
         let sensitivity = c.opt_f64("sensitivity", Rule::Positive)?.unwrap_or(1.0);
-        let skew_std_s = c.opt_f64("skew_std_s", Rule::Positive)?;
+        // A skew is a fraction of a sample period: a second bounds any acquisition.
+        let skew_std_s = c.opt_f64("skew_std_s", Rule::OpenClosed(0.0, 1.0))?;
         if skew_std_s.is_some() && role == ChannelRole::Input {
             return Err(c.invalid(
                 "skew_std_s",

@@ -283,6 +283,9 @@ fn number_map(t: Tbl<'_>, key: &str, rule: Rule) -> Result<BTreeMap<String, f64>
         .collect()
 }
 
+/// The most violin orders per wire a simulation spec may ask for.
+const MAX_VIOLIN_ORDERS: usize = 64;
+
 fn parse_truth(
     t: Tbl<'_>,
     def: &ModelDef,
@@ -315,9 +318,22 @@ fn parse_truth(
                 "orders_max",
                 "damping_ratio_spread",
             ])?;
-            let orders = v.opt_int("orders", 1)?.unwrap_or(1) as usize;
-            let orders_max = v.opt_int("orders_max", 1)?.map(|n| n as usize);
-            let spread = v.opt_f64("damping_ratio_spread", Rule::NonNegative)?;
+            // Each order is a root of the string's frequency equation and a term of every
+            // wire's stiffness: the count is bounded before anything is sized by it.
+            let bounded = |key: &str| -> Result<Option<usize>> {
+                match v.opt_int(key, 1)? {
+                    Some(n) if n > MAX_VIOLIN_ORDERS as i64 => Err(v.invalid(
+                        key,
+                        format!("at most {MAX_VIOLIN_ORDERS} orders"),
+                        n.to_string(),
+                    )),
+                    n => Ok(n.map(|n| n as usize)),
+                }
+            };
+            let orders = bounded("orders")?.unwrap_or(1);
+            let orders_max = bounded("orders_max")?;
+            // σ(ln ζ) below 2: e^{2z} already spans a factor 50 at 2σ.
+            let spread = v.opt_f64("damping_ratio_spread", Rule::HalfOpen(0.0, 2.0))?;
             if let Some(most) = orders_max
                 && most < orders
             {

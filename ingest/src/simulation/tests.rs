@@ -306,6 +306,17 @@ fn drawn_violin_series_follow_the_seed_and_stay_in_their_range() {
         ),
         &["truth.violin.orders_max", "at least orders (3)"],
     );
+    // A count is bounded before it sizes anything.
+    refused(
+        &format!(
+            "{EXPERIMENT}{}",
+            RUNS.replace(
+                "damping_ratio = 0.0015\n",
+                "damping_ratio = 0.0015\norders = 2\norders_max = 1000000000\n"
+            )
+        ),
+        &["truth.violin.orders_max", "at most 64"],
+    );
 }
 
 /// `skew_std_s` on an output channel reaches the channel's map (the fit holds the skew at zero,
