@@ -681,7 +681,8 @@ fn three_mass_with_uncertain_masses_one_sigma_is_calibrated_over_50_seeds() {
 /// damping. The fit holds τ = 0 and adds its spread to each σ as a systematic part (the whole of
 /// the damping ratios' σ, 81 % of the corrections'); the corrections and the links' damping
 /// ratios hold the truth within 1σ in 60–80 % of the cases (random part alone: 30 % and 10 %),
-/// the measured modes and the free decays, which so small a phase does not move, likewise.
+/// the measured modes, the free decays and the violin modes, which so small a phase does not
+/// move, likewise.
 #[test]
 fn three_mass_with_channel_skews_one_sigma_is_calibrated_over_50_seeds() {
     let spec = spec_with_runs("three-mass", &THREE_MASS_RUNS);
@@ -692,7 +693,7 @@ fn three_mass_with_channel_skews_one_sigma_is_calibrated_over_50_seeds() {
             "role = \"output\"\nskew_std_s = 1e-7\n",
         )
         .replacen("[truth]\n", "[truth]\ndraw_skews = true\n", 1);
-    assert_calibrated(&one_sigma_coverage(&spec), &CHAIN_KINDS);
+    assert_calibrated(&one_sigma_coverage(&spec), &EVERY_KIND);
 }
 
 /// A third truth the model does not contain exactly, with violin orders above the band: the
