@@ -413,6 +413,14 @@ fn a_prediction_only_experiment_is_refused_and_nothing_is_written() {
     assert_eq!(entries(tmp.path()), ["experiment.toml"]);
 }
 
+/// The item of `items` whose frequency `f_of` is nearest `f`, if one is within 2 %.
+fn nearest_within_2_percent<T>(items: &[T], f: f64, f_of: impl Fn(&T) -> f64) -> Option<&T> {
+    items
+        .iter()
+        .filter(|g| (f_of(g) / f - 1.0).abs() <= 0.02)
+        .min_by(|a, b| (f_of(a) - f).abs().total_cmp(&(f_of(b) - f).abs()))
+}
+
 /// For each kind of reported value, how many of them its 1σ holds the truth for, and how many
 /// there are, over 50 seeds of `spec` (simulate → run): the links' corrections and damping
 /// ratios, the violin modes' f and ζ (matched to the truth by link and order) and the wires' ε,
@@ -502,17 +510,11 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
         }
         for m in t["mode"].as_array().unwrap() {
             let f = float(&m["f_hz"]);
-            let near = s["measured_modes"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .filter(|g| (num(&g["f_hz"]) / f - 1.0).abs() <= 0.02)
-                .min_by(|a, b| {
-                    (num(&a["f_hz"]) - f)
-                        .abs()
-                        .total_cmp(&(num(&b["f_hz"]) - f).abs())
-                });
-            if let Some(g) = near {
+            if let Some(g) =
+                nearest_within_2_percent(s["measured_modes"].as_array().unwrap(), f, |g| {
+                    num(&g["f_hz"])
+                })
+            {
                 count("measured-mode f", &g["f_hz"], &g["f_std_hz"], f);
                 count(
                     "measured-mode ζ",
@@ -525,17 +527,8 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
         // Free decays ring at the lumped model's modes (they are simulated from it).
         for d in s["decays"].as_array().unwrap() {
             let f = num(&d["f_hz"]);
-            let near = t["mode"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .filter(|m| (f / float(&m["f_lumped_hz"]) - 1.0).abs() <= 0.02)
-                .min_by(|a, b| {
-                    (float(&a["f_lumped_hz"]) - f)
-                        .abs()
-                        .total_cmp(&(float(&b["f_lumped_hz"]) - f).abs())
-                });
-            if let Some(m) = near {
+            let lumped = |m: &toml::Value| float(&m["f_lumped_hz"]);
+            if let Some(m) = nearest_within_2_percent(t["mode"].as_array().unwrap(), f, lumped) {
                 count(
                     "decay ζ",
                     &d["zeta"],
