@@ -524,6 +524,15 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
                 );
             }
         }
+        // Fitted masses (manifests that give them to ±σ), against the drawn truth.
+        if let Some(params) = s["fit"]["params"].as_array() {
+            for p in params {
+                let name = p["name"].as_str().unwrap();
+                if name.ends_with(".mass") {
+                    count("masses", &p["value"], &p["std"], float(&t["params"][name]));
+                }
+            }
+        }
         // Free decays ring at the lumped model's modes (they are simulated from it).
         for d in s["decays"].as_array().unwrap() {
             let f = num(&d["f_hz"]);
@@ -600,22 +609,14 @@ const THREE_MASS_RUNS: [&str; 5] = [
     "decay-disk1",
 ];
 
-/// Every kind of value [`one_sigma_coverage`] counts.
+/// Every kind of value [`one_sigma_coverage`] counts in every study (`masses` only where the
+/// manifest gives them to ±σ).
 const EVERY_KIND: [&str; 8] = [
     "corrections",
     "link ζ",
     "violin f",
     "violin ζ",
     "violin ε",
-    "measured-mode f",
-    "measured-mode ζ",
-    "decay ζ",
-];
-
-/// The kinds no violin mode enters.
-const CHAIN_KINDS: [&str; 5] = [
-    "corrections",
-    "link ζ",
     "measured-mode f",
     "measured-mode ζ",
     "decay ζ",
@@ -646,15 +647,13 @@ fn assert_calibrated(
 
 /// A second truth the model does not contain exactly: the three-mass spec with every body's
 /// mass known only to ±2 % (`mass_std_kg` in the manifest) and the true masses drawn from that
-/// spread per seed (`truth.draw_masses`), besides the violin coupling. The fit holds the nominal
-/// masses and adds their effect to each σ as its systematic part; over 50 seeds the corrections
-/// and the links' damping ratios hold the truth within 1σ in 60–80 % of the cases, where the
-/// random part alone would in under 5 % (bench/fit/calibrate.py --mass-std 0.02 prints both).
-/// The measured modes and the free decays (model-free: a mass off moves the truth, not the
-/// estimate's σ) are held to the same band. The violin modes are
-/// printed, not held: with the masses off, the violin refit withholds most of their damping
-/// ratios (5 of about 250 reported) and the values it keeps come with a σ too wide (violin f
-/// 87 %, ε 89 % within 1σ); the calibration issue (#16) has it.
+/// spread per seed (`truth.draw_masses`), besides the violin coupling. The chain is driven at its
+/// base, so the data see the masses only relative to each other: the fit frees disk2's and the
+/// cylinder's relative to disk1's and places their common factor by the three priors, whose
+/// spread (2 %/√3) is then nearly the whole of each correction's σ and of each mass's. Over 50
+/// seeds every σ kind holds the truth within 1σ in 60–80 % of the cases, the fitted masses too;
+/// the residual no longer grows with the mass error (a held mass 2 % off doubled the reduced χ²
+/// at 40 dB and the model was rejected in half the seeds).
 #[test]
 fn three_mass_with_uncertain_masses_one_sigma_is_calibrated_over_50_seeds() {
     let mut spec = spec_with_runs("three-mass", &THREE_MASS_RUNS);
@@ -664,7 +663,9 @@ fn three_mass_with_uncertain_masses_one_sigma_is_calibrated_over_50_seeds() {
         spec = spec.replace(&line, &format!("{line}mass_std_kg = {:.6}\n", 0.02 * mass));
     }
     let spec = spec.replacen("[truth]\n", "[truth]\ndraw_masses = true\n", 1);
-    assert_calibrated(&one_sigma_coverage(&spec), &CHAIN_KINDS);
+    let mut kinds = EVERY_KIND.to_vec();
+    kinds.push("masses");
+    assert_calibrated(&one_sigma_coverage(&spec), &kinds);
 }
 
 /// A truth whose recordings are timed off: the three-mass spec with every output channel's

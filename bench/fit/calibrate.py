@@ -124,6 +124,9 @@ def modal_values(summ, exp_truth):
             g = min(near, key=lambda g: abs(g["f_hz"] - m["f_hz"]))
             out[(f"mode {m['index']}", "mode f")] = (g["f_hz"], g["f_std_hz"], m["f_hz"])
             out[(f"mode {m['index']}", "mode ζ")] = (g["zeta"], g["zeta_std"], m["zeta"])
+    for p in (summ.get("fit") or {}).get("params", []):
+        if p["name"].endswith(".mass") and p.get("value") is not None and p.get("std"):
+            out[(p["name"], "mass")] = (p["value"], p["std"], exp_truth["params"][p["name"]])
     for v in exp_truth.get("violin", []):
         for g in summ["violin"]:
             if g.get("link") == v["link"] and g.get("order") == v["order"] and g.get("f_meas_hz"):
@@ -139,7 +142,8 @@ def modal_values(summ, exp_truth):
 
 
 rows = []  # (name, key, value, std, truth, noise-free)
-modal = []  # the same for the measured and violin modes
+modal = []  # the same for the measured and violin modes, and the fitted masses
+codes = {}  # warning code: how many over the seeds
 with tempfile.TemporaryDirectory() as tmp:
     tmp = pathlib.Path(tmp)
     clean_summ, clean_truth = analyse(tmp, "clean", spec.replace("snr_db = 40.0", "snr_db = 150.0"))
@@ -156,6 +160,8 @@ with tempfile.TemporaryDirectory() as tmp:
                     continue
                 rows.append((link["name"], key, g[key], g[std], link[tkey], clean[link["name"]][key],
                              g.get(std + "_systematic")))
+        for w in summ.get("warnings", []):
+            codes[w["code"]] = codes.get(w["code"], 0) + 1
         for (name, key), (v, s, tv) in modal_values(summ, exp_truth).items():
             c = clean_modal.get((name, key), (float("nan"),))[0]
             modal.append((name, key, v, s, tv, c))
@@ -199,8 +205,9 @@ for name in sorted({r[0] for r in rows}):
         print(f"    scatter of the estimates {emp:.3g}, rms reported σ {rms:.3g} "
               f"(ratio {emp / rms:.2f}), reported σ from {min(sds):.3g} to {max(sds):.3g}")
 
-print("measured and violin modes (each matched to the truth; found in how many seeds):")
-for key in ["mode f", "mode ζ", "violin f", "violin ζ", "violin ε"]:
+print("warnings over the seeds: " + ", ".join(f"{c} {n}" for c, n in sorted(codes.items())))
+print("measured and violin modes, fitted masses (each matched to the truth; found in how many seeds):")
+for key in ["mode f", "mode ζ", "violin f", "violin ζ", "violin ε", "mass"]:
     sel = [r for r in modal if r[1] == key and r[3] and r[3] > 0]
     if not sel:
         continue

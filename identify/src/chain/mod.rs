@@ -38,6 +38,7 @@ use crate::error::{Error, Result};
 use crate::material::Material;
 use crate::model::Model;
 use crate::modes::undamped_modes;
+use crate::params::Parameterized;
 use crate::violin::ViolinCoupling;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -167,6 +168,36 @@ impl ChainModel {
                 Some((self.inertia_param_name(&b.name), rel * value))
             })
             .collect()
+    }
+
+    /// The parameters one common factor scales without changing the transmissibilities of a
+    /// chain driven at its base: every inertia and every link stiffness (the dampers follow at
+    /// fixed damping ratio, b = 2ζ√(km)).
+    pub fn scale_targets(&self) -> Vec<String> {
+        let inertias = self
+            .def
+            .bodies
+            .iter()
+            .map(|b| self.inertia_param_name(&b.name));
+        let stiffnesses = self.links.iter().map(|l| format!("{}.stiffness", l.name));
+        inertias.chain(stiffnesses).collect()
+    }
+
+    /// Whether scaling [`ChainModel::scale_targets`] by one factor leaves every output's FRF at
+    /// `f_hz` unchanged (to 1e-9 relative): true for a chain driven at its base with no device
+    /// that sets a scale of its own (a force-driven chain, a shunt, a feedback gain).
+    pub fn scale_is_invisible(&self, f_hz: &[f64]) -> Result<bool> {
+        const FACTOR: f64 = 1.01;
+        const SAME: f64 = 1e-9;
+        let mut scaled = self.clone();
+        for t in self.scale_targets() {
+            scaled.set(&t, self.get(&t)? * FACTOR)?;
+        }
+        let (a, b) = (self.frf(f_hz)?, scaled.frf(f_hz)?);
+        Ok(a.iter().flatten().zip(b.iter().flatten()).all(|(x, y)| {
+            let size = x.norm().max(y.norm());
+            size == 0.0 || (x - y).norm() <= SAME * size
+        }))
     }
 
     /// The current stiffness of every link, N/m.

@@ -1,5 +1,6 @@
 //! Covariance, correlation and warnings at the optimum.
 
+use super::gauge::Placement;
 use super::lm::Outcome;
 use super::problem::Problem;
 use super::{
@@ -211,6 +212,7 @@ pub(crate) fn assess(
     x_start: &DVector<f64>,
     modes: &[Mode],
     consider: &[super::ConsiderParam],
+    placement: Option<&Placement>,
 ) -> FitResultOf<Report> {
     let n = out.x.len();
     let m = out.r.len();
@@ -244,16 +246,28 @@ pub(crate) fn assess(
     // Whether the data separate two parameters is a question of the random part alone: the
     // held parameters' part is of low rank and correlates everything it moves.
     let random_correlation = correlation_of(&cov);
+    // A gauge's placement (`gauge` module): the values move by the common factor, the
+    // covariance is carried through it and gains the prior's spread; the anchor is one more
+    // entry, after the free parameters.
+    let (x, cov, systematic) = match placement {
+        Some(p) => (
+            p.placed(&out.x),
+            p.covariance(&cov, false),
+            p.covariance(&systematic, true),
+        ),
+        None => (out.x.clone(), cov, systematic),
+    };
     let cov = cov + &systematic;
     let correlation = correlation_of(&cov);
     let mut warnings = Vec::new();
-    let mut params = Vec::with_capacity(n);
+    let mut params = Vec::with_capacity(n + 1);
     for (i, p) in problem.free.iter().enumerate() {
-        let xi = out.x[i];
         let sx = cov[(i, i)].sqrt();
         let sx_sys = systematic[(i, i)].max(0.0).sqrt();
-        let (value, factor, dv, df) = p.report(xi);
+        let (value, factor, dv, df) = p.report(x[i]);
         let (start, _, _, _) = p.report(x_start[i]);
+        // Bounds hold the fitted x, before any placement.
+        let xi = out.x[i];
         let tol = 1e-9 * (1.0 + xi.abs());
         let at_lower = p.lower.is_finite() && xi <= p.lower + tol;
         let at_upper = p.upper.is_finite() && xi >= p.upper - tol;
@@ -283,6 +297,24 @@ pub(crate) fn assess(
             factor_std_systematic: (df * sx_sys).abs(),
             start,
             at_bound: at_lower || at_upper,
+        });
+    }
+    if let Some(p) = placement {
+        let factor = p.shift(&out.x).exp();
+        let value = p.anchor_nominal * factor;
+        let (sx, sx_sys) = (cov[(n, n)].sqrt(), systematic[(n, n)].max(0.0).sqrt());
+        params.push(FittedParam {
+            name: p.anchor.clone(),
+            targets: vec![p.anchor.clone()],
+            nominal: p.anchor_nominal,
+            value,
+            std: value * sx,
+            factor,
+            factor_std: factor * sx,
+            std_systematic: value * sx_sys,
+            factor_std_systematic: factor * sx_sys,
+            start: p.anchor_nominal,
+            at_bound: false,
         });
     }
     if !out.converged {

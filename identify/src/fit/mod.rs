@@ -77,6 +77,16 @@
 //! ([`FitChannel::skew_std_s`]) is held the same way at τ = 0: a skew multiplies its model by
 //! e^{−iωτ}, so ∂r/∂τ = (0, −ω·w) on its rows.
 //!
+//! # Masses known beforehand
+//! A chain driven at its base shows its masses only relative to each other: scaling every
+//! stiffness, inertia and damper by one factor leaves its transmissibilities unchanged. A mass
+//! weighed to ±σ is then freed ([`FitConfig::extra`]) relative to an *anchor* held at its nominal
+//! value, and [`FitConfig::gauge`] places the common factor after the fit where the masses'
+//! priors put it (the prior-weighted mean of their log-factors at zero), adding its spread, the
+//! prior's, as a systematic part of every parameter along it; the anchor is reported as one more
+//! fitted parameter (`gauge` module). The modal start holds the masses (their role is
+//! `Inertia`): it solves the stiffnesses.
+//!
 //! # Turning a result into nulls
 //! A caller reports a parameter as identified only when [`FitResult::is_usable`] and
 //! [`FittedParam::is_identified`] both hold; otherwise it writes `null` (`summary.json`: a value that
@@ -84,6 +94,7 @@
 
 mod diagnostics;
 mod eval;
+mod gauge;
 mod gram;
 mod lm;
 mod params;
@@ -108,6 +119,7 @@ mod tests;
 
 use crate::model::Model;
 use crate::modes::{Mode, damped_modes};
+pub use gauge::{KnownParam, ScaleGauge};
 use lm::Outcome;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -320,6 +332,10 @@ pub struct FitConfig {
     /// weighed to ±2 %): each one's effect on the fitted parameters enters their covariance as a
     /// systematic part (module documentation, "Uncertainties and diagnostics").
     pub consider: Vec<ConsiderParam>,
+    /// A direction the data cannot see (the common scale of a base-driven chain's stiffnesses
+    /// and inertias), held at an anchor during the fit and placed after it by the priors of the
+    /// parameters along it (module documentation, "Masses known beforehand").
+    pub gauge: Option<ScaleGauge>,
 }
 
 /// Parameters the fit holds at their values, known to one standard deviation along a direction:
@@ -382,6 +398,7 @@ impl Default for FitConfig {
             modal_start: true,
             extra: Vec::new(),
             consider: Vec::new(),
+            gauge: None,
         }
     }
 }
@@ -575,8 +592,9 @@ impl fmt::Display for FitWarning {
             ),
             FitWarning::CorrelatedParameters { a, b, rho } => write!(
                 f,
-                "{a} and {b} are strongly correlated (rho = {rho:.3}); the data cannot separate \
-                 them: use the shared fit, or measure over a wider band"
+                "{a} and {b} are strongly correlated (rho = {rho:.3}): the data determine a \
+                 combination of them better than either (their standard deviations hold this); to \
+                 separate them, measure over a wider band, fit the links shared, or hold one"
             ),
             FitWarning::LargeResidual { reduced_chi2 } => write!(
                 f,
@@ -728,6 +746,11 @@ pub fn fit_model(
         }
     }
     let mut problem = problem::Problem::new(model, data, free, cfg)?;
+    let placement = cfg
+        .gauge
+        .as_ref()
+        .map(|g| gauge::Placement::new(g, &problem.free, model))
+        .transpose()?;
     let mut x = problem.initial_x();
     let mut start_report = FitStart::default();
     if cfg.modal_start && !measured.is_empty() {
@@ -756,9 +779,23 @@ pub fn fit_model(
         }
     }
     outcome.iterations = iterations;
-    let fitted = problem.model_at(&outcome.x)?;
+    let fitted = match &placement {
+        Some(p) => {
+            let mut m = problem.model_at(&p.placed(&outcome.x))?;
+            m.set(&p.anchor, p.anchor_nominal * p.shift(&outcome.x).exp())?;
+            m
+        }
+        None => problem.model_at(&outcome.x)?,
+    };
     let modes = damped_modes(&fitted.mck()?)?;
-    let report = diagnostics::assess(&problem, &outcome, &x_start, &modes, &cfg.consider)?;
+    let report = diagnostics::assess(
+        &problem,
+        &outcome,
+        &x_start,
+        &modes,
+        &cfg.consider,
+        placement.as_ref(),
+    )?;
     Ok(FitResult {
         model: fitted,
         params: report.params,

@@ -9,8 +9,11 @@ use nalgebra::DMatrix;
 /// What a parameter does to the lumped matrices (from central differences of `Model::mck`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Role {
-    /// Changes K or M: moves natural frequencies.
+    /// Changes K: moves natural frequencies.
     Stiffness,
+    /// Changes M but not K (a mass or inertia): moves natural frequencies too, but the modal
+    /// start holds it (masses are weighed; the start solves the stiffnesses).
+    Inertia,
     /// Changes only B or K_loss.
     Damping,
     /// Changes nothing lumped (frequency-dependent parts only).
@@ -277,8 +280,11 @@ fn classify(model: &dyn Model, p: &FreeParam) -> FitResultOf<Role> {
     let base = m.mck()?;
     let [dk, dm, db, dl] = matrix_derivatives(m.as_ref(), p, x0)?;
     let rel = |d: &DMatrix<f64>, s: &DMatrix<f64>| d.amax() > 1e-9 * s.amax();
-    if rel(&dk, &base.k) || rel(&dm, &base.m) {
+    if rel(&dk, &base.k) {
         return Ok(Role::Stiffness);
+    }
+    if rel(&dm, &base.m) {
+        return Ok(Role::Inertia);
     }
     let zero = DMatrix::zeros(base.n(), base.n());
     if rel(&db, &base.b) || rel(&dl, base.k_loss.as_ref().unwrap_or(&zero)) {

@@ -476,3 +476,92 @@ fn the_systematic_part_is_the_optimum_shift_per_sigma_of_a_channel_skew() {
     let (up, down) = (delayed(0.25 * SKEW_STD_S), delayed(-0.25 * SKEW_STD_S));
     assert_systematic_is_the_shift(&r, &plain, &up, &down);
 }
+
+/// Masses weighed to ±2 % and truly 1–3 % off, fitted the way `ident run` fits a base-driven
+/// chain ([`FitConfig::gauge`]): disk2 and the cylinder freed relative to disk1, the common factor
+/// placed by the three priors. The data see every mass and stiffness relative to the others, so
+/// the fit leaves no residual (held at their nominal values, the same masses give a reduced χ²
+/// above [`LARGE_REDUCED_CHI2`]); the placement puts the masses' mean log-factor at zero (the
+/// priors' mean, equal σ), every mass and stiffness at its truth times the common factor
+/// e^{−mean ln(m_true/m_nominal)} within 3σ of its random part, and the prior's spread of that
+/// factor, 2 %/√3, is the systematic part of each of them; damping ratios do not move with it.
+#[test]
+fn masses_known_beforehand_are_fitted_relative_to_an_anchor_and_placed_by_their_priors() {
+    const MASS_REL_STD: f64 = 0.02;
+    const OFF: [(&str, f64); 3] = [
+        ("disk1.mass", 1.01),
+        ("disk2.mass", 1.03),
+        ("cylinder.mass", 0.98),
+    ];
+    let mut t = truth();
+    for (name, f) in OFF {
+        let v = t.get(name).unwrap();
+        t.set(name, v * f).unwrap();
+    }
+    let data = synthesize(&t, &stitched_lines(), Noise::snr40(), 5);
+    let nominal = three_mass([1.0; 3], [0.01; 3]);
+    let measured = picked_modes(&t);
+    let known = |name: &str| KnownParam {
+        name: name.into(),
+        rel_std: MASS_REL_STD,
+    };
+    let cfg = FitConfig {
+        extra: vec!["disk2.mass".into(), "cylinder.mass".into()],
+        gauge: Some(ScaleGauge {
+            targets: nominal.scale_targets(),
+            anchor: known("disk1.mass"),
+            known: vec![known("disk2.mass"), known("cylinder.mass")],
+        }),
+        ..FitConfig::default()
+    };
+    let r = fit_model(&nominal, &data, &measured, &cfg).unwrap();
+    assert!(r.is_usable(), "{:?}", r.warnings);
+    let held = fit_model(&nominal, &data, &measured, &FitConfig::default()).unwrap();
+    assert!(
+        held.reduced_chi2 > LARGE_REDUCED_CHI2,
+        "held masses: reduced χ² {}",
+        held.reduced_chi2
+    );
+    let mean_log = OFF.iter().map(|(_, f)| f.ln()).sum::<f64>() / 3.0;
+    let common = (-mean_log).exp();
+    let placed_mean: f64 = OFF
+        .iter()
+        .map(|(name, _)| r.param(name).expect("every mass reported").factor.ln())
+        .sum::<f64>()
+        / 3.0;
+    assert_abs_close(
+        placed_mean,
+        0.0,
+        1e-12,
+        "mean log-factor of the placed masses",
+    );
+    let prior = MASS_REL_STD / 3f64.sqrt();
+    let along: Vec<String> = nominal.scale_targets();
+    for p in &r.params {
+        let truth_value = t.get(&p.targets[0]).unwrap();
+        let random = (p.std.powi(2) - p.std_systematic.powi(2)).sqrt();
+        if along.contains(&p.targets[0]) {
+            let expected = truth_value * common;
+            assert!(
+                (p.value - expected).abs() <= 3.0 * random,
+                "{}: {} vs {expected} ± {random}",
+                p.name,
+                p.value
+            );
+            assert_rel_close(p.std_systematic, prior * p.value, 1e-9, &p.name);
+        } else {
+            assert!(
+                (p.value - truth_value).abs() <= 3.0 * p.std,
+                "{}: {} vs {truth_value} ± {}",
+                p.name,
+                p.value,
+                p.std
+            );
+            assert_eq!(p.std_systematic, 0.0, "{}", p.name);
+        }
+    }
+    // The fitted model holds the placed values, the anchor's too.
+    for p in &r.params {
+        assert_rel_close(r.model.get(&p.targets[0]).unwrap(), p.value, 1e-12, &p.name);
+    }
+}

@@ -31,6 +31,7 @@
 
 mod acceptance;
 mod fit_data;
+mod masses;
 mod matching;
 mod refit;
 mod results;
@@ -54,7 +55,7 @@ pub use warning::IdentificationWarning;
 use dsp::Measurement;
 
 use crate::error::Result;
-use crate::fit::{ConsiderParam, FitConfig, FitParams, FitResult, MeasuredMode, fit_model};
+use crate::fit::{FitConfig, FitParams, FitResult, MeasuredMode, fit_model};
 use crate::model::Model;
 use crate::model_def::BuiltModel;
 use crate::modes::damped_modes;
@@ -65,6 +66,7 @@ use crate::poles::{
 use crate::quantity::ChannelMap;
 
 use fit_data::{outside_windows, stitched_fit_data};
+use masses::MassTreatment;
 use refit::ViolinRefit;
 
 /// Relative half-width of the window around a predicted violin frequency left out of the fit.
@@ -181,21 +183,39 @@ pub fn identify(
         })
         .collect();
     measured_modes.sort_by(|a, b| a.f_hz.total_cmp(&b.f_hz));
-    // Masses known only to ±σ (manifest `mass_std_kg`) are held, their spread propagated.
-    let consider: Vec<ConsiderParam> = nominal
-        .chain()
-        .map(|c| c.inertia_uncertainties())
-        .unwrap_or_default()
-        .into_iter()
-        .map(|(name, std)| ConsiderParam::single(name, std))
-        .collect();
-    let cfg = FitConfig {
+    let base_cfg = FitConfig {
         params: params.clone(),
         coherence_min: FIT_COHERENCE_MIN,
-        consider,
         ..Default::default()
     };
-    let mut fit = match fit_model(model, &data, &measured_modes, &cfg) {
+    // Masses known only to ±σ (manifest `mass_std_kg`) are fitted where the data determine
+    // them, else held with their spread (`masses` module).
+    let check_hz: Vec<f64> = [range_hz.0, range_hz.1]
+        .into_iter()
+        .chain(pred_modes.iter().map(|m| m.f_hz).filter(|&f| f > 0.0))
+        .collect();
+    let freed = match nominal.chain() {
+        Some(c) => MassTreatment::freed(c, &check_hz)?,
+        None => None,
+    };
+    let mut cfg = freed
+        .as_ref()
+        .map_or(base_cfg.clone(), |t| t.apply(&base_cfg));
+    let mut result = fit_model(model, &data, &measured_modes, &cfg);
+    if let (Some(t), Some(chain)) = (&freed, nominal.chain())
+        && !matches!(&result, Ok(f) if t.determined_by(f))
+    {
+        out.warnings.push(IdentificationWarning::MassesHeld {
+            masses: chain
+                .inertia_uncertainties()
+                .into_iter()
+                .map(|(name, _)| name)
+                .collect(),
+        });
+        cfg = MassTreatment::held(chain).apply(&base_cfg);
+        result = fit_model(model, &data, &measured_modes, &cfg);
+    }
+    let mut fit = match result {
         Ok(f) => Some(f),
         Err(e) => {
             let usable = data.outputs.iter().any(|c| {
@@ -542,7 +562,7 @@ fn fill_fit(out: &mut Identification, f: &FitResult, nominal: &dyn Model, suppor
     // (scaled by the reduced χ²); values are withheld when the fit did not converge, the data
     // do not support it, or the parameter is not determined by the data.
     let usable = f.converged && supported;
-    // The systematic parts are reported when the fit held parameters known to ±σ: masses
+    // The systematic parts are reported when the fit held or placed parameters known to ±σ: masses
     // (`mass_std_kg`) or the damping of violin orders it could not measure.
     let has_consider = f.params.iter().any(|p| p.std_systematic > 0.0);
     for link in &mut out.links {

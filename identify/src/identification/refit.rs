@@ -65,7 +65,7 @@ impl ViolinRefit<'_> {
             return Ok(None);
         }
         let mut model = self.chain.clone();
-        let mut extra = Vec::new();
+        let mut extra = self.cfg.extra.clone();
         let mut consider = self.cfg.consider.clone();
         for w in &wires {
             model.set_violin(&w.link, w.coupling.clone())?;

@@ -41,6 +41,12 @@ pub enum IdentificationWarning {
     ViolinFailed(FitError),
     /// The refit with violin coupling failed; the first fit stands.
     ViolinRefitFailed(FitError),
+    /// The data did not determine the masses given to ±σ, so the fit held them at their
+    /// nominal values (`identification::masses`).
+    MassesHeld {
+        /// The inertia parameters held.
+        masses: Vec<String>,
+    },
     /// The fitted model does not describe the data (`identification::acceptance`).
     ModelRejected {
         /// Why.
@@ -76,6 +82,7 @@ impl IdentificationWarning {
             | IdentificationWarning::Unsupported { .. } => "no-identification",
             IdentificationWarning::ViolinFailed(_) => "violin-failed",
             IdentificationWarning::ViolinRefitFailed(_) => "violin-refit-failed",
+            IdentificationWarning::MassesHeld { .. } => "masses-held",
             IdentificationWarning::UnexplainedPeak { .. } => "unexplained-peak",
             IdentificationWarning::ModelRejected { .. } => "model-rejected",
             IdentificationWarning::BelowWindowDamping { .. } => "below-window-damping",
@@ -122,6 +129,13 @@ impl fmt::Display for IdentificationWarning {
                 f,
                 "the refit with violin coupling failed ({e}); the values are those of the \
                  chain without it, whose damping ratios include the violin modes' loss"
+            ),
+            IdentificationWarning::MassesHeld { masses } => write!(
+                f,
+                "the data do not determine {} (given to ±σ by mass_std_kg): held at their \
+                 nominal values, their spread is a systematic part of every standard deviation; \
+                 a residual they leave may reject the model",
+                masses.join(", ")
             ),
             IdentificationWarning::ModelRejected { reason } => write!(
                 f,
