@@ -139,6 +139,36 @@ fn usage_errors_exit_2_and_name_the_flag() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+/// A run whose band lies outside the analysis range is refused with both ranges named, and
+/// nothing is written.
+#[test]
+fn a_run_outside_the_analysis_range_is_refused_with_both_ranges() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("three-mass");
+    copy_dir(&fixture("three-mass"), &exp);
+    let manifest = exp.join("experiment.toml");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let range = "frequency_range_hz = [5.0, 2000.0]";
+    assert!(text.contains(range));
+    std::fs::write(
+        &manifest,
+        text.replace(range, "frequency_range_hz = [5.0, 30.0]"),
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let o = ident(&["run", exp.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_refused(
+        &o,
+        &[
+            "experiment.toml",
+            "chirp-mid",
+            "300–1000 Hz",
+            "frequency_range_hz = [5, 30]",
+        ],
+    );
+    assert!(!out.exists(), "nothing is written on refusal");
+}
+
 #[test]
 fn a_missing_file_is_bad_input() {
     let out = ident(&["inspect", "fixtures/does-not-exist.mcap"]);

@@ -111,3 +111,20 @@ fn mode_pairs(t: &toml::Table, f: &str, zeta: &str) -> Vec<(f64, f64)> {
         .map(|m| (m[f].as_float().unwrap(), m[zeta].as_float().unwrap()))
         .collect()
 }
+
+/// Copies the directory `from` to `to`, leaving out any `report/` directory (a previous run's
+/// output).
+pub fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            if e.file_name() != "report" {
+                copy_dir(&e.path(), &target);
+            }
+        } else {
+            std::fs::copy(e.path(), &target).unwrap();
+        }
+    }
+}

@@ -99,11 +99,13 @@ fn measure_run(
     let settings = &exp.analysis.spectral;
     let band_hz = settings.run_band(run.band_hz, fs / 2.0);
     if band_hz.0 >= band_hz.1 {
+        let [lo, hi] = run.band_hz.unwrap_or([0.0, fs / 2.0]);
+        let [a, b] = settings.frequency_range_hz.unwrap_or([lo, hi]);
         return Err(Usage(format!(
-            "{}: run `{}`: its band {:?} Hz has no overlap with [analysis] frequency_range_hz",
+            "{}: run `{}`: its band {lo}–{hi} Hz has no overlap with [analysis] \
+             frequency_range_hz = [{a}, {b}]; leave the run out of [[run]] or widen the range",
             exp.manifest().display(),
             run.name,
-            run.band_hz
         ))
         .into());
     }

@@ -161,6 +161,45 @@ mod tests {
         assert_eq!(cfg.consider.len(), 3);
     }
 
+    /// A fit of the three-mass chain's FRFs (40 dB, masses truly 1–3 % off) with the masses
+    /// freed and placed determines every one of them, the anchor included; the same fit stopped
+    /// after one iteration does not (not converged), nor one whose data hold only the lowest
+    /// mode's quasi-static tail, which leaves the relative masses and the stiffnesses to one
+    /// number: there `identify` holds the masses.
+    #[test]
+    fn the_masses_are_held_unless_the_fit_determines_every_one_it_freed() {
+        use crate::fit::synth::{Noise, stitched_lines, synthesize};
+        use crate::fit::{MeasuredMode, fit_model};
+        let nominal = crate::fit::synth::three_mass([0.7, 0.72, 0.69], [0.01, 0.012, 0.009]);
+        let chain = with_std(nominal.definition().clone(), &[0, 1, 2]);
+        let mut truth = chain.clone();
+        for (name, f) in [
+            ("disk1.mass", 1.01),
+            ("disk2.mass", 1.03),
+            ("cylinder.mass", 0.98),
+        ] {
+            truth.set(name, truth.get(name).unwrap() * f).unwrap();
+        }
+        let lines = stitched_lines();
+        let t = MassTreatment::freed(&chain, &lines).unwrap().unwrap();
+        let cfg = t.apply(&FitConfig::default());
+        let data = synthesize(&truth, &lines, Noise::snr40(), 11);
+        let none: [MeasuredMode; 0] = [];
+        let fit = fit_model(&chain, &data, &none, &cfg).unwrap();
+        assert!(t.determined_by(&fit), "{:?}", fit.warnings);
+        let stopped = FitConfig {
+            max_iterations: 1,
+            ..cfg.clone()
+        };
+        let fit = fit_model(&chain, &data, &none, &stopped).unwrap();
+        assert!(!fit.converged);
+        assert!(!t.determined_by(&fit));
+        let low: Vec<f64> = (0..40).map(|i| 0.5 + 0.05 * i as f64).collect();
+        let data = synthesize(&truth, &low, Noise::snr40(), 11);
+        let fit = fit_model(&chain, &data, &none, &cfg).unwrap();
+        assert!(!t.determined_by(&fit), "{:?}", fit.params);
+    }
+
     /// The base-driven single disk on a wire cannot see its common scale.
     #[test]
     fn a_base_driven_chain_does_not_see_its_common_scale() {
