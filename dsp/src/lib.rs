@@ -148,7 +148,7 @@ pub use recognise::{
     SWEEP_FRAMES, SWEEP_MONOTONIC, SWEEP_SPAN, recognise_excitation,
 };
 pub use settings::{AnalysisSettings, DEFAULT_SEGMENT, MIN_DEFAULT_SEGMENT, MIN_SEGMENTS};
-pub use spectra::{CrossSpectra, FrfEstimate, Method, WelchAccumulator, estimate};
+pub use spectra::{AveragedFrf, CrossSpectra, FrfEstimate, Method, WelchAccumulator, estimate};
 pub use statistics::{RunningRms, finite_median, median, upper_median};
 pub use stitch::{BandEstimate, OverlapReport, Peak, StitchConfig, Stitched, stitch, stitch_with};
 pub use sweep::{

@@ -156,6 +156,55 @@ pub struct AveragedFrf {
 }
 
 impl FrfEstimate {
+    /// The estimate from the averaged auto- and cross-spectra of `n_averages` segments
+    /// (`n_eff` independent ones): H1, H2, the coherence and the random error of H1 at every
+    /// line, with the averaged-spectra estimate `averaged` of a period-locked run.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_spectra(
+        f_hz: Vec<f64>,
+        sxx: Vec<f64>,
+        syy: Vec<f64>,
+        sxy: Vec<Complex64>,
+        averaged: Option<AveragedFrf>,
+        n_averages: usize,
+        n_eff: f64,
+        method: Method,
+    ) -> FrfEstimate {
+        let nb = sxx.len();
+        let mut h1 = Vec::with_capacity(nb);
+        let mut h2 = Vec::with_capacity(nb);
+        let mut coherence = Vec::with_capacity(nb);
+        let mut rel_err = Vec::with_capacity(nb);
+        let root_two_n = (2.0 * n_eff).sqrt();
+        for k in 0..nb {
+            h1.push(sxy[k] / sxx[k]);
+            h2.push(Complex64::new(syy[k], 0.0) / sxy[k].conj());
+            let denom = sxx[k] * syy[k];
+            let g2 = if denom > 0.0 {
+                (sxy[k].norm_sqr() / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            coherence.push(g2);
+            rel_err.push(random_error(g2, root_two_n));
+        }
+        FrfEstimate {
+            f_hz,
+            sxx,
+            syy,
+            sxy,
+            h1,
+            h2,
+            coherence,
+            phase_std_rad: rel_err.clone(),
+            rel_err,
+            averaged,
+            n_averages,
+            n_eff,
+            method,
+        }
+    }
+
     /// The estimate to use downstream: [`FrfEstimate::averaged`] when present (period-locked
     /// runs), H1 otherwise, with its random error.
     pub fn best(&self) -> (&[Complex64], &[f64]) {
@@ -194,45 +243,26 @@ impl CrossSpectra {
                 n_outputs: self.n_outputs(),
             });
         }
-        let sxx = &self.sxx;
-        let syy = &self.syy[index];
-        let sxy = &self.sxy[index];
-        let nb = sxx.len();
-        let mut h1 = Vec::with_capacity(nb);
-        let mut h2 = Vec::with_capacity(nb);
-        let mut coherence = Vec::with_capacity(nb);
-        let mut rel_err = Vec::with_capacity(nb);
-        let root_two_n = (2.0 * self.n_eff).sqrt();
-        for k in 0..nb {
-            h1.push(sxy[k] / sxx[k]);
-            h2.push(Complex64::new(syy[k], 0.0) / sxy[k].conj());
-            let denom = sxx[k] * syy[k];
-            let g2 = if denom > 0.0 {
-                (sxy[k].norm_sqr() / denom).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            coherence.push(g2);
-            rel_err.push(random_error(g2, root_two_n));
-        }
         let averaged = self.mean_spectra.as_ref().and_then(|mean| {
-            averaged_frf(&mean[0], &mean[index + 1], sxx, syy, sxy, self.n_averages)
+            AveragedFrf::from_moments(
+                &mean[0],
+                &mean[index + 1],
+                &self.sxx,
+                &self.syy[index],
+                &self.sxy[index],
+                self.n_averages,
+            )
         });
-        Ok(FrfEstimate {
-            f_hz: self.f_hz.clone(),
-            sxx: sxx.clone(),
-            syy: syy.clone(),
-            sxy: sxy.clone(),
-            h1,
-            h2,
-            coherence,
-            phase_std_rad: rel_err.clone(),
-            rel_err,
+        Ok(FrfEstimate::from_spectra(
+            self.f_hz.clone(),
+            self.sxx.clone(),
+            self.syy[index].clone(),
+            self.sxy[index].clone(),
             averaged,
-            n_averages: self.n_averages,
-            n_eff: self.n_eff,
-            method: self.method,
-        })
+            self.n_averages,
+            self.n_eff,
+            self.method,
+        ))
     }
 
     /// The FRF quantities of every output.
@@ -243,49 +273,52 @@ impl CrossSpectra {
     }
 }
 
-/// [`AveragedFrf`] from the mean spectra and the mean-averaged auto- and cross-spectra (same
-/// scaling) of `m` periods; `None` for fewer than two periods.
-fn averaged_frf(
-    x: &[Complex64],
-    y: &[Complex64],
-    sxx: &[f64],
-    syy: &[f64],
-    sxy: &[Complex64],
-    m: usize,
-) -> Option<AveragedFrf> {
-    if m < 2 {
-        return None;
-    }
-    let mf = m as f64;
-    let unbias = mf / (mf - 1.0);
-    let mut h = Vec::with_capacity(x.len());
-    let mut rel_err = Vec::with_capacity(x.len());
-    let mut input_share = Vec::with_capacity(x.len());
-    for k in 0..x.len() {
-        h.push(y[k] / x[k]);
-        let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());
-        let (e, q) = if px > 0.0 && py > 0.0 {
-            let s2x = (unbias * (sxx[k] - px)).max(0.0);
-            let s2y = (unbias * (syy[k] - py)).max(0.0);
-            let sxy_c = unbias * (sxy[k] - x[k].conj() * y[k]);
-            let v = s2y / py + s2x / px - 2.0 * (sxy_c / (x[k].conj() * y[k])).re;
-            let q = if v > 0.0 {
-                (s2x / px / v).clamp(0.0, 1.0)
+impl AveragedFrf {
+    /// From the mean spectra X̄, Ȳ and the mean-averaged auto- and cross-spectra (same scaling)
+    /// of `m` periods; `None` for fewer than two periods. The sample (co)variances are
+    /// m/(m − 1)·(S − X̄*Ȳ).
+    pub fn from_moments(
+        x: &[Complex64],
+        y: &[Complex64],
+        sxx: &[f64],
+        syy: &[f64],
+        sxy: &[Complex64],
+        m: usize,
+    ) -> Option<AveragedFrf> {
+        if m < 2 {
+            return None;
+        }
+        let mf = m as f64;
+        let unbias = mf / (mf - 1.0);
+        let mut h = Vec::with_capacity(x.len());
+        let mut rel_err = Vec::with_capacity(x.len());
+        let mut input_share = Vec::with_capacity(x.len());
+        for k in 0..x.len() {
+            h.push(y[k] / x[k]);
+            let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());
+            let (e, q) = if px > 0.0 && py > 0.0 {
+                let s2x = (unbias * (sxx[k] - px)).max(0.0);
+                let s2y = (unbias * (syy[k] - py)).max(0.0);
+                let sxy_c = unbias * (sxy[k] - x[k].conj() * y[k]);
+                let v = s2y / py + s2x / px - 2.0 * (sxy_c / (x[k].conj() * y[k])).re;
+                let q = if v > 0.0 {
+                    (s2x / px / v).clamp(0.0, 1.0)
+                } else {
+                    f64::NAN
+                };
+                ((v.max(0.0) / (2.0 * mf)).sqrt(), q)
             } else {
-                f64::NAN
+                (f64::INFINITY, f64::NAN)
             };
-            ((v.max(0.0) / (2.0 * mf)).sqrt(), q)
-        } else {
-            (f64::INFINITY, f64::NAN)
-        };
-        rel_err.push(e);
-        input_share.push(q);
+            rel_err.push(e);
+            input_share.push(q);
+        }
+        Some(AveragedFrf {
+            h,
+            rel_err,
+            input_share,
+        })
     }
-    Some(AveragedFrf {
-        h,
-        rel_err,
-        input_share,
-    })
 }
 
 /// `sqrt(1 − γ²) / (|γ| sqrt(2 n))`, with `root_two_n = sqrt(2 n)`.

@@ -62,6 +62,7 @@ mod model;
 mod model_def;
 mod modes;
 mod params;
+mod plan;
 mod poles;
 mod quantity;
 mod roots;
@@ -118,6 +119,7 @@ pub use modes::{LocusPoint, Mode, damped_modes, full_system_mode, root_locus, un
 /// The matrix and vector types of [`Mck`] (nalgebra), so that users need not depend on it.
 pub use nalgebra::{DMatrix, DVector};
 pub use params::Parameterized;
+pub use plan::{BandDesign, ChannelNoise, predicted_measurement, predicted_run};
 pub use poles::{
     LineNoise, LscfWeighting, ModalEstimate, Peak, PhysicalPole, PoleSegment, PolesConfig,
     PolesError, PolesWarning, ResidueFit, SEGMENT_LINES_PER_ORDER, SEGMENT_RATIO,

@@ -1,0 +1,247 @@
+//! A planned band against the same band simulated and measured: the simulator's signals, the
+//! sensor model's noise, `dsp`'s synchronous estimator.
+
+use super::*;
+use crate::fit::synth::three_mass;
+use crate::model::Model;
+use crate::quantity::{ChannelMap, Quantity};
+use crate::simulate::{Sensor, SteadyState, measure, steady_state};
+
+/// Noise RMS per sample of every channel of the simulated run, m/s².
+const NOISE_RMS: f64 = 2e-4;
+/// The error formula is first order in ε: where ε approaches 1 (the cylinder barely moves above
+/// 200 Hz) the noise in |Ȳ| biases the estimator's own ε low. The comparison takes the lines
+/// below this, which a fit weighs.
+const FIRST_ORDER_MAX: f64 = 0.1;
+/// The mean of ε²_measured/ε²_predicted over some 2000 line-channels, each a variance estimate
+/// from 5 periods (8 degrees of freedom: relative spread 0.5), has a spread of about 1 %: 5 %
+/// is five of them.
+const MEAN_RATIO_TOL: f64 = 0.05;
+
+fn band() -> BandDesign {
+    BandDesign {
+        name: "low".into(),
+        band_hz: (5.0, 400.0),
+        period_s: 2.0,
+        periods: 6,
+        sample_rate_hz: 1024.0,
+        amplitude: 1.0,
+        shape: dsp::ChirpShape::Logarithmic,
+    }
+}
+
+fn maps(model: &dyn Model) -> Vec<ChannelMap> {
+    ["disk1", "disk2", "cylinder"]
+        .iter()
+        .map(|d| {
+            ChannelMap::locate(
+                model,
+                d,
+                Quantity::Acceleration,
+                Some(Quantity::Acceleration),
+            )
+            .unwrap()
+        })
+        .collect()
+}
+
+/// The run `band` gives `model` through the simulator, the sensor model (white noise of
+/// `noise_rms` on every channel, 24-bit ADC) and the synchronous estimator.
+fn simulated_run(model: &dyn Model, band: &BandDesign, noise_rms: f64, seed: u64) -> dsp::RunFrfs {
+    let chirp = dsp::PeriodicChirp {
+        n_periods: band.periods,
+        ..band.chirp()
+    };
+    let input = dsp::generate(&dsp::BandLimitedChirp { chirp }).unwrap();
+    let config = SteadyState {
+        sample_rate_hz: band.sample_rate_hz,
+        tail_s: None,
+        derivative_order: 0,
+    };
+    let mut clean = vec![input.clone()];
+    clean.extend(steady_state(model, &input, &config).unwrap());
+    let sensor = Sensor {
+        noise_rms: Some(noise_rms),
+        ..Sensor::default()
+    };
+    let measured = measure(&clean, band.sample_rate_hz, true, &sensor, seed, 0).unwrap();
+    let signals: Vec<Vec<f64>> = measured
+        .counts
+        .iter()
+        .zip(&measured.scale)
+        .map(|(c, s)| c.iter().map(|&v| v as f64 * s).collect())
+        .collect();
+    let outputs: Vec<String> = ["disk1", "disk2", "cylinder"].map(String::from).to_vec();
+    let mut est = dsp::RunEstimator::periodic(
+        Some(band.period_s),
+        band.sample_rate_hz,
+        dsp::AnalysisConfig::default(),
+        outputs.len(),
+    )
+    .unwrap();
+    est.push_owned(signals).unwrap();
+    est.finish_run(
+        band.name.clone(),
+        band.band_hz,
+        input.len() as u64,
+        band.sample_rate_hz,
+        &outputs,
+    )
+    .unwrap()
+}
+
+/// Over every excited line of every output (ε below [`FIRST_ORDER_MAX`]), the simulated run's own error estimate ε² and its
+/// actual error |ΔH/H|²/2 (ε is the error of |H| and of the phase: half the complex one each)
+/// average to the predicted ε² within [`MEAN_RATIO_TOL`]; so do the input's shares.
+#[test]
+fn a_simulated_band_has_the_predicted_random_errors() {
+    let model = three_mass([0.7, 0.72, 0.69], [0.01, 0.012, 0.009]);
+    let maps = maps(&model);
+    let band = band();
+    let asd = ChannelNoise::asd_of_rms(NOISE_RMS, band.sample_rate_hz);
+    let noise = ChannelNoise {
+        input_asd: asd,
+        output_asd: vec![asd; 3],
+    };
+    let predicted = predicted_run(&model, &maps, &band, &noise).unwrap();
+    let simulated = simulated_run(&model, &band, NOISE_RMS, 7);
+    let (mut own, mut actual, mut share_p, mut share_s, mut n) = (0.0, 0.0, 0.0, 0.0, 0usize);
+    for (p, s) in predicted.frfs.iter().zip(&simulated.frfs) {
+        let (pa, sa) = (p.averaged.as_ref().unwrap(), s.averaged.as_ref().unwrap());
+        assert_eq!(p.f_hz.len(), s.f_hz.len(), "the same lines");
+        for k in dsp::lines_within(&p.f_hz, band.band_hz) {
+            let e2 = pa.rel_err[k].powi(2);
+            if pa.rel_err[k] > FIRST_ORDER_MAX {
+                continue;
+            }
+            own += sa.rel_err[k].powi(2) / e2;
+            actual += ((sa.h[k] - pa.h[k]) / pa.h[k]).norm_sqr() / 2.0 / e2;
+            share_p += pa.input_share[k];
+            share_s += sa.input_share[k];
+            n += 1;
+        }
+    }
+    assert!(n > 1800, "{n} line-channels");
+    let nf = n as f64;
+    eprintln!(
+        "{n} line-channels: ε²/ε²_predicted {:.4} (own estimate), {:.4} (actual error); input \
+         share {:.4} vs {:.4} predicted",
+        own / nf,
+        actual / nf,
+        share_s / nf,
+        share_p / nf
+    );
+    for (what, ratio) in [("own estimate", own / nf), ("actual error", actual / nf)] {
+        assert!(
+            (ratio - 1.0).abs() < MEAN_RATIO_TOL,
+            "{what}: mean ε²/ε²_predicted = {ratio}"
+        );
+    }
+    let (qp, qs) = (share_p / nf, share_s / nf);
+    assert!(
+        (qs - qp).abs() < MEAN_RATIO_TOL,
+        "input share {qs} vs predicted {qp}"
+    );
+}
+
+/// Noise RMS of the closed loop's channels, m/s²: random errors of 1–10 % per line at the
+/// modes.
+const LOOP_NOISE_RMS: f64 = 1e-2;
+/// Planned σ within this fraction of the achieved one. A σ reported from one seed scatters
+/// with its reduced χ² (a few % here: s² = max(1, χ²) over some 2000 residuals) and with the
+/// noisy |H| its weights are first taken at; 10 % is three times the largest deviation seen,
+/// and a third of the 30 % a planned test is to be held to.
+const CLOSED_LOOP_TOL: f64 = 0.1;
+
+/// The closed loop on one band: the identification of the predicted measurement (noise-free
+/// FRFs with their expected errors) states the σ of every link's correction and damping ratio
+/// within [`CLOSED_LOOP_TOL`] of the σ the identification of a simulated test of the same design
+/// reports, on three seeds.
+#[test]
+fn the_planned_sigma_is_the_sigma_a_simulated_test_reports() {
+    use crate::fit::FitParams;
+    use crate::identification::identify;
+    use crate::model_def::BuiltModel;
+    let model = three_mass([0.7, 0.72, 0.69], [0.01, 0.012, 0.009]);
+    let maps = maps(&model);
+    let band = BandDesign {
+        period_s: 4.0,
+        ..band()
+    };
+    let asd = ChannelNoise::asd_of_rms(LOOP_NOISE_RMS, band.sample_rate_hz);
+    let noise = ChannelNoise {
+        input_asd: asd,
+        output_asd: vec![asd; 3],
+    };
+    let outputs: Vec<String> = ["disk1", "disk2", "cylinder"].map(String::from).to_vec();
+    let built = BuiltModel::Chain(model.clone());
+    let planned = predicted_measurement(
+        &model,
+        &maps,
+        outputs.clone(),
+        std::slice::from_ref(&band),
+        &noise,
+        band.band_hz,
+    )
+    .unwrap();
+    let planned = identify(&built, &maps, Some(&planned), &FitParams::PerLink).unwrap();
+    for seed in [3, 4, 5] {
+        let run = simulated_run(&model, &band, LOOP_NOISE_RMS, seed);
+        let measured = dsp::Measurement::stitch(outputs.clone(), vec![run], band.band_hz).unwrap();
+        let achieved = identify(&built, &maps, Some(&measured), &FitParams::PerLink).unwrap();
+        for (p, a) in planned.links.iter().zip(&achieved.links) {
+            for (what, ps, asd) in [
+                ("correction", p.correction_std, a.correction_std),
+                ("ζ", p.zeta_fit_std, a.zeta_fit_std),
+            ] {
+                let (ps, asd) = (ps.expect("planned σ"), asd.expect("achieved σ"));
+                let ratio = ps / asd;
+                eprintln!(
+                    "seed {seed} {} {what}: planned σ {ps:.3e}, achieved {asd:.3e}",
+                    p.name
+                );
+                assert!(
+                    (ratio - 1.0).abs() < CLOSED_LOOP_TOL,
+                    "seed {seed}, {} {what}: planned σ {ps:.3e}, achieved {asd:.3e}",
+                    p.name
+                );
+            }
+        }
+    }
+}
+
+/// A design that cannot be measured is refused with the field named.
+#[test]
+fn a_band_design_names_what_is_wrong() {
+    let model = three_mass([1.0; 3], [0.01; 3]);
+    let maps = maps(&model);
+    let noise = ChannelNoise {
+        input_asd: 1e-5,
+        output_asd: vec![1e-5; 3],
+    };
+    let err = |b: BandDesign, noise: &ChannelNoise| {
+        predicted_run(&model, &maps, &b, noise)
+            .unwrap_err()
+            .to_string()
+    };
+    let over = BandDesign {
+        band_hz: (5.0, 600.0),
+        ..band()
+    };
+    assert!(err(over, &noise).contains("band_hz[1]"));
+    let short = BandDesign {
+        periods: 2,
+        ..band()
+    };
+    assert!(err(short, &noise).contains("periods"));
+    let two = ChannelNoise {
+        output_asd: vec![1e-5; 2],
+        ..noise.clone()
+    };
+    assert!(err(band(), &two).contains("output_asd"));
+    let negative = ChannelNoise {
+        input_asd: -1.0,
+        ..noise
+    };
+    assert!(err(band(), &negative).contains("input_asd"));
+}
