@@ -119,7 +119,10 @@ pub use modes::{LocusPoint, Mode, damped_modes, full_system_mode, root_locus, un
 /// The matrix and vector types of [`Mck`] (nalgebra), so that users need not depend on it.
 pub use nalgebra::{DMatrix, DVector};
 pub use params::Parameterized;
-pub use plan::{BandDesign, ChannelNoise, predicted_measurement, predicted_run};
+pub use plan::{
+    BandDesign, ChannelNoise, PlanSetting, PlanTargets, PlannedTest, SearchConfig, TargetKind,
+    TargetValue, plan_periods, predicted_measurement, predicted_run,
+};
 pub use poles::{
     LineNoise, LscfWeighting, ModalEstimate, Peak, PhysicalPole, PoleSegment, PolesConfig,
     PolesError, PolesWarning, ResidueFit, SEGMENT_LINES_PER_ORDER, SEGMENT_RATIO,

@@ -20,15 +20,21 @@
 //! deviations the test will give, from the fit's own weights, covariance and model-form terms
 //! (its residuals are zero, its reduced χ² below 1, so they are the Fisher information's).
 //!
+//! [`plan_periods`] finds the fewest periods per band that reach given targets.
+//!
 //! The excitation's coefficients X_k are those of the very signal `ident simulate` generates
 //! ([`dsp::BandLimitedChirp`]), so a simulated test of the same design has these errors on
 //! average (`tests`).
 
 mod design;
 mod predict;
+mod search;
 
 pub use design::{BandDesign, ChannelNoise};
 pub use predict::{predicted_measurement, predicted_run};
+pub use search::{
+    PlanSetting, PlanTargets, PlannedTest, SearchConfig, TargetKind, TargetValue, plan_periods,
+};
 
 #[cfg(test)]
 mod tests;

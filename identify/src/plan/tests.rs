@@ -245,3 +245,137 @@ fn a_band_design_names_what_is_wrong() {
     };
     assert!(err(band(), &negative).contains("input_asd"));
 }
+
+/// Noise RMS of the search's channels, m/s²: loud enough that the targets below need tens of
+/// periods, quiet enough that the lines near the modes keep a coherence above the fit's cut
+/// (the coherence of one period does not grow with the periods averaged).
+const SEARCH_NOISE_RMS: f64 = 2e-2;
+
+/// Two bands of the three-mass chain (the first mode alone, then the other two) planned for
+/// corrections to ±10⁻⁴ and damping ratios to ±0.5 %: the planned test meets every target, one
+/// period fewer in any band misses one, and a simulated test of the plan reaches the planned σ
+/// within [`CLOSED_LOOP_TOL`] (every link, both targets). Targets out of reach within the limits
+/// are reported unmet, with the best values reached.
+#[test]
+fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
+    use crate::fit::FitParams;
+    use crate::identification::identify;
+    use crate::model_def::BuiltModel;
+    let model = three_mass([0.7, 0.72, 0.69], [0.01, 0.012, 0.009]);
+    let maps = maps(&model);
+    let outputs: Vec<String> = ["disk1", "disk2", "cylinder"].map(String::from).to_vec();
+    let built = BuiltModel::Chain(model.clone());
+    let asd = ChannelNoise::asd_of_rms(SEARCH_NOISE_RMS, 1024.0);
+    let noise = ChannelNoise {
+        input_asd: asd,
+        output_asd: vec![asd; 3],
+    };
+    let setting = PlanSetting {
+        nominal: &built,
+        maps: &maps,
+        outputs: &outputs,
+        noise: &noise,
+        range_hz: (5.0, 400.0),
+        params: &FitParams::PerLink,
+    };
+    let bands = vec![
+        BandDesign {
+            name: "first".into(),
+            band_hz: (5.0, 30.0),
+            period_s: 8.0,
+            ..band()
+        },
+        BandDesign {
+            name: "upper".into(),
+            band_hz: (30.0, 400.0),
+            period_s: 2.0,
+            ..band()
+        },
+    ];
+    let targets = PlanTargets {
+        correction_std: Some(1e-4),
+        zeta_rel_std: Some(0.005),
+    };
+    let plan = plan_periods(&setting, &bands, &targets, &SearchConfig::default()).unwrap();
+    for v in &plan.values {
+        eprintln!(
+            "{} {:?}: predicted {:.3e}, target {:.3e}",
+            v.link, v.kind, v.predicted, v.target
+        );
+    }
+    eprintln!(
+        "periods {:?}, {:.0} s",
+        plan.bands.iter().map(|b| b.periods).collect::<Vec<_>>(),
+        plan.duration_s
+    );
+    assert!(plan.met && plan.values.iter().all(TargetValue::is_met));
+    assert_eq!(plan.values.len(), 6, "two targets of three links");
+    for b in 0..plan.bands.len() {
+        if plan.bands[b].periods > 3 {
+            let mut fewer = plan.bands.clone();
+            fewer[b].periods -= 1;
+            let v = setting.evaluate(&fewer, &targets).unwrap();
+            assert!(
+                !v.iter().all(TargetValue::is_met),
+                "band {b} with one period fewer still meets every target"
+            );
+        }
+    }
+    let runs: Vec<dsp::RunFrfs> = plan
+        .bands
+        .iter()
+        .enumerate()
+        .map(|(i, b)| simulated_run(&model, b, SEARCH_NOISE_RMS, 20 + i as u64))
+        .collect();
+    let measured = dsp::Measurement::stitch(outputs.clone(), runs, (5.0, 400.0)).unwrap();
+    let achieved = identify(&built, &maps, Some(&measured), &FitParams::PerLink).unwrap();
+    for v in &plan.values {
+        let link = achieved.links.iter().find(|l| l.name == v.link).unwrap();
+        let got = match v.kind {
+            TargetKind::CorrectionStd => link.correction_std.unwrap(),
+            TargetKind::ZetaRelStd => link.zeta_fit_std.unwrap() / link.zeta_fit.unwrap(),
+        };
+        eprintln!("{} {:?}: achieved {got:.3e}", v.link, v.kind);
+        assert!(
+            (v.predicted / got - 1.0).abs() < CLOSED_LOOP_TOL,
+            "{} {:?}: planned {:.3e}, achieved {got:.3e}",
+            v.link,
+            v.kind,
+            v.predicted
+        );
+    }
+    // The naive test, one broadband chirp, planned for the same targets (printed beside).
+    let broadband = [BandDesign {
+        name: "broadband".into(),
+        band_hz: (5.0, 400.0),
+        period_s: 8.0,
+        ..band()
+    }];
+    let naive = plan_periods(&setting, &broadband, &targets, &SearchConfig::default()).unwrap();
+    assert!(naive.met);
+    eprintln!(
+        "one broadband chirp: {} periods, {:.0} s; the two bands: {:.0} s",
+        naive.bands[0].periods, naive.duration_s, plan.duration_s
+    );
+    let tight = PlanTargets {
+        correction_std: Some(1e-7),
+        zeta_rel_std: None,
+    };
+    let limits = SearchConfig {
+        max_periods: 9,
+        ..SearchConfig::default()
+    };
+    let unmet = plan_periods(&setting, &bands, &tight, &limits).unwrap();
+    assert!(!unmet.met);
+    assert!(unmet.bands.iter().all(|b| b.periods <= 9));
+    assert!(
+        unmet.bands.iter().any(|b| b.periods == 9),
+        "a band at its limit"
+    );
+    assert!(
+        unmet
+            .values
+            .iter()
+            .any(|v| !v.is_met() && v.predicted.is_finite())
+    );
+}

@@ -1,0 +1,264 @@
+//! The fewest periods per band that reach the targets: the test time a set of bands needs.
+//!
+//! The random error of every line of a band falls as 1/√M with the M periods averaged, and the
+//! test time grows as M + 1 periods; the systematic parts of σ (held masses, skews, violin
+//! orders) do not fall at all. Starting from two averaged periods per band, the search doubles
+//! the averaged periods of the band that lowers the worst target ratio (predicted σ over its
+//! target, the largest over every link and target) most per second of test time added, until
+//! every target is met or no band can lower it; then it takes each band down to the fewest
+//! periods that still meet every target (a bisection per band). Each step is one
+//! identification of a predicted measurement ([`super::predicted_measurement`]).
+
+use super::design::{BandDesign, ChannelNoise};
+use super::predict::predicted_measurement;
+use crate::error::{Error, Result};
+use crate::fit::FitParams;
+use crate::identification::identify;
+use crate::model_def::BuiltModel;
+use crate::quantity::ChannelMap;
+
+/// Periods of a band at the start of the search: the transient and two averaged.
+const MIN_PERIODS: usize = 3;
+/// The ratio that stands for a σ the identification withholds (not identified).
+const WITHHELD_RATIO: f64 = 1e12;
+
+/// What a planned test must reach; `None`: no target of that kind.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlanTargets {
+    /// Every link's `correction_std` at most this.
+    pub correction_std: Option<f64>,
+    /// Every link's `zeta_fit_std / zeta_fit` at most this.
+    pub zeta_rel_std: Option<f64>,
+}
+
+/// Limits of the search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchConfig {
+    /// Periods of one band at most.
+    pub max_periods: usize,
+    /// The whole test's time at most, s.
+    pub max_duration_s: f64,
+}
+
+impl Default for SearchConfig {
+    fn default() -> Self {
+        Self {
+            max_periods: 4096,
+            max_duration_s: 4.0 * 3600.0,
+        }
+    }
+}
+
+/// A kind of target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TargetKind {
+    /// A link's `correction_std`.
+    CorrectionStd,
+    /// A link's `zeta_fit_std / zeta_fit`.
+    ZetaRelStd,
+}
+
+/// One target of one link, with the value the planned test is predicted to reach (infinite when
+/// the identification would withhold it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetValue {
+    /// The link.
+    pub link: String,
+    /// Which target.
+    pub kind: TargetKind,
+    /// The predicted value.
+    pub predicted: f64,
+    /// The target.
+    pub target: f64,
+}
+
+impl TargetValue {
+    /// Whether the predicted value meets the target.
+    pub fn is_met(&self) -> bool {
+        self.predicted <= self.target
+    }
+}
+
+/// The outcome of [`plan_periods`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedTest {
+    /// The bands with their periods.
+    pub bands: Vec<BandDesign>,
+    /// Every target of every link, predicted.
+    pub values: Vec<TargetValue>,
+    /// The test's time, s.
+    pub duration_s: f64,
+    /// Every target met; otherwise `values` holds the best reached within the limits.
+    pub met: bool,
+}
+
+/// The test the channels of `maps` (named `outputs`) give `nominal` under `noise`, over the
+/// analysis range `range_hz`.
+#[derive(Debug, Clone, Copy)]
+pub struct PlanSetting<'a> {
+    /// The prior model.
+    pub nominal: &'a BuiltModel,
+    /// The output channels.
+    pub maps: &'a [ChannelMap],
+    /// Their names.
+    pub outputs: &'a [String],
+    /// The channels' noise.
+    pub noise: &'a ChannelNoise,
+    /// The analysis range, Hz.
+    pub range_hz: (f64, f64),
+    /// The fit's parameters.
+    pub params: &'a FitParams,
+}
+
+impl PlanSetting<'_> {
+    /// Every target of every link that `bands` reach.
+    pub fn evaluate(
+        &self,
+        bands: &[BandDesign],
+        targets: &PlanTargets,
+    ) -> Result<Vec<TargetValue>> {
+        let measured = predicted_measurement(
+            self.nominal.model(),
+            self.maps,
+            self.outputs.to_vec(),
+            bands,
+            self.noise,
+            self.range_hz,
+        )?;
+        let id = identify(self.nominal, self.maps, Some(&measured), self.params)?;
+        let mut out = Vec::new();
+        for link in &id.links {
+            if let Some(target) = targets.correction_std {
+                out.push(TargetValue {
+                    link: link.name.clone(),
+                    kind: TargetKind::CorrectionStd,
+                    predicted: link.correction_std.unwrap_or(f64::INFINITY),
+                    target,
+                });
+            }
+            if let Some(target) = targets.zeta_rel_std {
+                let rel = match (link.zeta_fit_std, link.zeta_fit) {
+                    (Some(s), Some(z)) if z > 0.0 => s / z,
+                    _ => f64::INFINITY,
+                };
+                out.push(TargetValue {
+                    link: link.name.clone(),
+                    kind: TargetKind::ZetaRelStd,
+                    predicted: rel,
+                    target,
+                });
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The worst ratio of predicted value to target.
+fn worst(values: &[TargetValue]) -> f64 {
+    values
+        .iter()
+        .map(|v| {
+            let r = v.predicted / v.target;
+            if r.is_finite() { r } else { WITHHELD_RATIO }
+        })
+        .fold(0.0, f64::max)
+}
+
+fn duration(bands: &[BandDesign]) -> f64 {
+    bands.iter().map(BandDesign::duration_s).sum()
+}
+
+/// The fewest periods per band of `bands` (their `periods` are ignored) that reach `targets`
+/// (module documentation), within `cfg`'s limits.
+pub fn plan_periods(
+    setting: &PlanSetting<'_>,
+    bands: &[BandDesign],
+    targets: &PlanTargets,
+    cfg: &SearchConfig,
+) -> Result<PlannedTest> {
+    if targets.correction_std.is_none() && targets.zeta_rel_std.is_none() {
+        return Err(Error::Unsupported {
+            part: "test plan".into(),
+            reason: "no target given".into(),
+        });
+    }
+    for (what, t) in [
+        ("correction_std", targets.correction_std),
+        ("zeta_rel_std", targets.zeta_rel_std),
+    ] {
+        if let Some(t) = t {
+            Error::positive(format!("test plan: target {what}"), t)?;
+        }
+    }
+    if cfg.max_periods < MIN_PERIODS {
+        return Err(Error::InvalidValue {
+            what: "test plan: max_periods".into(),
+            expected: format!("at least {MIN_PERIODS}"),
+            got: cfg.max_periods as f64,
+        });
+    }
+    let mut current: Vec<BandDesign> = bands
+        .iter()
+        .map(|b| BandDesign {
+            periods: MIN_PERIODS,
+            ..b.clone()
+        })
+        .collect();
+    let mut values = setting.evaluate(&current, targets)?;
+    // Doubling: the band whose doubled averages lower the worst ratio most per second.
+    while worst(&values) > 1.0 {
+        let now = worst(&values).ln();
+        // (gain, band, periods, values)
+        let mut best: Option<(f64, usize, usize, Vec<TargetValue>)> = None;
+        for b in 0..current.len() {
+            let p = current[b].periods;
+            let doubled = (2 * (p - 1) + 1).min(cfg.max_periods);
+            if doubled == p {
+                continue;
+            }
+            let mut candidate = current.clone();
+            candidate[b].periods = doubled;
+            if duration(&candidate) > cfg.max_duration_s {
+                continue;
+            }
+            let v = setting.evaluate(&candidate, targets)?;
+            let gain = (now - worst(&v).ln()) / (duration(&candidate) - duration(&current));
+            if gain > 0.0 && best.as_ref().is_none_or(|(g, ..)| gain > *g) {
+                best = Some((gain, b, doubled, v));
+            }
+        }
+        let Some((_, b, periods, v)) = best else {
+            break;
+        };
+        current[b].periods = periods;
+        values = v;
+    }
+    let met = worst(&values) <= 1.0;
+    if met {
+        // Bisection per band: the fewest periods that still meet every target.
+        for b in 0..current.len() {
+            let (mut lo, mut hi) = (MIN_PERIODS, current[b].periods);
+            while lo < hi {
+                let mid = (lo + hi) / 2;
+                let mut candidate = current.clone();
+                candidate[b].periods = mid;
+                let v = setting.evaluate(&candidate, targets)?;
+                if worst(&v) <= 1.0 {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
+            }
+            if lo != current[b].periods {
+                current[b].periods = lo;
+                values = setting.evaluate(&current, targets)?;
+            }
+        }
+    }
+    Ok(PlannedTest {
+        duration_s: duration(&current),
+        bands: current,
+        values,
+        met,
+    })
+}
