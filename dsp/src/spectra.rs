@@ -153,6 +153,12 @@ pub struct AveragedFrf {
     /// is not finite and positive). That part of the error is the same for every output of the
     /// run at the line: the outputs' errors correlate with coefficient √(q_a q_b).
     pub input_share: Vec<f64>,
+    /// s²_X at each line, in the auto-spectra's scaling: with density scaling (the default) the
+    /// one-sided PSD of the input channel's noise, units²/Hz (a periodic excitation is the same
+    /// in every period, so the spread between periods is the noise's).
+    pub input_noise: Vec<f64>,
+    /// s²_Y at each line, likewise: the output channel's noise.
+    pub output_noise: Vec<f64>,
 }
 
 impl FrfEstimate {
@@ -293,12 +299,16 @@ impl AveragedFrf {
         let mut h = Vec::with_capacity(x.len());
         let mut rel_err = Vec::with_capacity(x.len());
         let mut input_share = Vec::with_capacity(x.len());
+        let mut input_noise = Vec::with_capacity(x.len());
+        let mut output_noise = Vec::with_capacity(x.len());
         for k in 0..x.len() {
             h.push(y[k] / x[k]);
             let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());
+            let s2x = (unbias * (sxx[k] - px)).max(0.0);
+            let s2y = (unbias * (syy[k] - py)).max(0.0);
+            input_noise.push(s2x);
+            output_noise.push(s2y);
             let (e, q) = if px > 0.0 && py > 0.0 {
-                let s2x = (unbias * (sxx[k] - px)).max(0.0);
-                let s2y = (unbias * (syy[k] - py)).max(0.0);
                 let sxy_c = unbias * (sxy[k] - x[k].conj() * y[k]);
                 let v = s2y / py + s2x / px - 2.0 * (sxy_c / (x[k].conj() * y[k])).re;
                 let q = if v > 0.0 {
@@ -317,6 +327,8 @@ impl AveragedFrf {
             h,
             rel_err,
             input_share,
+            input_noise,
+            output_noise,
         })
     }
 }

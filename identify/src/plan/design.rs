@@ -105,4 +105,42 @@ impl ChannelNoise {
     pub fn variance(asd: f64, sample_rate_hz: f64) -> f64 {
         asd * asd * sample_rate_hz / 2.0
     }
+
+    /// The noise of every channel of a measured period-locked run (density-scaled spectra, as
+    /// `ident run` makes them): the median over the run's band of the spread between its
+    /// periods ([`dsp::AveragedFrf::input_noise`], `output_noise`), divided by the median of
+    /// s²/σ² (χ² with 2(M − 1) degrees of freedom over its own, ≈ (1 − 2/(9k))³ with
+    /// k = 2(M − 1), Wilson–Hilferty). The median leaves out the lines where something besides
+    /// noise varies between periods (a transient not yet settled, a drifting mode). `None` for a
+    /// run without averaged spectra (not period-locked) or without lines in its band.
+    pub fn from_run(run: &dsp::RunFrfs) -> Option<ChannelNoise> {
+        let first = run.frfs.first()?;
+        let lines = dsp::lines_within(&first.f_hz, run.band_hz);
+        let k = 2.0 * (first.n_averages as f64 - 1.0);
+        if lines.is_empty() || k <= 0.0 {
+            return None;
+        }
+        let chi2_median = (1.0 - 2.0 / (9.0 * k)).powi(3);
+        let asd = |v: &[f64]| -> Option<f64> {
+            let mut at: Vec<f64> = lines
+                .iter()
+                .map(|&i| v[i])
+                .filter(|x| x.is_finite())
+                .collect();
+            let m = dsp::median(&mut at);
+            m.is_finite().then(|| (m / chi2_median).sqrt())
+        };
+        let averaged: Vec<&dsp::AveragedFrf> = run
+            .frfs
+            .iter()
+            .map(|f| f.averaged.as_ref())
+            .collect::<Option<_>>()?;
+        Some(ChannelNoise {
+            input_asd: asd(&averaged[0].input_noise)?,
+            output_asd: averaged
+                .iter()
+                .map(|a| asd(&a.output_noise))
+                .collect::<Option<_>>()?,
+        })
+    }
 }

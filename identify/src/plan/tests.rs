@@ -144,6 +144,9 @@ fn a_simulated_band_has_the_predicted_random_errors() {
     );
 }
 
+/// The median of ~790 variance estimates of 8 degrees of freedom (relative spread 0.5) has a
+/// relative spread of about 1.25·0.5/√790 ≈ 2 % (1 % in the ASD); 4 % in the ASD is four of them.
+const NOISE_ASD_TOL: f64 = 0.04;
 /// Noise RMS of the closed loop's channels, m/s²: random errors of 1–10 % per line at the
 /// modes.
 const LOOP_NOISE_RMS: f64 = 1e-2;
@@ -378,4 +381,24 @@ fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
             .iter()
             .any(|v| !v.is_met() && v.predicted.is_finite())
     );
+}
+
+/// The noise a measured run shows between its periods is the sensor model's: every channel's
+/// ASD within [`NOISE_ASD_TOL`] of the simulated white noise's.
+#[test]
+fn the_channels_noise_is_read_back_from_a_measured_run() {
+    let model = three_mass([0.7, 0.72, 0.69], [0.01, 0.012, 0.009]);
+    let band = band();
+    let run = simulated_run(&model, &band, NOISE_RMS, 9);
+    let noise = ChannelNoise::from_run(&run).expect("a period-locked run");
+    let truth = ChannelNoise::asd_of_rms(NOISE_RMS, band.sample_rate_hz);
+    assert_eq!(noise.output_asd.len(), 3);
+    for (what, asd) in std::iter::once(("input", noise.input_asd))
+        .chain(noise.output_asd.iter().map(|&a| ("output", a)))
+    {
+        assert!(
+            (asd / truth - 1.0).abs() < NOISE_ASD_TOL,
+            "{what}: ASD {asd:.4e} vs {truth:.4e}"
+        );
+    }
 }
