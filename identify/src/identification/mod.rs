@@ -205,15 +205,18 @@ pub fn identify(
     if let (Some(t), Some(chain)) = (&freed, nominal.chain())
         && !matches!(&result, Ok(f) if t.determined_by(f))
     {
-        out.warnings.push(IdentificationWarning::MassesHeld {
-            masses: chain
-                .inertia_uncertainties()
-                .into_iter()
-                .map(|(name, _)| name)
-                .collect(),
-        });
         cfg = MassTreatment::held(chain).apply(&base_cfg);
         result = fit_model(model, &data, &measured_modes, &cfg);
+        // Said only of a fit that stands: a failed one has its own warning.
+        if result.is_ok() {
+            out.warnings.push(IdentificationWarning::MassesHeld {
+                masses: chain
+                    .inertia_uncertainties()
+                    .into_iter()
+                    .map(|(name, _)| name)
+                    .collect(),
+            });
+        }
     }
     let mut fit = match result {
         Ok(f) => Some(f),
