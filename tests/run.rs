@@ -20,6 +20,42 @@ fn num(v: &Value) -> f64 {
         .unwrap_or_else(|| panic!("expected a number, got {v}"))
 }
 
+/// The three-mass fixture's sensors carry white noise at 40 dB below each channel's RMS: every
+/// period-locked run reports its channels' noise, the input's within [`NOISE_ASD_TOL`] of
+/// 0.01 × its RMS as an ASD (σ·√(2/f_s)); runs that are not period-locked report none.
+#[test]
+fn period_locked_runs_report_each_channels_noise() {
+    /// A median of some thousand variance estimates of 2(M − 1) ≥ 8 degrees of freedom: about
+    /// 1 % in the ASD; 5 % is five of them.
+    const NOISE_ASD_TOL: f64 = 0.05;
+    let tmp = tempfile::tempdir().unwrap();
+    let s = run_three_mass(&tmp.path().join("report"));
+    let mut locked = 0;
+    for r in s["runs"].as_array().unwrap() {
+        let noise = r["noise"].as_array();
+        if r["kind"] != "periodic-chirp" {
+            assert!(noise.is_none(), "{}: no noise entry", r["name"]);
+            continue;
+        }
+        locked += 1;
+        let noise = noise.expect("a period-locked run reports its noise");
+        let names: Vec<&str> = noise
+            .iter()
+            .map(|n| n["channel"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, ["base", "disk1", "disk2", "cylinder"]);
+        let expected = 0.01 * num(&r["input_rms"]) * (2.0 / num(&r["sample_rate_hz"])).sqrt();
+        let input = num(&noise[0]["asd"]);
+        assert!(
+            (input / expected - 1.0).abs() < NOISE_ASD_TOL,
+            "{}: input noise ASD {input:.4e}, the sensor's {expected:.4e}",
+            r["name"]
+        );
+        assert!(noise[1..].iter().all(|n| num(&n["asd"]) > 0.0));
+    }
+    assert_eq!(locked, 3, "the three chirp runs");
+}
+
 #[test]
 fn three_mass_recovers_the_truth() {
     let tmp = tempfile::tempdir().unwrap();

@@ -102,6 +102,7 @@ mod fft;
 mod golden_tests;
 mod impact;
 mod measurement;
+mod noise;
 mod null_coherence;
 mod plan;
 mod recognise;
@@ -139,6 +140,7 @@ pub use measurement::{
     DETECT_SAMPLES, Detecting, FrequencyGrid, IMPACT_BAND_DB, LOW_COHERENCE, Measurement,
     RunEstimator, RunFrfs, StitchError, WholeRecord, lines_within,
 };
+pub use noise::ChannelNoise;
 pub use null_coherence::{NULL_COHERENCE_FALSE_ALARM, coherence_threshold, without_null_coherence};
 pub use num_complex::Complex64;
 pub use plan::{SegmentScratch, SpectralPlan};

@@ -25,6 +25,7 @@ use crate::distortion::NonlinearDistortion;
 use crate::error::Error;
 use crate::excited::ExcitationGrid;
 use crate::impact::impact_estimate;
+use crate::noise::ChannelNoise;
 use crate::null_coherence::without_null_coherence;
 use crate::plan::SpectralPlan;
 use crate::spectra::{CrossSpectra, FrfEstimate, Method, WelchAccumulator};
@@ -166,6 +167,39 @@ impl RunFrfs {
             .as_ref()
             .filter(|g| g.is_sparse())
             .map(|g| g.excited.as_slice())
+    }
+
+    /// The noise of every channel of a period-locked run with density-scaled spectra (as
+    /// `ident run` makes them): the median over [`RunFrfs::lines`] of the spread between its
+    /// periods ([`crate::AveragedFrf::input_noise`], `output_noise`), divided by the median of
+    /// s²/σ² (χ² with k = 2(M − 1) degrees of freedom over k, ≈ (1 − 2/(9k))³, Wilson–Hilferty).
+    /// The median leaves out the lines where something besides noise varies between periods (a
+    /// transient not yet settled, a drifting mode). `None` for a run without averaged spectra
+    /// (not period-locked) or without lines.
+    pub fn noise(&self) -> Option<ChannelNoise> {
+        let first = self.frfs.first()?;
+        let k = 2.0 * (first.n_averages as f64 - 1.0);
+        let lines = self.lines();
+        if lines.is_empty() || k <= 0.0 {
+            return None;
+        }
+        let chi2_median = (1.0 - 2.0 / (9.0 * k)).powi(3);
+        let asd = |v: &[f64]| -> Option<f64> {
+            let at = lines.iter().filter_map(|&i| v.get(i).copied()).collect();
+            finite_median(at).map(|m| (m / chi2_median).sqrt())
+        };
+        let averaged: Vec<&crate::AveragedFrf> = self
+            .frfs
+            .iter()
+            .map(|f| f.averaged.as_ref())
+            .collect::<Option<_>>()?;
+        Some(ChannelNoise {
+            input_asd: asd(&averaged[0].input_noise)?,
+            output_asd: averaged
+                .iter()
+                .map(|a| asd(&a.output_noise))
+                .collect::<Option<_>>()?,
+        })
     }
 
     /// Whether the run's estimates are leakage-free (period-locked).

@@ -120,8 +120,8 @@ pub use modes::{LocusPoint, Mode, damped_modes, full_system_mode, root_locus, un
 pub use nalgebra::{DMatrix, DVector};
 pub use params::Parameterized;
 pub use plan::{
-    BandDesign, ChannelNoise, PlanSetting, PlanTargets, PlannedTest, SearchConfig, TargetKind,
-    TargetValue, plan_periods, predicted_measurement, predicted_run,
+    BandDesign, PlanSetting, PlanTargets, PlannedTest, SearchConfig, TargetKind, TargetValue,
+    plan_periods, predicted_measurement, predicted_run,
 };
 pub use poles::{
     LineNoise, LscfWeighting, ModalEstimate, Peak, PhysicalPole, PoleSegment, PolesConfig,

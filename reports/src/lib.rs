@@ -100,7 +100,7 @@ pub use json::JsonFile;
 pub use output::OutputDir;
 pub use parquet::{FrfCurve, FrfTable, ParquetFrf, read_frf_parquet};
 pub use summary::{
-    ChannelDistortionSummary, ChannelFrfSummary, DecayResult, DistortionSummary, FitParamResult,
-    FitSummary, FrfSummary, LinkResult, MeasuredModeResult, ModeResult, RunSummary, SCHEMA,
-    ShapeEntry, Summary, SummaryError, ViolinResult, WarningEntry, level_warnings,
+    ChannelDistortionSummary, ChannelFrfSummary, ChannelNoiseEntry, DecayResult, DistortionSummary,
+    FitParamResult, FitSummary, FrfSummary, LinkResult, MeasuredModeResult, ModeResult, RunSummary,
+    SCHEMA, ShapeEntry, Summary, SummaryError, ViolinResult, WarningEntry, level_warnings,
 };

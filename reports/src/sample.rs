@@ -301,6 +301,7 @@ pub fn three_mass() -> Sample {
             distortion: None,
             sweep: None,
             hits: Vec::new(),
+            noise: Vec::new(),
         });
     }
     s.frf = frf_summary;

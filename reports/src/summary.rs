@@ -121,6 +121,19 @@ pub struct RunSummary {
     /// An impact run's hits and what each was found to be; absent for other runs.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub hits: Vec<dsp::Hit>,
+    /// A period-locked run's noise per channel, the input first (`dsp::RunFrfs::noise`);
+    /// absent for other runs.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub noise: Vec<ChannelNoiseEntry>,
+}
+
+/// `runs[].noise[]`: one channel's white-noise level read off the spread between periods.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChannelNoiseEntry {
+    /// The channel.
+    pub channel: String,
+    /// One-sided amplitude spectral density, in the channel's unit per √Hz.
+    pub asd: f64,
 }
 
 /// `runs[].distortion`: the excitation grid of a sparse periodic run and each output's

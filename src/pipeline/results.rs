@@ -66,6 +66,19 @@ pub fn run_summaries<'a>(
             .and_then(|r| r.distortion.as_ref())
             .map(reports::DistortionSummary::of)
     };
+    // A period-locked run's noise per channel, the input first.
+    let noise = |name: &str| -> Vec<reports::ChannelNoiseEntry> {
+        let (Some(m), Some(n)) = (measured, frfs(name).and_then(|f| f.noise())) else {
+            return Vec::new();
+        };
+        let input = exp
+            .input_channel()
+            .map_or_else(String::new, |c| c.name.clone());
+        std::iter::once((input, n.input_asd))
+            .chain(m.outputs.iter().cloned().zip(n.output_asd))
+            .map(|(channel, asd)| reports::ChannelNoiseEntry { channel, asd })
+            .collect()
+    };
     let mut out: Vec<reports::RunSummary> = runs
         .into_iter()
         .map(|r| reports::RunSummary {
@@ -80,6 +93,7 @@ pub fn run_summaries<'a>(
             distortion: distortion(&r.run),
             sweep: frfs(&r.run).and_then(|f| f.sweep),
             hits: frfs(&r.run).map_or_else(Vec::new, |f| f.hits.clone()),
+            noise: noise(&r.run),
         })
         .collect();
     out.sort_by_key(|r| exp.runs.iter().position(|m| m.name == r.name));

@@ -4,7 +4,7 @@
 //! A planned band is a band-limited periodic chirp ([`BandDesign`]), measured the way
 //! `ident run` measures one: its first period dropped as the transient, the spectra of the M
 //! others averaged (`dsp`'s synchronous estimator). Each channel carries white noise of a given
-//! amplitude spectral density ([`ChannelNoise`]): σ² = ASD²·f_s/2 per sample, N·σ² in the
+//! amplitude spectral density ([`dsp::ChannelNoise`]): σ² = ASD²·f_s/2 per sample, N·σ² in the
 //! variance of each unnormalised DFT coefficient of an N-sample period. With X_k the input's
 //! coefficient at line k and Y_k = H_k·X_k an output's, the averaged-spectra estimate
 //! H = Ȳ/X̄ has the random error (`dsp::AveragedFrf`, independent noise on input and output)
@@ -30,7 +30,7 @@ mod design;
 mod predict;
 mod search;
 
-pub use design::{BandDesign, ChannelNoise};
+pub use design::BandDesign;
 pub use predict::{predicted_measurement, predicted_run};
 pub use search::{
     PlanSetting, PlanTargets, PlannedTest, SearchConfig, TargetKind, TargetValue, plan_periods,

@@ -1,9 +1,10 @@
 //! The FRFs a planned band gives, with their expected random errors (module docs of `plan`).
 
-use super::design::{BandDesign, ChannelNoise};
+use super::design::BandDesign;
 use crate::error::{Error, Result};
 use crate::model::{Model, window_omega};
 use crate::quantity::{ChannelMap, channel_frfs};
+use dsp::ChannelNoise;
 use dsp::{AveragedFrf, Complex64, FrfEstimate, Measurement, Method, RunFrfs};
 
 /// The run `band` gives `model` as the channels of `maps` measure it, with the noise of `noise`:

@@ -9,13 +9,14 @@
 //! periods that still meet every target (a bisection per band). Each step is one
 //! identification of a predicted measurement ([`super::predicted_measurement`]).
 
-use super::design::{BandDesign, ChannelNoise};
+use super::design::BandDesign;
 use super::predict::predicted_measurement;
 use crate::error::{Error, Result};
 use crate::fit::FitParams;
 use crate::identification::identify;
 use crate::model_def::BuiltModel;
 use crate::quantity::ChannelMap;
+use dsp::ChannelNoise;
 
 /// Periods of a band at the start of the search: the transient and two averaged.
 const MIN_PERIODS: usize = 3;

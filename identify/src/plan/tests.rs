@@ -6,6 +6,7 @@ use crate::fit::synth::three_mass;
 use crate::model::Model;
 use crate::quantity::{ChannelMap, Quantity};
 use crate::simulate::{Sensor, SteadyState, measure, steady_state};
+use dsp::ChannelNoise;
 
 /// Noise RMS per sample of every channel of the simulated run, m/s².
 const NOISE_RMS: f64 = 2e-4;
@@ -390,7 +391,7 @@ fn the_channels_noise_is_read_back_from_a_measured_run() {
     let model = three_mass([0.7, 0.72, 0.69], [0.01, 0.012, 0.009]);
     let band = band();
     let run = simulated_run(&model, &band, NOISE_RMS, 9);
-    let noise = ChannelNoise::from_run(&run).expect("a period-locked run");
+    let noise = run.noise().expect("a period-locked run");
     let truth = ChannelNoise::asd_of_rms(NOISE_RMS, band.sample_rate_hz);
     assert_eq!(noise.output_asd.len(), 3);
     for (what, asd) in std::iter::once(("input", noise.input_asd))
