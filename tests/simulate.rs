@@ -170,6 +170,61 @@ fn a_spec_gives_a_valid_reproducible_experiment() {
 /// Every file of a simulated experiment has the permissions of a newly created file (0666 less
 /// the umask), the recordings too, though they are written to a temporary file and renamed.
 #[cfg(unix)]
+/// A channel that gives its noise floor (`noise_asd`) is simulated with it, in place of the
+/// `[sensor]` SNR, and `ident run` reads it back off the spread between the chirp's periods
+/// within [`FLOOR_TOL`]; the README says so.
+#[test]
+fn a_channels_noise_floor_is_simulated_and_read_back() {
+    /// A median over ~395 lines of variance estimates of 10 degrees of freedom: about 1.5 % in
+    /// the ASD; 5 % is over three of them.
+    const FLOOR_TOL: f64 = 0.05;
+    let floors = [("base", 1e-3), ("disk1", 3e-4)];
+    let mut text = SPEC.replace("periods = 3", "periods = 6");
+    for (name, asd) in floors {
+        let line = format!("name = \"{name}\"\nrole = ");
+        assert!(text.contains(&line), "{name} in the spec");
+        text = text.replace(
+            &line,
+            &format!("name = \"{name}\"\nnoise_asd = {asd}\nrole = "),
+        );
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let spec = write_spec(tmp.path(), &text);
+    let exp = tmp.path().join("exp");
+    let o = simulate(&spec, &exp);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let readme = std::fs::read_to_string(exp.join("README.md")).unwrap();
+    assert!(readme.contains("noise_asd"), "{readme}");
+    let out = tmp.path().join("out");
+    let o = ident(&[
+        Path::new("run"),
+        &exp,
+        Path::new("--out"),
+        &out,
+        Path::new("--quiet"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let chirp = s["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == "chirp")
+        .expect("the chirp run");
+    let noise = chirp["noise"]
+        .as_array()
+        .expect("a period-locked run reports its noise");
+    for ((name, asd), n) in floors.iter().zip(noise) {
+        assert_eq!(n["channel"], *name);
+        let got = n["asd"].as_f64().unwrap();
+        assert!(
+            (got / asd - 1.0).abs() < FLOOR_TOL,
+            "{name}: read {got:.4e}, simulated {asd:.4e}"
+        );
+    }
+}
+
 #[test]
 fn simulated_files_are_readable_by_group_and_others() {
     use std::os::unix::fs::PermissionsExt;

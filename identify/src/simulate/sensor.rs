@@ -30,6 +30,10 @@ pub struct Sensor {
     /// true time, s: the record is x(t − τ), its spectrum times e^{−iωτ} (a DAQ's
     /// channel-to-channel skew). Empty or shorter: 0 for the channels not given.
     pub delays_s: Vec<f64>,
+    /// Per channel (in the order of the signals measured), a white-noise floor as a one-sided
+    /// amplitude spectral density in the signal's unit per √Hz, σ = ASD·√(f_s/2), replacing
+    /// `snr_db` and `noise_rms` for that channel. Empty or shorter, or `None`: those rules.
+    pub noise_asd: Vec<Option<f64>>,
 }
 
 impl Default for Sensor {
@@ -42,6 +46,7 @@ impl Default for Sensor {
             headroom: 1.25,
             clip_fraction: None,
             delays_s: Vec::new(),
+            noise_asd: Vec::new(),
         }
     }
 }
@@ -108,7 +113,7 @@ pub fn measure(
         noise_rms: Vec::with_capacity(clean.len()),
     };
     for (c, mut x) in filtered.into_iter().enumerate() {
-        let sigma = match (sensor.snr_db, sensor.noise_rms) {
+        let by_level = || match (sensor.snr_db, sensor.noise_rms) {
             (_, Some(s)) => s,
             (Some(db), None) => {
                 let reference = if clean_rms[c] > 0.0 {
@@ -119,6 +124,10 @@ pub fn measure(
                 reference * 10f64.powf(-db / 20.0)
             }
             (None, None) => 0.0,
+        };
+        let sigma = match sensor.noise_asd.get(c).copied().flatten() {
+            Some(asd) => asd * (fs / 2.0).sqrt(),
+            None => by_level(),
         };
         if sigma > 0.0 {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -172,6 +181,11 @@ fn check(s: &Sensor) -> Result<()> {
     }
     if let Some(r) = s.noise_rms {
         Error::non_negative("sensor: noise_rms", r)?;
+    }
+    for (c, a) in s.noise_asd.iter().enumerate() {
+        if let Some(a) = a {
+            Error::positive(format!("sensor: noise_asd of channel {c}"), *a)?;
+        }
     }
     Error::non_negative("sensor: rolloff_hz", s.rolloff_hz)?;
     if let Some(&d) = s.delays_s.iter().find(|d| !d.is_finite()) {

@@ -101,6 +101,10 @@ pub struct ChannelSpec {
     /// Output channels: the standard deviation of the channel's sampling instant relative to the
     /// input channel's, s (the acquisition's channel-to-channel skew), when it is not exact.
     pub skew_std_s: Option<f64>,
+    /// The channel's white-noise floor, a one-sided amplitude spectral density in its unit per
+    /// √Hz (what the sensor and its conditioning add), when known: `ident simulate` gives the
+    /// channel this noise, and planning a test takes it.
+    pub noise_asd: Option<f64>,
 }
 
 const CHANNEL_KEYS: &[&str] = &[
@@ -111,6 +115,7 @@ const CHANNEL_KEYS: &[&str] = &[
     "sensitivity",
     "body",
     "skew_std_s",
+    "noise_asd",
 ];
 
 /// Every `[[channel]]`; a body given by an older dof name is read as the new one, with a
@@ -154,6 +159,7 @@ pub(crate) fn parse_channels(
                 "a skew on the input",
             ));
         }
+        let noise_asd = c.opt_f64("noise_asd", Rule::Positive)?;
         let mut body = c.opt_str("body")?;
         match model {
             None => {
@@ -205,6 +211,7 @@ pub(crate) fn parse_channels(
             sensitivity,
             body,
             skew_std_s,
+            noise_asd,
         });
     }
     Ok(channels)

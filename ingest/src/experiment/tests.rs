@@ -519,6 +519,20 @@ fn channels_roles_units_and_bodies() {
     );
 }
 
+/// A channel's noise floor is read when given, absent otherwise, and must be positive.
+#[test]
+fn a_channel_may_give_its_noise_floor() {
+    let text = with_runs("body = \"m1\"", "").replace("sensitivity = 0.01", "noise_asd = 2e-4");
+    let e = parse(&text).unwrap();
+    assert_eq!(e.channels[1].noise_asd, Some(2e-4));
+    assert_eq!(e.channels[0].noise_asd, None);
+    let (_, msg) = err(&text.replace("noise_asd = 2e-4", "noise_asd = -1"));
+    assert!(
+        msg.contains("channel[1].noise_asd: expected a positive number, got -1"),
+        "{msg}"
+    );
+}
+
 #[test]
 fn runs_need_files_bands_and_one_input() {
     let dir = tempfile::tempdir().unwrap();

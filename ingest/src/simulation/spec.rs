@@ -159,6 +159,7 @@ impl SimulationSpec {
             None => Sensor::default(),
             Some(t) => parse_sensor(t.view())?,
         };
+        sensor.noise_asd = experiment.channels.iter().map(|c| c.noise_asd).collect();
         if let Some(seed) = truth.skew_seed {
             let stds: Vec<Option<f64>> = experiment.channels.iter().map(|c| c.skew_std_s).collect();
             sensor.delays_s = identify::drawn_delays(&stds, seed);
@@ -482,6 +483,7 @@ fn parse_sensor(t: Tbl<'_>) -> Result<Sensor> {
         },
         clip_fraction: t.opt_f64("clip_fraction", Rule::OpenClosed(0.0, 1.0))?,
         delays_s: Vec::new(),
+        noise_asd: Vec::new(),
     })
 }
 

@@ -299,6 +299,21 @@ impl SimulationSpec {
                 .map(|c| format!(", clipped at {c} × peak"))
                 .unwrap_or_default()
         )?;
+        let floors: Vec<String> = exp
+            .channels
+            .iter()
+            .filter_map(|c| {
+                c.noise_asd
+                    .map(|a| format!("{} {a} {}/√Hz", c.name, c.unit))
+            })
+            .collect();
+        if !floors.is_empty() {
+            writeln!(
+                s,
+                "- channel noise floors (`noise_asd`, replacing the rule above for these channels): {}",
+                floors.join(", ")
+            )?;
+        }
         writeln!(
             s,
             "\nThe exact numbers are in `truth.toml`. The clean signals are exact: steady states by DFT \
