@@ -238,7 +238,9 @@ pub fn plan_periods(
     if met {
         // Bisection per band: the fewest periods that still meet every target.
         for b in 0..current.len() {
+            // `hi` always meets every target; `at_hi` holds its values once evaluated.
             let (mut lo, mut hi) = (MIN_PERIODS, current[b].periods);
+            let mut at_hi = None;
             while lo < hi {
                 let mid = (lo + hi) / 2;
                 let mut candidate = current.clone();
@@ -246,13 +248,14 @@ pub fn plan_periods(
                 let v = setting.evaluate(&candidate, targets)?;
                 if worst(&v) <= 1.0 {
                     hi = mid;
+                    at_hi = Some(v);
                 } else {
                     lo = mid + 1;
                 }
             }
-            if lo != current[b].periods {
-                current[b].periods = lo;
-                values = setting.evaluate(&current, targets)?;
+            if let Some(v) = at_hi {
+                current[b].periods = hi;
+                values = v;
             }
         }
     }
