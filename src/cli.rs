@@ -82,6 +82,19 @@ pub enum Command {
         after_help = "Example:\n  ident simulate fixtures/specs/three-mass.toml --out fixtures/three-mass"
     )]
     Simulate(SimulateArgs),
+    /// Design the test that reaches the uncertainties you need, before you shake: bands,
+    /// periods, sample rates and drive levels from the Fisher information of the fit at the
+    /// prior, the shortest test that meets every target within the shaker's limits.
+    ///
+    /// The noise comes from the channels' noise_asd or from the recorded runs, the limits from
+    /// `[shaker]` or from the recorded runs. Writes OUT atomically: plan.toml (a simulation spec
+    /// that `ident simulate` executes as it is, its `[[run]]` tables the signal generator's
+    /// settings), excitation-BAND.csv (one period of each band's drive signal), plan.json
+    /// (schema ident.plan/1) and plan.html.
+    #[command(
+        after_help = "Examples:\n  ident plan fixtures/three-mass --target correction_std=0.002 --target zeta_rel_std=0.05 --out /tmp/plan\n  ident plan fixtures/three-mass --target correction_std=1e-4 --prior fixtures/three-mass/report/summary.json --out /tmp/plan2"
+    )]
+    Plan(PlanArgs),
 }
 
 /// Arguments of `ident run`.
@@ -171,6 +184,57 @@ pub struct SimulateArgs {
     /// The simulation spec (TOML, schema "ident.simulation/1").
     pub spec: PathBuf,
     /// The experiment directory to write (replaced only if it is itself a simulation output).
+    #[arg(long, value_name = "OUT")]
+    pub out: PathBuf,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// One target of `ident plan --target KEY=VALUE`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Target {
+    /// `correction_std=V`: every link's correction known to ±V.
+    CorrectionStd(f64),
+    /// `zeta_rel_std=V`: every link's damping ratio known to ±V relative.
+    ZetaRelStd(f64),
+}
+
+fn parse_target(text: &str) -> Result<Target, String> {
+    let Some((key, value)) = text.split_once('=') else {
+        return Err(format!("expected KEY=VALUE, got `{text}`"));
+    };
+    let number = || positive_f64(value.trim()).map_err(|e| format!("{key}: {e}"));
+    match key.trim() {
+        "correction_std" => Ok(Target::CorrectionStd(number()?)),
+        "zeta_rel_std" => Ok(Target::ZetaRelStd(number()?)),
+        other => Err(format!(
+            "unknown target `{other}`; valid: correction_std, zeta_rel_std"
+        )),
+    }
+}
+
+/// Arguments of `ident plan`.
+#[derive(Debug, clap::Args)]
+pub struct PlanArgs {
+    /// The experiment directory (holding experiment.toml with a model).
+    pub dir: PathBuf,
+    /// A target, KEY=VALUE: correction_std (every link's correction_std at most VALUE) or
+    /// zeta_rel_std (every link's zeta_fit_std / zeta_fit at most VALUE). Repeat for several.
+    #[arg(long = "target", value_name = "KEY=VALUE", required = true, value_parser = parse_target)]
+    pub targets: Vec<Target>,
+    /// A summary.json of `ident run` on this experiment: plan on its fitted model instead of the
+    /// design model (its mode frequencies are then known to 3σ of the fit, at least 1 %).
+    #[arg(long, value_name = "SUMMARY")]
+    pub prior: Option<PathBuf>,
+    /// The relative uncertainty of the design model's mode frequencies, which every band must
+    /// cover [default: 0.2].
+    #[arg(long, value_name = "U", value_parser = positive_f64)]
+    pub frequency_uncertainty: Option<f64>,
+    /// The seed plan.toml gives the simulated execution's noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The output directory, written atomically.
     #[arg(long, value_name = "OUT")]
     pub out: PathBuf,
     /// Print nothing but errors.

@@ -11,6 +11,7 @@ mod impact;
 mod inspect;
 mod levels;
 mod model_free;
+mod plan;
 mod predict;
 mod real_data;
 mod report;

@@ -120,8 +120,10 @@ pub use modes::{LocusPoint, Mode, damped_modes, full_system_mode, root_locus, un
 pub use nalgebra::{DMatrix, DVector};
 pub use params::Parameterized;
 pub use plan::{
-    BandDesign, PlanSetting, PlanTargets, PlannedTest, SearchConfig, TargetKind, TargetValue,
-    plan_periods, predicted_measurement, predicted_run,
+    AmplitudeLimit, BandDesign, Cluster, DesignConfig, FIT_UNCERTAINTY_SIGMAS, LimitSegment,
+    MIN_FIT_UNCERTAINTY, PlanInputs, PlanSetting, PlanTargets, PlannedTest, Prior, PriorSource,
+    Resonance, SearchConfig, ShakerLimits, TargetKind, TargetValue, TestPlan, plan_periods,
+    plan_test, predicted_measurement, predicted_run, round_period, round_sample_rate,
 };
 pub use poles::{
     LineNoise, LscfWeighting, ModalEstimate, Peak, PhysicalPole, PoleSegment, PolesConfig,
@@ -139,7 +141,7 @@ pub use simulate::{
     ChannelSource, Decay, DecayConfig, Hold, LinkTruth, Measured, ModeTruth, Release,
     SWEEP_TAIL_TIME_CONSTANTS, Sensor, SimExcitation, SteadyState, Truth, TruthSpec, ViolinDraw,
     ViolinTruth, ViolinTruthSpec, decay_time_s, drawn_delays, free_decay, measure, simulate_run,
-    steady_state,
+    steady_state, true_model,
 };
 pub use violin::{ViolinCoupling, ViolinMode, ViolinParam};
 pub use violin_match::{

@@ -140,6 +140,15 @@ impl BuiltModel {
         }
     }
 
+    /// Sets the named parameter.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<()> {
+        use crate::params::Parameterized;
+        match self {
+            BuiltModel::Chain(c) => c.set(name, value),
+            BuiltModel::Other(m) => m.set(name, value),
+        }
+    }
+
     /// The model as a trait object.
     pub fn into_model(self) -> Box<dyn Model> {
         match self {

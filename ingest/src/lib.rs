@@ -78,7 +78,7 @@ pub use dtype::Dtype;
 pub use error::{CrcSection, Error, Result};
 pub use experiment::{
     AnalysisSpec, ChannelRole, ChannelSpec, Draft, DraftChannel, DraftRun, EXPERIMENT_SCHEMA,
-    Experiment, MANIFEST_FILE, RunKind, RunSpec, Unit, guess_input, guess_unit,
+    Experiment, MANIFEST_FILE, RunKind, RunSpec, ShakerSpec, Unit, guess_input, guess_unit,
 };
 pub use mcap::{
     BLOCK_HEADER_BYTES, GroupId, GroupSpec, McapSource, McapWriter, SAMPLES_ENCODING,
@@ -90,7 +90,8 @@ pub use recording::{
     SampleBlock, collect, open_recording, read_all, scan_stats,
 };
 pub use simulation::{
-    GROUP_TOPIC, SIMULATION_SCHEMA, SimulatedRun, SimulationSpec, TRUTH_FILE, TRUTH_SCHEMA,
+    GROUP_TOPIC, PlanSpec, SIMULATION_SCHEMA, SimulatedRun, SimulationSpec, TRUTH_FILE,
+    TRUTH_SCHEMA,
 };
 pub use stats::{CLIP_MIN_RUN, CLIP_MIN_RUN_AT_EXTREME, ChannelStats, StatsAccumulator};
 pub use table::{

@@ -298,6 +298,44 @@ impl<'a> Tbl<'a> {
         }
     }
 
+    /// An array of `[a, b]` pairs of numbers `a` ≥ 0 and `b` > 0 (`[[f_hz, value], ...]`).
+    pub fn opt_pairs(&self, key: &str) -> Result<Option<Vec<[f64; 2]>>> {
+        let path = self.key_path(key);
+        match self.table.get(key) {
+            None => Ok(None),
+            Some(Value::Array(items)) => items
+                .iter()
+                .enumerate()
+                .map(|(i, v)| match v {
+                    Value::Array(pair) if pair.len() == 2 => Ok([
+                        number_at(
+                            self.file,
+                            &format!("{path}[{i}][0]"),
+                            &pair[0],
+                            Rule::NonNegative,
+                        )?,
+                        number_at(
+                            self.file,
+                            &format!("{path}[{i}][1]"),
+                            &pair[1],
+                            Rule::Positive,
+                        )?,
+                    ]),
+                    other => Err(Error::InvalidValue {
+                        file: self.file_buf(),
+                        path: format!("{path}[{i}]"),
+                        expected: "a pair [frequency_hz, value]".into(),
+                        got: describe(other),
+                    }),
+                })
+                .collect::<Result<Vec<_>>>()
+                .map(Some),
+            Some(v) => {
+                Err(self.invalid(key, "an array of [frequency_hz, value] pairs", describe(v)))
+            }
+        }
+    }
+
     /// An array of strings.
     pub fn opt_str_array(&self, key: &str) -> Result<Option<Vec<String>>> {
         match self.table.get(key) {

@@ -23,6 +23,7 @@ pub(crate) fn environment() -> Environment<'static> {
         ("report.html", include_str!("../templates/report.html")),
         ("compare.html", include_str!("../templates/compare.html")),
         ("levels.html", include_str!("../templates/levels.html")),
+        ("plan.html", include_str!("../templates/plan.html")),
     ] {
         env.add_template(name, source)
             .expect("the bundled templates parse");

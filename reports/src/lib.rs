@@ -59,6 +59,7 @@ mod html;
 mod json;
 mod output;
 mod parquet;
+mod plan;
 mod plots;
 mod prediction;
 #[cfg(test)]
@@ -99,6 +100,11 @@ pub use exporter::Exporter;
 pub use json::JsonFile;
 pub use output::OutputDir;
 pub use parquet::{FrfCurve, FrfTable, ParquetFrf, read_frf_parquet};
+pub use plan::{
+    BandEntry, ExcitationCsv, LimitEntry, PLAN_SCHEMA, ParasiticEntry, PlanFacts, PlanHtml,
+    PlanModeEntry, PlanSummary, PlanTargetEntry, PlannedEntry, TargetValueEntry, TextFile,
+    plan_text, plan_toml_header,
+};
 pub use summary::{
     ChannelDistortionSummary, ChannelFrfSummary, ChannelNoiseEntry, DecayResult, DistortionSummary,
     FitParamResult, FitSummary, FrfSummary, LinkResult, MeasuredModeResult, ModeResult, RunSummary,

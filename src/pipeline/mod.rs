@@ -9,6 +9,7 @@ mod decays;
 mod frf;
 mod init;
 mod inspect;
+mod plan;
 mod predict;
 mod report;
 mod results;
@@ -44,5 +45,6 @@ pub fn dispatch(args: Args) -> anyhow::Result<()> {
         Command::Compare(a) => compare::run(&a),
         Command::Predict(a) => predict::run(&a),
         Command::Simulate(a) => simulate::run(&a),
+        Command::Plan(a) => plan::run(&a),
     }
 }

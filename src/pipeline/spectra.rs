@@ -25,9 +25,8 @@ pub struct Spectra {
     pub series: Vec<reports::TimeSeries>,
 }
 
-/// The FRFs of every FRF run of `exp`, stitched; with `keep_series`, the decimated time series
-/// of the runs as well.
-pub fn measure(exp: &Experiment, keep_series: bool) -> anyhow::Result<Spectra> {
+/// The input channel of `exp` and the names of its outputs; refused without either.
+pub fn channels(exp: &Experiment) -> anyhow::Result<(&ingest::ChannelSpec, Vec<String>)> {
     let input = exp.input_channel().ok_or_else(|| {
         Usage(format!(
             "{}: no input channel: add a [[channel]] with role = \"input\"",
@@ -42,6 +41,13 @@ pub fn measure(exp: &Experiment, keep_series: bool) -> anyhow::Result<Spectra> {
         ))
         .into());
     }
+    Ok((input, outputs))
+}
+
+/// The FRFs of every FRF run of `exp`, stitched; with `keep_series`, the decimated time series
+/// of the runs as well.
+pub fn measure(exp: &Experiment, keep_series: bool) -> anyhow::Result<Spectra> {
+    let (input, outputs) = channels(exp)?;
     let frf_runs: Vec<&RunSpec> = exp.runs.iter().filter(|r| r.kind.gives_frf()).collect();
     if frf_runs.is_empty() {
         return Err(Usage(format!(

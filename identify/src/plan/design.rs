@@ -2,6 +2,10 @@
 
 use crate::error::{Error, Result};
 
+/// The most samples one planned period may have (2^25: 20 s at 1.6 MHz), so that a manifest's
+/// range never sizes an allocation beyond it.
+pub const MAX_PERIOD_SAMPLES: usize = 1 << 25;
+
 /// One band of a planned test: a band-limited periodic chirp ([`dsp::BandLimitedChirp`]) of
 /// `periods` periods, the first of which the estimator drops as the transient.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,6 +75,17 @@ impl BandDesign {
                     "above band_hz[0] = {lo} Hz and at most the Nyquist frequency, {nyquist} Hz"
                 ),
                 got: hi,
+            });
+        }
+        let n = self.period_s * self.sample_rate_hz;
+        if !(n.is_finite() && n <= MAX_PERIOD_SAMPLES as f64) {
+            return Err(Error::InvalidValue {
+                what: what("period_s × sample_rate_hz"),
+                expected: format!(
+                    "at most {MAX_PERIOD_SAMPLES} samples per period (narrow the band or the \
+                     analysis range)"
+                ),
+                got: n,
             });
         }
         if self.averaged_periods() < 2 {

@@ -26,12 +26,20 @@
 //! ([`dsp::BandLimitedChirp`]), so a simulated test of the same design has these errors on
 //! average (`tests`).
 
+mod bands;
+mod choice;
 mod design;
+mod limits;
 mod predict;
+mod prior;
 mod search;
 
+pub use bands::{Cluster, DesignConfig, Resonance, round_period, round_sample_rate};
+pub use choice::{PlanInputs, TestPlan, plan_test};
 pub use design::BandDesign;
+pub use limits::{AmplitudeLimit, LimitSegment, ShakerLimits};
 pub use predict::{predicted_measurement, predicted_run};
+pub use prior::{FIT_UNCERTAINTY_SIGMAS, MIN_FIT_UNCERTAINTY, Prior, PriorSource};
 pub use search::{
     PlanSetting, PlanTargets, PlannedTest, SearchConfig, TargetKind, TargetValue, plan_periods,
 };

@@ -2,12 +2,14 @@
 //!
 //! The random error of every line of a band falls as 1/√M with the M periods averaged, and the
 //! test time grows as M + 1 periods; the systematic parts of σ (held masses, skews, violin
-//! orders) do not fall at all. Starting from two averaged periods per band, the search doubles
+//! orders) do not fall at all. Starting from [`MIN_AVERAGED_PERIODS`] per band, the search doubles
 //! the averaged periods of the band that lowers the worst target ratio (predicted σ over its
 //! target, the largest over every link and target) most per second of test time added, until
 //! every target is met or no band can lower it; then it takes each band down to the fewest
 //! periods that still meet every target (a bisection per band). Each step is one
 //! identification of a predicted measurement ([`super::predicted_measurement`]).
+
+use std::collections::BTreeMap;
 
 use super::design::BandDesign;
 use super::predict::predicted_measurement;
@@ -18,8 +20,15 @@ use crate::model_def::BuiltModel;
 use crate::quantity::ChannelMap;
 use dsp::ChannelNoise;
 
-/// Periods of a band at the start of the search: the transient and two averaged.
-const MIN_PERIODS: usize = 3;
+/// The fewest periods averaged in a band. The fit weighs every line by the random error
+/// estimated from the spread between its periods, 2(M − 1) degrees of freedom: its inverse
+/// square has the mean 2(M − 1)/(2M − 4), infinite at two periods, so that a few lines with a
+/// spread small by chance carry the fit, and its σ come out too small and its χ² too large. At
+/// eight the weights are 1.17 times their value on average and the σ within 7 % (the regime of
+/// the calibration studies, which average 12 to 15).
+pub const MIN_AVERAGED_PERIODS: usize = 8;
+/// Periods of a band at the start of the search: the transient and [`MIN_AVERAGED_PERIODS`].
+pub const MIN_PERIODS: usize = MIN_AVERAGED_PERIODS + 1;
 /// The ratio that stands for a σ the identification withholds (not identified).
 const WITHHELD_RATIO: f64 = 1e12;
 
@@ -93,8 +102,8 @@ pub struct PlannedTest {
     pub met: bool,
 }
 
-/// The test the channels of `maps` (named `outputs`) give `nominal` under `noise`, over the
-/// analysis range `range_hz`.
+/// The test the channels of `maps` (named `outputs`) give the prior model `nominal` under
+/// `noise`, over the analysis range `range_hz`.
 #[derive(Debug, Clone, Copy)]
 pub struct PlanSetting<'a> {
     /// The prior model.
@@ -109,9 +118,23 @@ pub struct PlanSetting<'a> {
     pub range_hz: (f64, f64),
     /// The fit's parameters.
     pub params: &'a FitParams,
+    /// Per link, the prior's stiffness over the design's ([`super::Prior::design_factors`]):
+    /// corrections are reported relative to the design. A link not named has 1.
+    pub design_factors: &'a BTreeMap<String, f64>,
 }
 
 impl PlanSetting<'_> {
+    /// The range `ident run` analyses a test of `bands` over: the union of their bands cut to
+    /// `range_hz`.
+    pub fn analysed_range(&self, bands: &[BandDesign]) -> (f64, f64) {
+        let lo = bands
+            .iter()
+            .map(|b| b.band_hz.0)
+            .fold(f64::INFINITY, f64::min);
+        let hi = bands.iter().map(|b| b.band_hz.1).fold(0.0, f64::max);
+        (lo.max(self.range_hz.0), hi.min(self.range_hz.1))
+    }
+
     /// Every target of every link that `bands` reach.
     pub fn evaluate(
         &self,
@@ -124,7 +147,7 @@ impl PlanSetting<'_> {
             self.outputs.to_vec(),
             bands,
             self.noise,
-            self.range_hz,
+            self.analysed_range(bands),
         )?;
         let id = identify(self.nominal, self.maps, Some(&measured), self.params)?;
         let mut out = Vec::new();
@@ -133,7 +156,9 @@ impl PlanSetting<'_> {
                 out.push(TargetValue {
                     link: link.name.clone(),
                     kind: TargetKind::CorrectionStd,
-                    predicted: link.correction_std.unwrap_or(f64::INFINITY),
+                    predicted: link.correction_std.map_or(f64::INFINITY, |s| {
+                        s * self.design_factors.get(&link.name).copied().unwrap_or(1.0)
+                    }),
                     target,
                 });
             }
@@ -155,7 +180,7 @@ impl PlanSetting<'_> {
 }
 
 /// The worst ratio of predicted value to target.
-fn worst(values: &[TargetValue]) -> f64 {
+pub(super) fn worst(values: &[TargetValue]) -> f64 {
     values
         .iter()
         .map(|v| {

@@ -281,6 +281,7 @@ fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
         noise: &noise,
         range_hz: (5.0, 400.0),
         params: &FitParams::PerLink,
+        design_factors: &Default::default(),
     };
     let bands = vec![
         BandDesign {
@@ -402,4 +403,93 @@ fn the_channels_noise_is_read_back_from_a_measured_run() {
             "{what}: ASD {asd:.4e} vs {truth:.4e}"
         );
     }
+}
+
+/// The test chosen on the three-mass chain (noise 10⁻³ m/s²/√Hz on every channel, 2 m/s² of
+/// drive everywhere): tight targets are met by bands on the modes in a fraction of the time one
+/// broadband chirp needs, and that chirp misses them in the planned time; loose ones are met by
+/// the fewest periods of any band, and then the broadband chirp itself is the shortest test.
+#[test]
+fn bands_on_the_modes_beat_a_broadband_chirp_when_the_targets_bind() {
+    use crate::fit::FitParams;
+    use crate::model_def::BuiltModel;
+    use crate::plan::bands::DesignConfig;
+    use crate::plan::choice::{PlanInputs, plan_test};
+    use crate::plan::limits::{AmplitudeLimit, ShakerLimits};
+    use crate::plan::search::MIN_PERIODS;
+    let model = three_mass([1.0; 3], [0.01; 3]);
+    let maps = maps(&model);
+    let outputs: Vec<String> = ["disk1", "disk2", "cylinder"].map(String::from).to_vec();
+    let built = BuiltModel::Chain(model.clone());
+    let noise = ChannelNoise {
+        input_asd: 1e-3,
+        output_asd: vec![1e-3; 3],
+    };
+    let setting = PlanSetting {
+        nominal: &built,
+        maps: &maps,
+        outputs: &outputs,
+        noise: &noise,
+        range_hz: (5.0, 1000.0),
+        params: &FitParams::PerLink,
+        design_factors: &Default::default(),
+    };
+    let resonances: Vec<_> = crate::modes::damped_modes(&model.mck().unwrap())
+        .unwrap()
+        .into_iter()
+        .filter(|m| m.f_hz > 0.0)
+        .enumerate()
+        .map(|(i, m)| super::Resonance {
+            index: i + 1,
+            f_hz: m.f_hz,
+            zeta: m.zeta,
+            uncertainty: 0.2,
+        })
+        .collect();
+    let limits = ShakerLimits {
+        amplitude: AmplitudeLimit::from_breakpoints("a", &[(0.0, 2.0)]).unwrap(),
+        stroke_m: None,
+        max_test_s: None,
+    };
+    let inputs = PlanInputs {
+        resonances: &resonances,
+        limits: &limits,
+        input: Quantity::Acceleration,
+    };
+    let cfg = SearchConfig::default();
+    let tight = PlanTargets {
+        correction_std: Some(2e-5),
+        zeta_rel_std: Some(0.002),
+    };
+    let plan = plan_test(&setting, &inputs, &tight, &DesignConfig::default(), &cfg).unwrap();
+    assert!(plan.chosen.met && plan.naive.met);
+    assert!(plan.chosen.bands.len() > 1, "{:?}", plan.chosen.bands);
+    assert!(
+        plan.chosen.duration_s < 0.5 * plan.naive.duration_s,
+        "planned {} s, broadband {} s",
+        plan.chosen.duration_s,
+        plan.naive.duration_s
+    );
+    assert!(!plan.naive_same_time.met);
+    // Every mode lies in a band, and the bands do not overlap.
+    for m in &resonances {
+        assert!(
+            plan.chosen
+                .bands
+                .iter()
+                .any(|b| m.f_hz > b.band_hz.0 && m.f_hz < b.band_hz.1)
+        );
+    }
+    for w in plan.chosen.bands.windows(2) {
+        assert!(w[0].band_hz.1 < w[1].band_hz.0);
+    }
+    let loose = PlanTargets {
+        correction_std: Some(0.002),
+        zeta_rel_std: Some(0.05),
+    };
+    let plan = plan_test(&setting, &inputs, &loose, &DesignConfig::default(), &cfg).unwrap();
+    assert_eq!(plan.chosen.bands.len(), 1);
+    assert_eq!(plan.chosen.bands[0].name, "broadband");
+    assert_eq!(plan.chosen.bands[0].periods, MIN_PERIODS);
+    assert!(plan.chosen.met);
 }

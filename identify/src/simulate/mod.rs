@@ -37,4 +37,6 @@ pub use decay::{Decay, DecayConfig, Release, decay_time_s, free_decay};
 pub use experiment::{ChannelSource, Hold, SWEEP_TAIL_TIME_CONSTANTS, SimExcitation, simulate_run};
 pub use sensor::{Measured, Sensor, drawn_delays, measure};
 pub use steady::{SteadyState, steady_state};
-pub use truth::{LinkTruth, ModeTruth, Truth, TruthSpec, ViolinDraw, ViolinTruth, ViolinTruthSpec};
+pub use truth::{
+    LinkTruth, ModeTruth, Truth, TruthSpec, ViolinDraw, ViolinTruth, ViolinTruthSpec, true_model,
+};

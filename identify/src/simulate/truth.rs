@@ -9,7 +9,7 @@ use crate::chain::DampingKind;
 use crate::element::Element;
 use crate::error::Result;
 use crate::model::Model;
-use crate::model_def::ModelDef;
+use crate::model_def::{BuiltModel, ModelDef};
 use crate::modes::{damped_modes, full_system_mode};
 use crate::params::Parameterized;
 use crate::seeds::ModelUnits;
@@ -139,118 +139,10 @@ pub struct Truth {
 impl Truth {
     /// The nominal model of `def` changed as `spec` says.
     pub fn build(def: &ModelDef, spec: &TruthSpec) -> Result<Truth> {
-        let built = def.build()?;
-        let mut links = Vec::new();
-        let mut violin = Vec::new();
-        let mut model: Box<dyn Model> = match (def, built.chain()) {
-            (ModelDef::Chain(c), Some(nominal_chain)) => {
-                let mut chain = nominal_chain.clone();
-                if let Some(v) = &spec.violin {
-                    use rand::{Rng, SeedableRng};
-                    use rand_distr::{Distribution, StandardNormal};
-                    let most = v.draw.map_or(v.orders, |d| d.orders_max.max(v.orders));
-                    let mut rng = v
-                        .draw
-                        .map(|d| rand_chacha::ChaCha8Rng::seed_from_u64(d.seed));
-                    for p in chain.link_predictions(most)? {
-                        let is_wire = c
-                            .links
-                            .iter()
-                            .any(|l| l.name == p.name && l.element == Element::Wire);
-                        if !is_wire || p.violin_hz.is_empty() {
-                            continue;
-                        }
-                        let count = match &mut rng {
-                            Some(r) => r.random_range(v.orders..=most),
-                            None => v.orders,
-                        };
-                        let mut modes = Vec::with_capacity(count);
-                        for (n, &f) in p.violin_hz.iter().take(count).enumerate() {
-                            let zeta = match (&mut rng, v.draw) {
-                                (Some(r), Some(d)) => {
-                                    let z: f64 = StandardNormal.sample(r);
-                                    v.damping_ratio * (d.damping_spread * z).exp()
-                                }
-                                _ => v.damping_ratio,
-                            };
-                            modes.push(ViolinMode {
-                                frequency_hz: f,
-                                damping_ratio: zeta,
-                            });
-                            violin.push(ViolinTruth {
-                                link: p.name.clone(),
-                                order: n + 1,
-                                f_hz: f,
-                                damping_ratio: zeta,
-                                coupling: v.coupling,
-                            });
-                        }
-                        chain.set_violin(
-                            &p.name,
-                            ViolinCoupling {
-                                coupling: v.coupling,
-                                modes,
-                            },
-                        )?;
-                    }
-                }
-                if let Some(seed) = spec.mass_seed {
-                    use rand::SeedableRng;
-                    use rand_distr::{Distribution, StandardNormal};
-                    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-                    for b in &c.bodies {
-                        let (Some(std), Some(mass)) = (b.mass_std_kg, b.mass_kg) else {
-                            continue;
-                        };
-                        let name = chain.inertia_param_name(&b.name);
-                        let z: f64 = StandardNormal.sample(&mut rng);
-                        let value = chain.get(&name)?;
-                        chain.set(&name, value * (1.0 + z * std / mass))?;
-                    }
-                }
-                let damping_param = match c.damping {
-                    DampingKind::Hysteretic => "loss_factor",
-                    DampingKind::Viscous => "damping_ratio",
-                };
-                let k_nominal = nominal_chain.link_stiffnesses();
-                for (i, l) in c.links.iter().enumerate() {
-                    let name = &l.name;
-                    let factor = spec
-                        .stiffness_factors
-                        .get(name)
-                        .copied()
-                        .or(spec.stiffness_factor)
-                        .unwrap_or(1.0);
-                    chain.set(&format!("{name}.stiffness"), k_nominal[i] * factor)?;
-                    let zeta_nominal = chain.get(&format!("{name}.{damping_param}"))?;
-                    if let Some(&z) = spec.damping_ratios.get(name) {
-                        chain.set(&format!("{name}.{damping_param}"), z)?;
-                    }
-                    links.push(LinkTruth {
-                        name: name.clone(),
-                        k_nominal_n_per_m: k_nominal[i],
-                        stiffness_factor: factor,
-                        k_true_n_per_m: k_nominal[i] * factor,
-                        damping_ratio_nominal: zeta_nominal,
-                        damping_ratio: chain.get(&format!("{name}.{damping_param}"))?,
-                    });
-                }
-                Box::new(chain)
-            }
-            _ => {
-                let mut m = built.model().clone_model();
-                if let Some(f) = spec.stiffness_factor {
-                    m.set("stiffness.scale", f)?;
-                }
-                m
-            }
-        };
-        for (name, &v) in &spec.params {
-            model.set(name, v)?;
-        }
+        let (model, links, violin) = true_model(def, spec)?;
         Ok(Truth {
-            nominal: built.into_model(),
-            model,
+            nominal: def.build()?.into_model(),
+            model: model.into_model(),
             units: def.units(),
             links,
             violin,
@@ -302,4 +194,122 @@ impl Truth {
             .filter_map(|n| self.model.get(&n).ok().map(|v| (n, v)))
             .collect()
     }
+}
+
+/// The nominal model of `def` changed as `spec` says, built (a chain keeps its link
+/// predictions), with what changed per link and the violin modes added.
+pub fn true_model(
+    def: &ModelDef,
+    spec: &TruthSpec,
+) -> Result<(BuiltModel, Vec<LinkTruth>, Vec<ViolinTruth>)> {
+    let built = def.build()?;
+    let mut links = Vec::new();
+    let mut violin = Vec::new();
+    let mut model: BuiltModel = match (def, built.chain()) {
+        (ModelDef::Chain(c), Some(nominal_chain)) => {
+            let mut chain = nominal_chain.clone();
+            if let Some(v) = &spec.violin {
+                use rand::{Rng, SeedableRng};
+                use rand_distr::{Distribution, StandardNormal};
+                let most = v.draw.map_or(v.orders, |d| d.orders_max.max(v.orders));
+                let mut rng = v
+                    .draw
+                    .map(|d| rand_chacha::ChaCha8Rng::seed_from_u64(d.seed));
+                for p in chain.link_predictions(most)? {
+                    let is_wire = c
+                        .links
+                        .iter()
+                        .any(|l| l.name == p.name && l.element == Element::Wire);
+                    if !is_wire || p.violin_hz.is_empty() {
+                        continue;
+                    }
+                    let count = match &mut rng {
+                        Some(r) => r.random_range(v.orders..=most),
+                        None => v.orders,
+                    };
+                    let mut modes = Vec::with_capacity(count);
+                    for (n, &f) in p.violin_hz.iter().take(count).enumerate() {
+                        let zeta = match (&mut rng, v.draw) {
+                            (Some(r), Some(d)) => {
+                                let z: f64 = StandardNormal.sample(r);
+                                v.damping_ratio * (d.damping_spread * z).exp()
+                            }
+                            _ => v.damping_ratio,
+                        };
+                        modes.push(ViolinMode {
+                            frequency_hz: f,
+                            damping_ratio: zeta,
+                        });
+                        violin.push(ViolinTruth {
+                            link: p.name.clone(),
+                            order: n + 1,
+                            f_hz: f,
+                            damping_ratio: zeta,
+                            coupling: v.coupling,
+                        });
+                    }
+                    chain.set_violin(
+                        &p.name,
+                        ViolinCoupling {
+                            coupling: v.coupling,
+                            modes,
+                        },
+                    )?;
+                }
+            }
+            if let Some(seed) = spec.mass_seed {
+                use rand::SeedableRng;
+                use rand_distr::{Distribution, StandardNormal};
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+                for b in &c.bodies {
+                    let (Some(std), Some(mass)) = (b.mass_std_kg, b.mass_kg) else {
+                        continue;
+                    };
+                    let name = chain.inertia_param_name(&b.name);
+                    let z: f64 = StandardNormal.sample(&mut rng);
+                    let value = chain.get(&name)?;
+                    chain.set(&name, value * (1.0 + z * std / mass))?;
+                }
+            }
+            let damping_param = match c.damping {
+                DampingKind::Hysteretic => "loss_factor",
+                DampingKind::Viscous => "damping_ratio",
+            };
+            let k_nominal = nominal_chain.link_stiffnesses();
+            for (i, l) in c.links.iter().enumerate() {
+                let name = &l.name;
+                let factor = spec
+                    .stiffness_factors
+                    .get(name)
+                    .copied()
+                    .or(spec.stiffness_factor)
+                    .unwrap_or(1.0);
+                chain.set(&format!("{name}.stiffness"), k_nominal[i] * factor)?;
+                let zeta_nominal = chain.get(&format!("{name}.{damping_param}"))?;
+                if let Some(&z) = spec.damping_ratios.get(name) {
+                    chain.set(&format!("{name}.{damping_param}"), z)?;
+                }
+                links.push(LinkTruth {
+                    name: name.clone(),
+                    k_nominal_n_per_m: k_nominal[i],
+                    stiffness_factor: factor,
+                    k_true_n_per_m: k_nominal[i] * factor,
+                    damping_ratio_nominal: zeta_nominal,
+                    damping_ratio: chain.get(&format!("{name}.{damping_param}"))?,
+                });
+            }
+            BuiltModel::Chain(chain)
+        }
+        _ => {
+            let mut m = built.model().clone_model();
+            if let Some(f) = spec.stiffness_factor {
+                m.set("stiffness.scale", f)?;
+            }
+            BuiltModel::Other(m)
+        }
+    };
+    for (name, &v) in &spec.params {
+        model.set(name, v)?;
+    }
+    Ok((model, links, violin))
 }

@@ -12,6 +12,7 @@ mod draft;
 mod material;
 mod model;
 mod run;
+mod shaker;
 #[cfg(test)]
 mod tests;
 
@@ -19,6 +20,7 @@ pub use analysis::AnalysisSpec;
 pub use channel::{ChannelRole, ChannelSpec, Unit};
 pub use draft::{Draft, DraftChannel, DraftRun, guess_input, guess_unit};
 pub use run::{RunKind, RunSpec};
+pub use shaker::ShakerSpec;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -57,6 +59,8 @@ pub struct Experiment {
     pub materials: BTreeMap<String, Material>,
     /// What the manifest says that is accepted but should change (an old dof name).
     pub warnings: Vec<Warning>,
+    /// `[shaker]`: the exciter's limits, for planning.
+    pub shaker: Option<ShakerSpec>,
 }
 
 const TOP_KEYS: &[&str] = &[
@@ -68,6 +72,7 @@ const TOP_KEYS: &[&str] = &[
     "channel",
     "run",
     "analysis",
+    "shaker",
 ];
 
 impl Experiment {
@@ -130,7 +135,12 @@ impl Experiment {
             None => AnalysisSpec::default(),
             Some(a) => analysis::parse_analysis(a.view())?,
         };
+        let shaker = match t.opt_table("shaker")? {
+            None => None,
+            Some(s) => Some(shaker::parse_shaker(s.view())?),
+        };
         Ok(Experiment {
+            shaker,
             name,
             description,
             dir,

@@ -4,10 +4,12 @@
 //! written from it ([`SimulationSpec::manifest_text`], [`SimulationSpec::truth_text`],
 //! [`SimulationSpec::readme`]).
 
+mod plan;
 mod spec;
 #[cfg(test)]
 mod tests;
 mod write;
 
+pub use plan::PlanSpec;
 pub use spec::{SIMULATION_SCHEMA, SimulatedRun, SimulationSpec};
 pub use write::{GROUP_TOPIC, TRUTH_FILE, TRUTH_SCHEMA};

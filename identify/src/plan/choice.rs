@@ -1,0 +1,186 @@
+//! The test: every way of grouping the prior's modes into bands ([`super::bands`]), each given
+//! its fewest periods ([`plan_periods`]), the shortest that meets every target chosen; beside
+//! it the naive test, one chirp over the whole analysis range, with the periods it needs and
+//! with the chosen test's time.
+
+use super::bands::{Cluster, DesignConfig, Resonance, band_for, clusters, partitions};
+use super::design::BandDesign;
+use super::limits::ShakerLimits;
+use super::search::{
+    MIN_PERIODS, PlanSetting, PlanTargets, PlannedTest, SearchConfig, plan_periods, worst,
+};
+use crate::error::{Error, Result};
+use crate::quantity::Quantity;
+
+/// The designs compared and the one chosen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TestPlan {
+    /// The chosen test.
+    pub chosen: PlannedTest,
+    /// Every grouping tried, with its fewest periods, the chosen among them.
+    pub candidates: Vec<PlannedTest>,
+    /// One chirp over the analysis range with the fewest periods that meet the targets.
+    pub naive: PlannedTest,
+    /// The same chirp, as many periods as fit in the chosen test's time.
+    pub naive_same_time: PlannedTest,
+    /// The prior's modes in the analysis range that no band can hold (the limits cover no
+    /// frequency near them).
+    pub unexcited: Vec<Resonance>,
+}
+
+/// What a test is planned for: the prior's modes, the limits and the input's quantity.
+#[derive(Debug, Clone, Copy)]
+pub struct PlanInputs<'a> {
+    /// The prior's modes in the analysis range.
+    pub resonances: &'a [Resonance],
+    /// What the shaker can do.
+    pub limits: &'a ShakerLimits,
+    /// The input channel's quantity.
+    pub input: Quantity,
+}
+
+/// The bands of one grouping, named `band-1`, `band-2`, … in frequency order.
+fn grouping_bands(
+    groups: &[Cluster],
+    inputs: &PlanInputs<'_>,
+    cfg: &DesignConfig,
+    max_period_s: f64,
+) -> Option<Vec<BandDesign>> {
+    groups
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            band_for(
+                format!("band-{}", i + 1),
+                g.band_hz,
+                &g.modes,
+                inputs.limits,
+                inputs.input,
+                cfg,
+                max_period_s,
+            )
+        })
+        .collect()
+}
+
+/// The naive band: one chirp over the longest stretch of `range_hz` the limits cover.
+fn naive_band(
+    inputs: &PlanInputs<'_>,
+    range_hz: (f64, f64),
+    cfg: &DesignConfig,
+    max_period_s: f64,
+) -> Option<BandDesign> {
+    let stretch = inputs
+        .limits
+        .amplitude
+        .covered(range_hz)
+        .into_iter()
+        .max_by(|a, b| (a.1 - a.0).total_cmp(&(b.1 - b.0)))?;
+    let inside: Vec<Resonance> = inputs
+        .resonances
+        .iter()
+        .filter(|m| m.f_hz >= stretch.0 && m.f_hz <= stretch.1)
+        .copied()
+        .collect();
+    band_for(
+        "broadband".into(),
+        stretch,
+        &inside,
+        inputs.limits,
+        inputs.input,
+        cfg,
+        max_period_s,
+    )
+}
+
+/// Met first, by time; then by how near they come.
+fn better(a: &PlannedTest, b: &PlannedTest) -> bool {
+    match (a.met, b.met) {
+        (true, false) => true,
+        (false, true) => false,
+        (true, true) => a.duration_s < b.duration_s,
+        (false, false) => worst(&a.values) < worst(&b.values),
+    }
+}
+
+/// The shortest test that meets `targets` (module documentation).
+pub fn plan_test(
+    setting: &PlanSetting<'_>,
+    inputs: &PlanInputs<'_>,
+    targets: &PlanTargets,
+    design: &DesignConfig,
+    search: &SearchConfig,
+) -> Result<TestPlan> {
+    design.validate()?;
+    inputs.limits.validate(inputs.input)?;
+    for m in inputs.resonances {
+        if !(m.zeta.is_finite() && m.zeta > 0.0 && m.f_hz.is_finite() && m.f_hz > 0.0) {
+            return Err(Error::Unsupported {
+                part: format!("test plan: the prior's mode {} at {} Hz", m.index, m.f_hz),
+                reason: format!(
+                    "its damping ratio is {}: a band's period resolves a mode's half-power band, \
+                     which an undamped mode does not have; give the model damping",
+                    m.zeta
+                ),
+            });
+        }
+    }
+    // The longest period: the fewest periods of one band within the test's time.
+    let max_period_s = search.max_duration_s / MIN_PERIODS as f64;
+    let (groups, unexcited) = clusters(inputs.resonances, setting.range_hz, inputs.limits, design);
+    let groupings = partitions(&groups);
+    let naive_design =
+        naive_band(inputs, setting.range_hz, design, max_period_s).ok_or_else(|| {
+            Error::Unsupported {
+                part: "test plan".into(),
+                reason: format!(
+                    "the shaker limits cover no part of the analysis range {}–{} Hz",
+                    setting.range_hz.0, setting.range_hz.1
+                ),
+            }
+        })?;
+    let mut candidates = Vec::new();
+    for g in &groupings {
+        if let Some(bands) = grouping_bands(g, inputs, design, max_period_s) {
+            candidates.push(plan_periods(setting, &bands, targets, search)?);
+        }
+    }
+    let naive = plan_periods(
+        setting,
+        std::slice::from_ref(&naive_design),
+        targets,
+        search,
+    )?;
+    // The broadband chirp is a design too: a test need not split at all.
+    let mut chosen = naive.clone();
+    for c in &candidates {
+        if better(c, &chosen) {
+            chosen = c.clone();
+        }
+    }
+    let periods =
+        ((chosen.duration_s / naive.bands[0].duration_s() * naive.bands[0].periods as f64).floor()
+            as usize)
+            .max(MIN_PERIODS);
+    let same_time_bands = vec![BandDesign {
+        periods,
+        ..naive.bands[0].clone()
+    }];
+    let naive_same_time = PlannedTest {
+        values: setting.evaluate(&same_time_bands, targets)?,
+        duration_s: same_time_bands[0].duration_s(),
+        met: false,
+        bands: same_time_bands,
+    };
+    let naive_same_time = PlannedTest {
+        met: worst(&naive_same_time.values) <= 1.0,
+        ..naive_same_time
+    };
+    Ok(TestPlan {
+        chosen,
+        candidates,
+        naive,
+        naive_same_time,
+        unexcited,
+    })
+}

@@ -1,0 +1,183 @@
+//! What is believed of the structure before the test: the design model, or the model a
+//! previous identification fitted ([`Prior::from_fit`]), with how well its mode frequencies are
+//! known.
+//!
+//! The prior is a [`TruthSpec`] of the design model: planning predicts from the model it makes
+//! ([`true_model`]), and the plan's simulation spec gives `ident simulate` the same table, so a
+//! simulated execution of the plan has the prior as its truth.
+
+use std::collections::BTreeMap;
+
+use super::bands::{DesignConfig, Resonance};
+use crate::error::{Error, Result};
+use crate::identification::{FitSummary, LinkResult, ViolinResult};
+use crate::model_def::{BuiltModel, ModelDef};
+use crate::modes::damped_modes;
+use crate::simulate::{TruthSpec, ViolinTruthSpec, true_model};
+
+/// The least relative frequency uncertainty a fitted prior is given: a fit's σ hold the
+/// tested structure, not the one shaken again after remounting.
+pub const MIN_FIT_UNCERTAINTY: f64 = 0.01;
+/// A fitted prior's mode frequencies are known to this many standard deviations.
+pub const FIT_UNCERTAINTY_SIGMAS: f64 = 3.0;
+
+/// Where a prior comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PriorSource {
+    /// The design model.
+    Design,
+    /// A previous identification's fit.
+    Fit,
+}
+
+/// The model a test is planned on.
+#[derive(Debug, Clone)]
+pub struct Prior {
+    /// Where it comes from.
+    pub source: PriorSource,
+    /// The design model changed as the prior says.
+    pub spec: TruthSpec,
+    /// The model it makes.
+    pub model: BuiltModel,
+    /// Per link, the prior stiffness over the design stiffness: a fit started from the prior
+    /// reports corrections relative to the prior, these turn them into the design's.
+    pub design_factors: BTreeMap<String, f64>,
+    /// The relative uncertainty of its mode frequencies.
+    pub frequency_uncertainty: f64,
+}
+
+impl Prior {
+    /// The design model, its mode frequencies known to `cfg.nominal_frequency_uncertainty`.
+    pub fn design(def: &ModelDef, cfg: &DesignConfig) -> Result<Prior> {
+        let spec = TruthSpec::default();
+        let (model, links, _) = true_model(def, &spec)?;
+        Ok(Prior {
+            source: PriorSource::Design,
+            spec,
+            model,
+            design_factors: links.iter().map(|l| (l.name.clone(), 1.0)).collect(),
+            frequency_uncertainty: cfg.nominal_frequency_uncertainty,
+        })
+    }
+
+    /// The model a previous identification fitted to `def`: every link's correction and
+    /// damping, every fitted mass, and the violin modes it measured (as the wires' couplings,
+    /// frequencies and damping ratios). Its mode frequencies are known to
+    /// [`FIT_UNCERTAINTY_SIGMAS`] times the largest link's σ of f (half its correction's
+    /// relative σ: f ∝ √k), at least [`MIN_FIT_UNCERTAINTY`]. `what` names the source in errors.
+    pub fn from_fit(
+        def: &ModelDef,
+        what: &str,
+        links: &[LinkResult],
+        fit: Option<&FitSummary>,
+        violin: &[ViolinResult],
+    ) -> Result<Prior> {
+        let fit = fit.ok_or_else(|| Error::Missing {
+            part: what.into(),
+            key: "fit".into(),
+            hint: "the analysis fitted no model; plan on the design model instead".into(),
+        })?;
+        if !fit.accepted {
+            return Err(Error::Unsupported {
+                part: format!("{what}: fit"),
+                reason: format!(
+                    "the model was rejected ({}); its values are no prior",
+                    fit.reason.as_deref().unwrap_or("no reason given")
+                ),
+            });
+        }
+        let mut spec = TruthSpec {
+            note: format!("the prior: the model fitted in {what}"),
+            ..TruthSpec::default()
+        };
+        let mut worst_rel = 0.0f64;
+        let mut design_factors = BTreeMap::new();
+        for l in links {
+            let missing = |key: &str| Error::Missing {
+                part: format!("{what}: link `{}`", l.name),
+                key: key.into(),
+                hint: "every link must have been identified for its fit to be a prior".into(),
+            };
+            let c = l.correction.ok_or_else(|| missing("correction"))?;
+            let s = l.correction_std.ok_or_else(|| missing("correction_std"))?;
+            let z = l.zeta_fit.ok_or_else(|| missing("zeta_fit"))?;
+            Error::positive(format!("{what}: link `{}`: correction", l.name), c)?;
+            spec.stiffness_factors.insert(l.name.clone(), c);
+            spec.damping_ratios.insert(l.name.clone(), z);
+            design_factors.insert(l.name.clone(), c);
+            worst_rel = worst_rel.max(0.5 * s / c);
+        }
+        for p in &fit.params {
+            if let Some(v) = p.value
+                && (p.name.ends_with(".mass") || p.name.ends_with(".inertia"))
+            {
+                spec.params.insert(p.name.clone(), v);
+            }
+        }
+        // (link, order, f, ζ, ε) of every violin mode the fit measured.
+        type Found<'v> = (&'v str, u32, f64, Option<f64>, Option<f64>);
+        let found: Vec<Found<'_>> = violin
+            .iter()
+            .filter_map(|v| {
+                Some((
+                    v.link.as_deref()?,
+                    v.order?,
+                    v.f_meas_hz?,
+                    v.zeta_meas,
+                    v.coupling,
+                ))
+            })
+            .collect();
+        if !found.is_empty() {
+            let median = |mut v: Vec<f64>| -> Option<f64> {
+                v.sort_by(f64::total_cmp);
+                (!v.is_empty()).then(|| v[v.len() / 2])
+            };
+            let coupling = median(found.iter().filter_map(|f| f.4).collect());
+            let zeta = median(found.iter().filter_map(|f| f.3).collect());
+            if let (Some(coupling), Some(damping_ratio)) = (coupling, zeta) {
+                spec.violin = Some(ViolinTruthSpec {
+                    coupling,
+                    damping_ratio,
+                    orders: found.iter().map(|f| f.1 as usize).max().unwrap_or(1),
+                    draw: None,
+                });
+                for &(link, order, f, z, c) in &found {
+                    spec.params
+                        .insert(format!("violin.{link}.{order}.frequency"), f);
+                    if let Some(z) = z {
+                        spec.params
+                            .insert(format!("violin.{link}.{order}.damping_ratio"), z);
+                    }
+                    if let Some(c) = c {
+                        spec.params.insert(format!("violin.{link}.coupling"), c);
+                    }
+                }
+            }
+        }
+        let (model, _, _) = true_model(def, &spec)?;
+        Ok(Prior {
+            source: PriorSource::Fit,
+            spec,
+            model,
+            design_factors,
+            frequency_uncertainty: (FIT_UNCERTAINTY_SIGMAS * worst_rel).max(MIN_FIT_UNCERTAINTY),
+        })
+    }
+
+    /// Its modes inside `range_hz`, each with the prior's frequency uncertainty.
+    pub fn resonances(&self, range_hz: (f64, f64)) -> Result<Vec<Resonance>> {
+        Ok(damped_modes(&self.model.model().mck()?)?
+            .into_iter()
+            .filter(|m| m.f_hz > 0.0)
+            .enumerate()
+            .filter(|(_, m)| m.f_hz >= range_hz.0 && m.f_hz <= range_hz.1)
+            .map(|(i, m)| Resonance {
+                index: i + 1,
+                f_hz: m.f_hz,
+                zeta: m.zeta,
+                uncertainty: self.frequency_uncertainty,
+            })
+            .collect())
+    }
+}

@@ -1,0 +1,281 @@
+//! `ident plan`: the planned test executed by `ident simulate` (the prior as the truth, the
+//! planned noise) and analysed by `ident run` reports the σ the plan predicted; it is shorter
+//! than one broadband chirp reaching the same targets; a plan on a previous run's fit is
+//! tighter; bad input is refused.
+
+use std::path::Path;
+
+use serde_json::Value;
+
+use crate::common::{assert_refused, fixture, ident, stderr, stdout};
+
+/// The closed loop's tolerance on every σ, relative: the issue's ±30 %. The simulated test's σ
+/// is itself an estimate (from each line's spread over eight periods or more: a few per cent).
+const CLOSED_LOOP_TOL: f64 = 0.3;
+
+fn read_json(path: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+fn plan(dir: &Path, targets: &[&str], prior: Option<&Path>, out: &Path) -> Value {
+    let mut args = vec!["plan", dir.to_str().unwrap()];
+    for t in targets {
+        args.extend(["--target", t]);
+    }
+    if let Some(p) = prior {
+        args.extend(["--prior", p.to_str().unwrap()]);
+    }
+    args.extend(["--out", out.to_str().unwrap(), "--quiet"]);
+    let o = ident(&args);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    assert!(stdout(&o).is_empty(), "--quiet prints nothing");
+    read_json(&out.join("plan.json"))
+}
+
+/// `ident simulate OUT/plan.toml` then `ident run`: the summary.
+fn execute(plan_dir: &Path, work: &Path) -> Value {
+    let sim = work.join("sim");
+    let o = ident(&[
+        "simulate",
+        plan_dir.join("plan.toml").to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    let run = work.join("run");
+    let o = ident(&[
+        "run",
+        sim.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    read_json(&run.join("summary.json"))
+}
+
+/// Every link's achieved correction_std and zeta_fit_std/zeta_fit against the planned value.
+fn assert_closed_loop(plan: &Value, summary: &Value) {
+    let planned = plan["planned"]["values"].as_array().unwrap();
+    assert!(!planned.is_empty());
+    for v in planned {
+        let link = v["link"].as_str().unwrap();
+        let l = summary["links"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["name"] == link)
+            .unwrap_or_else(|| panic!("link {link} in the summary"));
+        let achieved = match v["kind"].as_str().unwrap() {
+            "correction_std" => l["correction_std"].as_f64(),
+            "zeta_rel_std" => l["zeta_fit_std"]
+                .as_f64()
+                .zip(l["zeta_fit"].as_f64())
+                .map(|(s, z)| s / z),
+            other => panic!("unknown kind {other}"),
+        }
+        .unwrap_or_else(|| panic!("{link}: {} not identified", v["kind"]));
+        let predicted = v["predicted"].as_f64().unwrap();
+        let ratio = achieved / predicted;
+        assert!(
+            (ratio - 1.0).abs() <= CLOSED_LOOP_TOL,
+            "{link} {}: achieved {achieved:.3e}, planned {predicted:.3e} (ratio {ratio:.3})",
+            v["kind"]
+        );
+        assert!(v["met"].as_bool().unwrap() && achieved <= v["target"].as_f64().unwrap() * 1.3);
+    }
+}
+
+#[test]
+fn three_mass_plan_is_shorter_than_a_broadband_chirp_and_its_sigma_hold_when_executed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("plan");
+    let p = plan(
+        &fixture("three-mass"),
+        &["correction_std=5e-5", "zeta_rel_std=0.005"],
+        None,
+        &out,
+    );
+    assert_eq!(p["schema"], "ident.plan/1");
+    let (planned, naive, same) = (&p["planned"], &p["naive"], &p["naive_same_time"]);
+    assert!(planned["met"].as_bool().unwrap(), "{planned}");
+    let (tp, tn) = (
+        planned["duration_s"].as_f64().unwrap(),
+        naive["duration_s"].as_f64().unwrap(),
+    );
+    assert!(
+        tp < tn,
+        "planned {tp} s, one broadband chirp {tn} s to the same targets"
+    );
+    assert!(
+        !same["met"].as_bool().unwrap(),
+        "the broadband chirp of the planned time misses"
+    );
+    // The noise came from the recorded runs, the limits from what they drove.
+    assert!(p["noise_source"].as_str().unwrap().contains("chirp-low"));
+    assert!(
+        p["limits_source"]
+            .as_str()
+            .unwrap()
+            .contains("recorded runs")
+    );
+    // Every mode is in a band; the violin modes, none of which a band excites, are said to be.
+    for m in p["modes"].as_array().unwrap() {
+        assert!(m["band"].is_string(), "{m}");
+    }
+    let violin: Vec<&Value> = p["parasitic"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|v| v["kind"] == "violin")
+        .collect();
+    assert!(!violin.is_empty() && violin.iter().all(|v| v["band"].is_null()));
+    // One period of each band, for a signal generator.
+    for b in planned["bands"].as_array().unwrap() {
+        let file = out.join(b["file"].as_str().unwrap());
+        let text = std::fs::read_to_string(&file).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("time_s,base"));
+        let samples: Vec<f64> = lines
+            .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+            .collect();
+        let n = (b["period_s"].as_f64().unwrap() * b["sample_rate_hz"].as_f64().unwrap()).round();
+        assert_eq!(samples.len() as f64, n, "{}", file.display());
+        let peak = samples.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let amplitude = b["amplitude"].as_f64().unwrap();
+        assert!(peak <= amplitude * (1.0 + 1e-9) && peak > 0.5 * amplitude);
+    }
+    let html = std::fs::read_to_string(out.join("plan.html")).unwrap();
+    for needle in [
+        "Predicted σ against the targets",
+        "<svg",
+        "Designs compared",
+        "not excited",
+    ] {
+        assert!(html.contains(needle), "plan.html lacks {needle}");
+    }
+    let summary = execute(&out, tmp.path());
+    assert_closed_loop(&p, &summary);
+}
+
+#[test]
+fn four_mass_closed_loop_holds_and_a_plan_on_its_fit_is_tighter() {
+    let tmp = tempfile::tempdir().unwrap();
+    let targets = ["correction_std=2e-5", "zeta_rel_std=0.002"];
+    let first = tmp.path().join("first");
+    std::fs::create_dir(&first).unwrap();
+    let p1 = plan(&fixture("four-mass"), &targets, None, &first.join("plan"));
+    // Noise and limits from the manifest.
+    assert_eq!(p1["noise_source"], "the manifest's noise_asd");
+    assert!(p1["limits_source"].as_str().unwrap().contains("[shaker]"));
+    assert!(p1["planned"]["met"].as_bool().unwrap());
+    assert!(p1["stroke_m"].as_f64() == Some(0.005) && p1["max_test_s"].as_f64() == Some(3600.0));
+    let s1 = execute(&first.join("plan"), &first);
+    assert_closed_loop(&p1, &s1);
+    // The first test's fit as the prior: the modes are known to 1 %, not 20 %; the bands are
+    // narrower, their density higher, the test shorter.
+    let second = tmp.path().join("second");
+    std::fs::create_dir(&second).unwrap();
+    let p2 = plan(
+        &fixture("four-mass"),
+        &targets,
+        Some(&first.join("run/summary.json")),
+        &second.join("plan"),
+    );
+    assert!(p2["prior"].as_str().unwrap().contains("summary.json"));
+    assert!(p2["frequency_uncertainty"].as_f64().unwrap() <= 0.011);
+    assert!(p2["planned"]["met"].as_bool().unwrap());
+    let (t1, t2) = (
+        p1["planned"]["duration_s"].as_f64().unwrap(),
+        p2["planned"]["duration_s"].as_f64().unwrap(),
+    );
+    assert!(
+        t2 < 0.8 * t1,
+        "the prior's plan takes {t2} s, the design's {t1} s"
+    );
+    let width = |p: &Value| -> f64 {
+        p["planned"]["bands"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b["band_hz"][1].as_f64().unwrap() - b["band_hz"][0].as_f64().unwrap())
+            .sum()
+    };
+    assert!(width(&p2) < 0.5 * width(&p1));
+    let s2 = execute(&second.join("plan"), &second);
+    assert_closed_loop(&p2, &s2);
+}
+
+#[test]
+fn plan_refuses_bad_targets_priors_and_limits_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let three = fixture("three-mass");
+    let dir = three.to_str().unwrap();
+    let o = ident(&[
+        "plan",
+        dir,
+        "--target",
+        "f_std=0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_refused(
+        &o,
+        &["unknown target `f_std`", "correction_std, zeta_rel_std"],
+    );
+    let o = ident(&[
+        "plan",
+        dir,
+        "--target",
+        "correction_std=-1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_refused(&o, &["correction_std", "positive"]);
+    let not_summary = tmp.path().join("not-summary.json");
+    std::fs::write(&not_summary, "{\"schema\": \"ident.plan/1\"}").unwrap();
+    let o = ident(&[
+        "plan",
+        dir,
+        "--target",
+        "correction_std=0.01",
+        "--prior",
+        not_summary.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_refused(&o, &["--prior", "not-summary.json", "ident.summary/1"]);
+    // A four-mass experiment whose shaker limit is negative, and one with no noise model and
+    // no recording to read it from.
+    let text = std::fs::read_to_string(fixture("four-mass/experiment.toml")).unwrap();
+    let bad = tmp.path().join("bad");
+    std::fs::create_dir(&bad).unwrap();
+    for (manifest, needles) in [
+        (
+            text.replace("[300.0, 10.0]", "[300.0, -10.0]"),
+            ["experiment.toml", "shaker.amplitude[1][1]"],
+        ),
+        (
+            text.replace("noise_asd = 1e-3\n", ""),
+            ["channel `base`", "noise_asd"],
+        ),
+        (
+            text.replace("[5.0, 1000.0]", "[5.0, 1e9]"),
+            ["broadband", "samples per period"],
+        ),
+    ] {
+        std::fs::write(bad.join("experiment.toml"), manifest).unwrap();
+        let o = ident(&[
+            "plan",
+            bad.to_str().unwrap(),
+            "--target",
+            "correction_std=0.01",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_refused(&o, &needles);
+    }
+    assert!(!out.exists(), "nothing written");
+}
