@@ -141,7 +141,9 @@ pub use measurement::{
     RunEstimator, RunFrfs, StitchError, WholeRecord, lines_within,
 };
 pub use noise::ChannelNoise;
-pub use null_coherence::{NULL_COHERENCE_FALSE_ALARM, coherence_threshold, without_null_coherence};
+pub use null_coherence::{
+    NULL_COHERENCE_FALSE_ALARM, coherence_threshold, pooled_error_threshold, without_null_coherence,
+};
 pub use num_complex::Complex64;
 pub use plan::{SegmentScratch, SpectralPlan};
 pub use recognise::{
@@ -150,7 +152,9 @@ pub use recognise::{
     SWEEP_FRAMES, SWEEP_MONOTONIC, SWEEP_SPAN, recognise_excitation,
 };
 pub use settings::{AnalysisSettings, DEFAULT_SEGMENT, MIN_DEFAULT_SEGMENT, MIN_SEGMENTS};
-pub use spectra::{AveragedFrf, CrossSpectra, FrfEstimate, Method, WelchAccumulator, estimate};
+pub use spectra::{
+    AveragedFrf, CrossSpectra, FrfEstimate, LINE_ERROR_DOF, Method, WelchAccumulator, estimate,
+};
 pub use statistics::{RunningRms, finite_median, median, upper_median};
 pub use stitch::{BandEstimate, OverlapReport, Peak, StitchConfig, Stitched, stitch, stitch_with};
 pub use sweep::{

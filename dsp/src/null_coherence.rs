@@ -45,8 +45,21 @@ pub fn without_null_coherence(frf: &FrfEstimate, band_hz: (f64, f64)) -> FrfEsti
         .iter()
         .filter(|&&f| f >= band_hz.0 && f <= band_hz.1)
         .count();
-    let threshold = coherence_threshold(frf.n_averages, n_lines, NULL_COHERENCE_FALSE_ALARM);
     let mut out = frf.clone();
+    if let Some(limit) = pooled_error_threshold(frf, n_lines) {
+        let averaged = out
+            .averaged
+            .as_mut()
+            .expect("a pooled estimate is averaged");
+        for (k, e) in averaged.rel_err.iter_mut().enumerate() {
+            if !(*e <= limit) {
+                *e = f64::INFINITY;
+                out.rel_err[k] = f64::INFINITY;
+            }
+        }
+        return out;
+    }
+    let threshold = coherence_threshold(frf.n_averages, n_lines, NULL_COHERENCE_FALSE_ALARM);
     let averaged = out.averaged.as_mut().map(|a| &mut a.rel_err);
     for errs in std::iter::once(&mut out.rel_err).chain(averaged) {
         for (e, &g) in errs.iter_mut().zip(&frf.coherence) {
@@ -58,6 +71,25 @@ pub fn without_null_coherence(frf: &FrfEstimate, band_hz: (f64, f64)) -> FrfEsti
     out
 }
 
+/// For a period-locked estimate whose line errors are pooled over neighbouring lines (fewer
+/// than [`crate::LINE_ERROR_DOF`] degrees of freedom of its own), the largest averaged error a
+/// line with a response may have; `None` for any other estimate. The estimated coherence of so
+/// few averages tells nothing (with two, every γ̂² below 0.99999 is within reach of noise over a
+/// thousand lines), but the pooled noise does: where an output records noise alone, |Ȳ|² is its
+/// noise's variance of the mean s²_ny/M times an exponential variable E, so
+/// ε² ≈ s²_ny/(2M|Ȳ|²) = 1/(2E), and ε < e₀ with probability exp(−1/(2e₀²)). That is
+/// `false_alarm / n_tests` at e₀ = 1/√(2·ln(n_tests/false_alarm)) (0.2 over a thousand lines).
+pub fn pooled_error_threshold(frf: &FrfEstimate, n_tests: usize) -> Option<f64> {
+    frf.averaged.as_ref()?;
+    if !matches!(frf.method, crate::Method::Synchronous { .. })
+        || 2 * frf.n_averages.saturating_sub(1) >= crate::spectra::LINE_ERROR_DOF
+    {
+        return None;
+    }
+    let x = (n_tests.max(1) as f64 / NULL_COHERENCE_FALSE_ALARM).ln();
+    Some(1.0 / (2.0 * x).sqrt())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -66,6 +98,43 @@ mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, StandardNormal};
+
+    /// Two periods averaged: an output that records noise alone loses every line (the
+    /// family-wise false alarm is 1 %), one that responds 20 dB above its noise keeps them.
+    #[test]
+    fn two_periods_are_tested_on_their_pooled_error() {
+        use crate::spectra::{AveragedFrf, Method, pooled_tests::moments_of};
+        let n = 2000;
+        let estimate = |silent: bool| {
+            let (x, y, sxx, syy, sxy) = moments_of(2, n, (0.01, 0.05), silent, 11);
+            let averaged = AveragedFrf::from_moments(&x, &y, &sxx, &syy, &sxy, 2);
+            let f_hz: Vec<f64> = (0..n).map(|k| k as f64).collect();
+            let e = FrfEstimate::from_spectra(
+                f_hz,
+                sxx,
+                syy,
+                sxy,
+                averaged,
+                2,
+                2.0,
+                Method::Synchronous {
+                    period_samples: 2 * n,
+                },
+            );
+            let kept = without_null_coherence(&e, (0.0, n as f64));
+            kept.averaged
+                .unwrap()
+                .rel_err
+                .iter()
+                .filter(|e| e.is_finite())
+                .count()
+        };
+        assert_eq!(estimate(true), 0, "noise alone");
+        assert!(
+            estimate(false) > n * 99 / 100,
+            "a response 20 dB above the noise"
+        );
+    }
 
     #[test]
     fn threshold_is_the_beta_quantile() {

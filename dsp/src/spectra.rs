@@ -296,23 +296,38 @@ impl AveragedFrf {
         }
         let mf = m as f64;
         let unbias = mf / (mf - 1.0);
-        let mut h = Vec::with_capacity(x.len());
-        let mut rel_err = Vec::with_capacity(x.len());
-        let mut input_share = Vec::with_capacity(x.len());
-        let mut input_noise = Vec::with_capacity(x.len());
-        let mut output_noise = Vec::with_capacity(x.len());
-        for k in 0..x.len() {
-            h.push(y[k] / x[k]);
+        let n = x.len();
+        let h: Vec<Complex64> = (0..n).map(|k| y[k] / x[k]).collect();
+        let mut input_noise = Vec::with_capacity(n);
+        let mut output_noise = Vec::with_capacity(n);
+        // Per line: the spread of the input's and the output's sensor noise and of the true
+        // input, s²_X = s²_nx + s²_t, s²_Y = s²_ny + |H|²s²_t, s_XY = H·s²_t (docs/physics.md).
+        let mut parts: Vec<[f64; 3]> = Vec::with_capacity(n);
+        for k in 0..n {
             let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());
             let s2x = (unbias * (sxx[k] - px)).max(0.0);
             let s2y = (unbias * (syy[k] - py)).max(0.0);
             input_noise.push(s2x);
             output_noise.push(s2y);
+            let sxy_c = unbias * (sxy[k] - x[k].conj() * y[k]);
+            let true_input = if py > 0.0 { (sxy_c / h[k]).re } else { 0.0 };
+            parts.push([
+                s2x - true_input,
+                s2y - h[k].norm_sqr() * true_input,
+                true_input,
+            ]);
+        }
+        let pooled = pool_lines(&parts, x, m);
+        let mut rel_err = Vec::with_capacity(n);
+        let mut input_share = Vec::with_capacity(n);
+        for k in 0..n {
+            let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());
             let (e, q) = if px > 0.0 && py > 0.0 {
-                let sxy_c = unbias * (sxy[k] - x[k].conj() * y[k]);
-                let v = s2y / py + s2x / px - 2.0 * (sxy_c / (x[k].conj() * y[k])).re;
+                // ε² = (s²_ny/|Ȳ|² + s²_nx/|X̄|²)/(2M): the true input's variation cancels.
+                let [nx, ny, t] = pooled[k];
+                let v = ny / py + nx / px;
                 let q = if v > 0.0 {
-                    (s2x / px / v).clamp(0.0, 1.0)
+                    ((nx + t) / px / v).clamp(0.0, 1.0)
                 } else {
                     f64::NAN
                 };
@@ -331,6 +346,46 @@ impl AveragedFrf {
             output_noise,
         })
     }
+}
+
+/// The fewest degrees of freedom the random error of a period-locked line rests on. A line's own
+/// spread over M periods has 2(M − 1); the fit weighs the line by the inverse of the variance it
+/// gives, whose mean is ν/(ν − 2) times the true inverse for ν degrees of freedom: infinite at
+/// two periods, where a few lines whose spread is small by chance carry a fit. Below this, the
+/// noise parts of each line are pooled with those of its nearest excited lines until
+/// 2(M − 1)·lines reaches it (at 20: weights 1.11 times theirs on average, σ about 5 % small).
+/// A run of eleven periods averaged or more keeps every line's own spread.
+pub const LINE_ERROR_DOF: usize = 20;
+
+/// `parts` pooled over the nearest lines where X̄ ≠ 0 (see [`LINE_ERROR_DOF`]): the mean over
+/// a window of L lines, L odd, the fewest with 2(M − 1)·L ≥ [`LINE_ERROR_DOF`], kept inside
+/// the excited lines at the edges; every line as it is when one line is enough.
+fn pool_lines(parts: &[[f64; 3]], x: &[Complex64], m: usize) -> Vec<[f64; 3]> {
+    let dof = 2 * (m - 1);
+    let mut lines = LINE_ERROR_DOF.div_ceil(dof);
+    if lines <= 1 {
+        return parts.to_vec();
+    }
+    if lines % 2 == 0 {
+        lines += 1;
+    }
+    let excited: Vec<usize> = (0..x.len()).filter(|&k| x[k].norm_sqr() > 0.0).collect();
+    let mut out = parts.to_vec();
+    if excited.len() < lines {
+        return out;
+    }
+    let half = lines / 2;
+    for (i, &k) in excited.iter().enumerate() {
+        let start = i.saturating_sub(half).min(excited.len() - lines);
+        let mut sum = [0.0; 3];
+        for &j in &excited[start..start + lines] {
+            for (s, p) in sum.iter_mut().zip(&parts[j]) {
+                *s += p;
+            }
+        }
+        out[k] = sum.map(|s| s / lines as f64);
+    }
+    out
 }
 
 /// `sqrt(1 − γ²) / (|γ| sqrt(2 n))`, with `root_two_n = sqrt(2 n)`.
@@ -1567,5 +1622,101 @@ mod tests {
         assert!((median_bias(100001) - 2f64.ln()).abs() < 1e-5);
         let mut v = [3.0, 1.0, 2.0, 10.0];
         assert_eq!(median(&mut v), 2.5);
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod pooled_tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// Mean spectra X̄, Ȳ and mean auto- and cross-spectra of some periods.
+    pub(crate) type Moments = (
+        Vec<Complex64>,
+        Vec<Complex64>,
+        Vec<f64>,
+        Vec<f64>,
+        Vec<Complex64>,
+    );
+
+    /// The moments of `m` periods of `n` lines whose mean spectra are `x` and `y` (H = 2 − i, or
+    /// no response at all with `silent`), each period's coefficients carrying complex white
+    /// noise of variance `vx` and `vy`.
+    pub(crate) fn moments_of(
+        m: usize,
+        n: usize,
+        (vx, vy): (f64, f64),
+        silent: bool,
+        seed: u64,
+    ) -> Moments {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut noise = |v: f64| {
+            let (a, b): (f64, f64) = (
+                StandardNormal.sample(&mut rng),
+                StandardNormal.sample(&mut rng),
+            );
+            Complex64::new(a, b) * (v / 2.0).sqrt()
+        };
+        let h = if silent {
+            Complex64::default()
+        } else {
+            Complex64::new(2.0, -1.0)
+        };
+        let (mut xm, mut ym) = (vec![Complex64::default(); n], vec![Complex64::default(); n]);
+        let (mut sxx, mut syy, mut sxy) =
+            (vec![0.0; n], vec![0.0; n], vec![Complex64::default(); n]);
+        for k in 0..n {
+            let x0 = Complex64::new(1.0, 0.5);
+            for _ in 0..m {
+                let x = x0 + noise(vx);
+                let y = h * x0 + noise(vy);
+                xm[k] += x / m as f64;
+                ym[k] += y / m as f64;
+                sxx[k] += x.norm_sqr() / m as f64;
+                syy[k] += y.norm_sqr() / m as f64;
+                sxy[k] += x.conj() * y / m as f64;
+            }
+        }
+        (xm, ym, sxx, syy, sxy)
+    }
+
+    /// The fit weighs a line by 1/ε̂². From a line's own two periods its mean is unbounded (a few
+    /// lines carry everything); pooled over eleven lines it is ν/(ν − 2) = 1.1 times 1/ε² with
+    /// ν = 22, within [`MEAN_WEIGHT_TOL`] over 4000 lines. From eleven periods on the line's
+    /// own spread is kept: the estimate at a line is the one-line formula.
+    #[test]
+    fn two_periods_pool_their_noise_over_eleven_lines_and_the_weights_stay_bounded() {
+        /// The mean of 4000 weights with ν = 22 has a relative spread of about 0.5 %.
+        const MEAN_WEIGHT_TOL: f64 = 0.05;
+        let (vx, vy, n) = (0.01, 0.04, 4000);
+        let (x, y, sxx, syy, sxy) = moments_of(2, n, (vx, vy), false, 3);
+        let a = AveragedFrf::from_moments(&x, &y, &sxx, &syy, &sxy, 2).unwrap();
+        // ε² from the mean's |X̄|², |Ȳ|² (noisy themselves): compare each line with its own.
+        let mean_weight: f64 = (0..n)
+            .map(|k| {
+                let e2 = (vy / y[k].norm_sqr() + vx / x[k].norm_sqr()) / 4.0;
+                e2 / a.rel_err[k].powi(2)
+            })
+            .sum::<f64>()
+            / n as f64;
+        assert!(
+            (mean_weight - 22.0 / 20.0).abs() < MEAN_WEIGHT_TOL,
+            "mean weight {mean_weight}"
+        );
+        // Eleven periods averaged: no pooling, the one-line formula.
+        let (x, y, sxx, syy, sxy) = moments_of(11, 50, (vx, vy), false, 4);
+        let a = AveragedFrf::from_moments(&x, &y, &sxx, &syy, &sxy, 11).unwrap();
+        for k in 0..50 {
+            let unbias = 11.0 / 10.0;
+            let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());
+            let s2x = unbias * (sxx[k] - px);
+            let s2y = unbias * (syy[k] - py);
+            let c = unbias * (sxy[k] - x[k].conj() * y[k]);
+            let v = s2y / py + s2x / px - 2.0 * (c / (x[k].conj() * y[k])).re;
+            let e = (v.max(0.0) / 22.0).sqrt();
+            assert!((a.rel_err[k] - e).abs() <= 1e-12 * e, "line {k}");
+        }
     }
 }

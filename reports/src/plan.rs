@@ -664,6 +664,7 @@ impl Exporter for PlanHtml<'_> {
         }));
         let spectrum =
             spectrum_svg(s).map_err(|e| crate::html::plot_error(HTML_FILE, "spectra", e))?;
+        let drive = drive_svg(s).map_err(|e| crate::html::plot_error(HTML_FILE, "drive", e))?;
         let context = minijinja::context! {
             version => self.version,
             s => s,
@@ -675,6 +676,7 @@ impl Exporter for PlanHtml<'_> {
             noise => s.noise.iter().map(|n| (n.channel.clone(), sig(n.asd, 3))).collect::<Vec<_>>(),
             limits => s.limits.iter().map(|l| (sig(l.lo_hz, 4), l.hi_hz.map_or("∞".into(), |h| sig(h, 4)), sig(l.peak, 3))).collect::<Vec<_>>(),
             spectrum => spectrum,
+            drive => drive,
             candidates => s.candidates.iter().map(|c| (format!("{:.1}", c.duration_s), verdict(c), bands_text(c))).collect::<Vec<_>>(),
         };
         crate::html::render(HTML_FILE, "plan.html", &context)
@@ -696,20 +698,12 @@ fn spectrum_svg(s: &PlanSummary) -> Result<String, crate::plots::PlotError> {
         let ys: Vec<f64> = bands.clone().map(|b| b.psd).chain(floor).collect();
         let y_hi = ys.iter().copied().fold(f64::MIN_POSITIVE, f64::max) * 10.0;
         let y_lo = ys.iter().copied().fold(f64::INFINITY, f64::min) / 10.0;
-        let mut chart = ChartBuilder::on(&root)
-            .margin(12)
-            .margin_right(24)
-            .x_label_area_size(40)
-            .y_label_area_size(80)
-            .build_cartesian_2d((lo..hi).log_scale(), (y_lo..y_hi).log_scale())?;
-        chart
-            .configure_mesh()
-            .x_desc("frequency (Hz)")
-            .y_desc(format!("input PSD ({}²/Hz)", s.input_unit))
-            .y_label_formatter(&|v| sig(*v, 2))
-            .label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 15))
-            .draw()?;
+        let mut chart = log_log(
+            &root,
+            (lo, hi),
+            (y_lo, y_hi),
+            &format!("input PSD ({}²/Hz)", s.input_unit),
+        )?;
         for m in &s.modes {
             chart.draw_series(DashedLineSeries::new(
                 [(m.f_hz, y_lo), (m.f_hz, y_hi)],
@@ -750,9 +744,100 @@ fn spectrum_svg(s: &PlanSummary) -> Result<String, crate::plots::PlotError> {
         }
         root.present()?;
     }
-    Ok(buf.replacen(
-        "<svg ",
-        "<svg class=\"figure\" preserveAspectRatio=\"xMinYMin meet\" ",
-        1,
-    ))
+    Ok(crate::plots::finish(buf))
+}
+
+/// The peak drive of every planned band and of the broadband chirp against the amplitude limit
+/// (piecewise constant; nothing where it covers no frequency) and, for a base motion, the
+/// stroke's bound at each frequency.
+fn drive_svg(s: &PlanSummary) -> Result<String, crate::plots::PlotError> {
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (900, 320)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let [lo, hi] = s.range_hz;
+        let lo = lo.max(hi * 1e-4);
+        let peaks: Vec<f64> = s
+            .limits
+            .iter()
+            .map(|l| l.peak)
+            .chain(s.planned.bands.iter().map(|b| b.amplitude))
+            .chain(s.naive.bands.iter().map(|b| b.amplitude))
+            .collect();
+        let y_hi = peaks.iter().copied().fold(f64::MIN_POSITIVE, f64::max) * 3.0;
+        let y_lo = peaks.iter().copied().fold(f64::INFINITY, f64::min) / 3.0;
+        let mut chart = log_log(
+            &root,
+            (lo, hi),
+            (y_lo, y_hi),
+            &format!("peak drive ({})", s.input_unit),
+        )?;
+        for l in &s.limits {
+            let (a, b) = (l.lo_hz.max(lo), l.hi_hz.unwrap_or(hi).min(hi));
+            if a < b {
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(a, y_lo), (b, l.peak)],
+                    RGBColor(0, 158, 115).mix(0.15).filled(),
+                )))?;
+                chart.draw_series(LineSeries::new(
+                    [(a, l.peak), (b, l.peak)],
+                    RGBColor(0, 158, 115).stroke_width(2),
+                ))?;
+            }
+        }
+        if let (Some(stroke), "m/s^2") = (s.stroke_m, s.input_unit.as_str()) {
+            let curve: Vec<(f64, f64)> = (0..=100)
+                .map(|i| lo * (hi / lo).powf(i as f64 / 100.0))
+                .map(|f| (f, stroke * (std::f64::consts::TAU * f).powi(2)))
+                .filter(|p| p.1 <= y_hi)
+                .collect();
+            chart.draw_series(DashedLineSeries::new(
+                curve,
+                6,
+                4,
+                RGBColor(0, 158, 115).stroke_width(1),
+            ))?;
+        }
+        for b in &s.naive.bands {
+            chart.draw_series(LineSeries::new(
+                [(b.band_hz[0], b.amplitude), (b.band_hz[1], b.amplitude)],
+                crate::plots::PREDICTED.stroke_width(2),
+            ))?;
+        }
+        for b in &s.planned.bands {
+            chart.draw_series(LineSeries::new(
+                [(b.band_hz[0], b.amplitude), (b.band_hz[1], b.amplitude)],
+                crate::plots::FITTED.stroke_width(4),
+            ))?;
+        }
+        root.present()?;
+    }
+    Ok(crate::plots::finish(buf))
+}
+
+/// A log–log chart over frequency `x` and `y`, its axes labelled.
+fn log_log<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    (lo, hi): (f64, f64),
+    (y_lo, y_hi): (f64, f64),
+    y_desc: &str,
+) -> Result<
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>,
+    crate::plots::PlotError,
+> {
+    let mut chart = ChartBuilder::on(root)
+        .margin(12)
+        .margin_right(24)
+        .x_label_area_size(40)
+        .y_label_area_size(80)
+        .build_cartesian_2d((lo..hi).log_scale(), (y_lo..y_hi).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("frequency (Hz)")
+        .y_desc(y_desc)
+        .y_label_formatter(&|v| sig(*v, 2))
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15))
+        .draw()?;
+    Ok(chart)
 }

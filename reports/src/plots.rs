@@ -65,7 +65,7 @@ fn band_colour(i: usize) -> RGBColor {
 
 /// Makes the figure scale with the page: plotters writes fixed `width`/`height` attributes beside
 /// its `viewBox`; the page's CSS sets the displayed width.
-fn finish(buf: String) -> String {
+pub(crate) fn finish(buf: String) -> String {
     buf.replacen(
         "<svg ",
         "<svg class=\"figure\" preserveAspectRatio=\"xMinYMin meet\" ",

@@ -20,13 +20,9 @@ use crate::model_def::BuiltModel;
 use crate::quantity::ChannelMap;
 use dsp::ChannelNoise;
 
-/// The fewest periods averaged in a band. The fit weighs every line by the random error
-/// estimated from the spread between its periods, 2(M − 1) degrees of freedom: its inverse
-/// square has the mean 2(M − 1)/(2M − 4), infinite at two periods, so that a few lines with a
-/// spread small by chance carry the fit, and its σ come out too small and its χ² too large. At
-/// eight the weights are 1.17 times their value on average and the σ within 7 % (the regime of
-/// the calibration studies, which average 12 to 15).
-pub const MIN_AVERAGED_PERIODS: usize = 8;
+/// The fewest periods averaged in a band: two, whose random error the estimator pools over
+/// neighbouring lines ([`dsp::LINE_ERROR_DOF`]).
+pub const MIN_AVERAGED_PERIODS: usize = 2;
 /// Periods of a band at the start of the search: the transient and [`MIN_AVERAGED_PERIODS`].
 pub const MIN_PERIODS: usize = MIN_AVERAGED_PERIODS + 1;
 /// The ratio that stands for a σ the identification withholds (not identified).
