@@ -153,7 +153,8 @@ pub use recognise::{
 };
 pub use settings::{AnalysisSettings, DEFAULT_SEGMENT, MIN_DEFAULT_SEGMENT, MIN_SEGMENTS};
 pub use spectra::{
-    AveragedFrf, CrossSpectra, FrfEstimate, LINE_ERROR_DOF, Method, WelchAccumulator, estimate,
+    AveragedFrf, CrossSpectra, FrfEstimate, LINE_ERROR_DOF, Method, POOLED_BELOW_AVERAGES,
+    WelchAccumulator, estimate,
 };
 pub use statistics::{RunningRms, finite_median, median, upper_median};
 pub use stitch::{BandEstimate, OverlapReport, Peak, StitchConfig, Stitched, stitch, stitch_with};

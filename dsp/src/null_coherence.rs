@@ -72,7 +72,7 @@ pub fn without_null_coherence(frf: &FrfEstimate, band_hz: (f64, f64)) -> FrfEsti
 }
 
 /// For a period-locked estimate whose line errors are pooled over neighbouring lines (fewer
-/// than [`crate::LINE_ERROR_DOF`] degrees of freedom of its own), the largest averaged error a
+/// than [`crate::POOLED_BELOW_AVERAGES`] periods averaged), the largest averaged error a
 /// line with a response may have; `None` for any other estimate. The estimated coherence of so
 /// few averages tells nothing (with two, every γ̂² below 0.99999 is within reach of noise over a
 /// thousand lines), but the pooled noise does: where an output records noise alone, |Ȳ|² is its
@@ -82,7 +82,7 @@ pub fn without_null_coherence(frf: &FrfEstimate, band_hz: (f64, f64)) -> FrfEsti
 pub fn pooled_error_threshold(frf: &FrfEstimate, n_tests: usize) -> Option<f64> {
     frf.averaged.as_ref()?;
     if !matches!(frf.method, crate::Method::Synchronous { .. })
-        || 2 * frf.n_averages.saturating_sub(1) >= crate::spectra::LINE_ERROR_DOF
+        || frf.n_averages >= crate::spectra::POOLED_BELOW_AVERAGES
     {
         return None;
     }

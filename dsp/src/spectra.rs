@@ -353,14 +353,23 @@ impl AveragedFrf {
 /// gives, whose mean is ν/(ν − 2) times the true inverse for ν degrees of freedom: infinite at
 /// two periods, where a few lines whose spread is small by chance carry a fit. Below this, the
 /// noise parts of each line are pooled with those of its nearest excited lines until
-/// 2(M − 1)·lines reaches it (at 20: weights 1.11 times theirs on average, σ about 5 % small).
-/// A run of eleven periods averaged or more keeps every line's own spread.
+/// 2(M − 1)·lines reaches it (at 20: weights 1.11 times theirs on average, σ about 5 % small),
+/// in runs of fewer than [`POOLED_BELOW_AVERAGES`] periods averaged.
 pub const LINE_ERROR_DOF: usize = 20;
+
+/// Runs averaging this many periods or more keep every line's own spread (and the coherence
+/// test for a response): from five the weights' mean is at most 1.33 times theirs, and a line's
+/// own spread also sees what is confined to it (the distortion and the unsettled transient at a
+/// lightly damped mode of a real structure).
+pub const POOLED_BELOW_AVERAGES: usize = 5;
 
 /// `parts` pooled over the nearest lines where X̄ ≠ 0 (see [`LINE_ERROR_DOF`]): the mean over
 /// a window of L lines, L odd, the fewest with 2(M − 1)·L ≥ [`LINE_ERROR_DOF`], kept inside
-/// the excited lines at the edges; every line as it is when one line is enough.
+/// the excited lines at the edges; every line as it is from [`POOLED_BELOW_AVERAGES`] periods.
 fn pool_lines(parts: &[[f64; 3]], x: &[Complex64], m: usize) -> Vec<[f64; 3]> {
+    if m >= POOLED_BELOW_AVERAGES {
+        return parts.to_vec();
+    }
     let dof = 2 * (m - 1);
     let mut lines = LINE_ERROR_DOF.div_ceil(dof);
     if lines <= 1 {
@@ -1684,7 +1693,7 @@ pub(crate) mod pooled_tests {
 
     /// The fit weighs a line by 1/ε̂². From a line's own two periods its mean is unbounded (a few
     /// lines carry everything); pooled over eleven lines it is ν/(ν − 2) = 1.1 times 1/ε² with
-    /// ν = 22, within [`MEAN_WEIGHT_TOL`] over 4000 lines. From eleven periods on the line's
+    /// ν = 22, within [`MEAN_WEIGHT_TOL`] over 4000 lines. From five periods on the line's
     /// own spread is kept: the estimate at a line is the one-line formula.
     #[test]
     fn two_periods_pool_their_noise_over_eleven_lines_and_the_weights_stay_bounded() {
@@ -1705,17 +1714,17 @@ pub(crate) mod pooled_tests {
             (mean_weight - 22.0 / 20.0).abs() < MEAN_WEIGHT_TOL,
             "mean weight {mean_weight}"
         );
-        // Eleven periods averaged: no pooling, the one-line formula.
-        let (x, y, sxx, syy, sxy) = moments_of(11, 50, (vx, vy), false, 4);
-        let a = AveragedFrf::from_moments(&x, &y, &sxx, &syy, &sxy, 11).unwrap();
+        // Five periods averaged: no pooling, the one-line formula.
+        let (x, y, sxx, syy, sxy) = moments_of(5, 50, (vx, vy), false, 4);
+        let a = AveragedFrf::from_moments(&x, &y, &sxx, &syy, &sxy, 5).unwrap();
         for k in 0..50 {
-            let unbias = 11.0 / 10.0;
+            let unbias = 5.0 / 4.0;
             let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());
             let s2x = unbias * (sxx[k] - px);
             let s2y = unbias * (syy[k] - py);
             let c = unbias * (sxy[k] - x[k].conj() * y[k]);
             let v = s2y / py + s2x / px - 2.0 * (c / (x[k].conj() * y[k])).re;
-            let e = (v.max(0.0) / 22.0).sqrt();
+            let e = (v.max(0.0) / 10.0).sqrt();
             assert!((a.rel_err[k] - e).abs() <= 1e-12 * e, "line {k}");
         }
     }
