@@ -198,6 +198,8 @@ pub enum Target {
     CorrectionStd(f64),
     /// `zeta_rel_std=V`: every link's damping ratio known to ±V relative.
     ZetaRelStd(f64),
+    /// `f_rel_std=V`: every fitted mode's frequency known to ±V relative.
+    FRelStd(f64),
 }
 
 fn parse_target(text: &str) -> Result<Target, String> {
@@ -208,8 +210,9 @@ fn parse_target(text: &str) -> Result<Target, String> {
     match key.trim() {
         "correction_std" => Ok(Target::CorrectionStd(number()?)),
         "zeta_rel_std" => Ok(Target::ZetaRelStd(number()?)),
+        "f_rel_std" => Ok(Target::FRelStd(number()?)),
         other => Err(format!(
-            "unknown target `{other}`; valid: correction_std, zeta_rel_std"
+            "unknown target `{other}`; valid: correction_std, zeta_rel_std, f_rel_std"
         )),
     }
 }
@@ -219,8 +222,9 @@ fn parse_target(text: &str) -> Result<Target, String> {
 pub struct PlanArgs {
     /// The experiment directory (holding experiment.toml with a model).
     pub dir: PathBuf,
-    /// A target, KEY=VALUE: correction_std (every link's correction_std at most VALUE) or
-    /// zeta_rel_std (every link's zeta_fit_std / zeta_fit at most VALUE). Repeat for several.
+    /// A target, KEY=VALUE: correction_std (every link's correction_std at most VALUE),
+    /// zeta_rel_std (every link's zeta_fit_std / zeta_fit at most VALUE) or f_rel_std (every
+    /// fitted mode's f_fit_std_hz / f_fit_hz at most VALUE). Repeat for several.
     #[arg(long = "target", value_name = "KEY=VALUE", required = true, value_parser = parse_target)]
     pub targets: Vec<Target>,
     /// A summary.json of `ident run` on this experiment: plan on its fitted model instead of the

@@ -61,14 +61,25 @@ fn assert_closed_loop(plan: &Value, summary: &Value) {
     let planned = plan["planned"]["values"].as_array().unwrap();
     assert!(!planned.is_empty());
     for v in planned {
-        let link = v["link"].as_str().unwrap();
-        let l = summary["links"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|l| l["name"] == link)
-            .unwrap_or_else(|| panic!("link {link} in the summary"));
+        let link = v["name"].as_str().unwrap();
+        let in_summary = |key: &str, field: &str, want: Value| {
+            summary[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|l| l[field] == want)
+                .unwrap_or_else(|| panic!("{link} in the summary"))
+                .clone()
+        };
+        let l = match link.strip_prefix("mode ") {
+            Some(i) => in_summary("modes", "index", Value::from(i.parse::<u64>().unwrap())),
+            None => in_summary("links", "name", Value::from(link)),
+        };
         let achieved = match v["kind"].as_str().unwrap() {
+            "f_rel_std" => l["f_fit_std_hz"]
+                .as_f64()
+                .zip(l["f_fit_hz"].as_f64())
+                .map(|(s, f)| s / f),
             "correction_std" => l["correction_std"].as_f64(),
             "zeta_rel_std" => l["zeta_fit_std"]
                 .as_f64()
@@ -94,7 +105,11 @@ fn three_mass_plan_is_shorter_than_a_broadband_chirp_and_its_sigma_hold_when_exe
     let out = tmp.path().join("plan");
     let p = plan(
         &fixture("three-mass"),
-        &["correction_std=5e-5", "zeta_rel_std=0.005"],
+        &[
+            "correction_std=5e-5",
+            "zeta_rel_std=0.005",
+            "f_rel_std=2e-5",
+        ],
         None,
         &out,
     );

@@ -546,6 +546,15 @@ fn one_sigma_coverage(spec: &str) -> std::collections::BTreeMap<&'static str, (u
         }
         for m in t["mode"].as_array().unwrap() {
             let f = float(&m["f_hz"]);
+            let index = m["index"].as_integer().unwrap();
+            if let Some(g) = s["modes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|g| g["index"].as_i64() == Some(index))
+            {
+                count("fitted-mode f", &g["f_fit_hz"], &g["f_fit_std_hz"], f);
+            }
             if let Some(g) =
                 nearest_within_2_percent(s["measured_modes"].as_array().unwrap(), f, |g| {
                     num(&g["f_hz"])
@@ -647,9 +656,10 @@ const THREE_MASS_RUNS: [&str; 5] = [
 
 /// Every kind of value [`one_sigma_coverage`] counts in every study (`masses` only where the
 /// manifest gives them to ±σ).
-const EVERY_KIND: [&str; 8] = [
+const EVERY_KIND: [&str; 9] = [
     "corrections",
     "link ζ",
+    "fitted-mode f",
     "violin f",
     "violin ζ",
     "violin ε",
@@ -736,7 +746,11 @@ fn three_mass_with_channel_skews_one_sigma_is_calibrated_over_50_seeds() {
 /// stopping point and of the measured violin damping ratios as the systematic part of every σ
 /// (without it wire1's ζ is 0 of 50 within 1σ: bench/fit/calibrate.py prints the random part
 /// alone). wires2's series (200 Hz apart) ends inside the band, where the data show it. Every
-/// kind of value holds the truth within 1σ in 60–80 % of the cases.
+/// kind of value but one holds the truth within 1σ in 60–80 % of the cases. The exception is the
+/// fitted modes' frequency: `f_fit_hz` is a mode of the fitted lumped model, and with couplings
+/// this strong the structure's poles (the truth's `f_hz`, violin coupling included) lie off the
+/// lumped modes by more than their σ: 36 of 100 within 1σ. It is printed, and held only where
+/// the coupling is weak (the other studies).
 #[test]
 fn two_mass_with_violin_orders_above_the_band_one_sigma_is_calibrated_over_50_seeds() {
     let spec = spec_with_runs("two-mass", &["chirp-low", "chirp-high", "decay-disk2"]);
@@ -747,7 +761,11 @@ fn two_mass_with_violin_orders_above_the_band_one_sigma_is_calibrated_over_50_se
         "[truth.violin]\ncoupling = 0.6\ndamping_ratio = 0.002\norders = 4\norders_max = 8\n\
          damping_ratio_spread = 0.3\n",
     );
-    assert_calibrated(&one_sigma_coverage(&spec), &EVERY_KIND);
+    let kinds: Vec<&str> = EVERY_KIND
+        .into_iter()
+        .filter(|k| *k != "fitted-mode f")
+        .collect();
+    assert_calibrated(&one_sigma_coverage(&spec), &kinds);
 }
 
 /// The two-mass recordings fitted with a one-body model: the fit converges as far as a wrong

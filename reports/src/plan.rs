@@ -71,7 +71,7 @@ pub struct PlanSummary {
     pub frequency_uncertainty: f64,
     /// The analysis range, Hz.
     pub range_hz: [f64; 2],
-    /// The targets, by name (`correction_std`, `zeta_rel_std`).
+    /// The targets, by name (`correction_std`, `zeta_rel_std`, `f_rel_std`).
     pub targets: Vec<PlanTargetEntry>,
     /// The noise assumed, per channel (one-sided ASD, unit/√Hz).
     pub noise: Vec<ChannelNoiseEntry>,
@@ -103,7 +103,7 @@ pub struct PlanSummary {
 /// One target.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlanTargetEntry {
-    /// `correction_std` or `zeta_rel_std`.
+    /// `correction_std`, `zeta_rel_std` or `f_rel_std`.
     pub kind: String,
     /// Its bound.
     pub value: f64,
@@ -185,12 +185,12 @@ pub struct BandEntry {
     pub file: Option<String>,
 }
 
-/// A target of a link, predicted.
+/// A target of a link or a mode, predicted.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TargetValueEntry {
-    /// The link.
-    pub link: String,
-    /// `correction_std` or `zeta_rel_std`.
+    /// The link, or the mode (`mode N`).
+    pub name: String,
+    /// `correction_std`, `zeta_rel_std` or `f_rel_std`.
     pub kind: String,
     /// The predicted value (`null`: the identification would withhold it).
     pub predicted: Option<f64>,
@@ -204,6 +204,7 @@ fn kind_name(k: TargetKind) -> &'static str {
     match k {
         TargetKind::CorrectionStd => "correction_std",
         TargetKind::ZetaRelStd => "zeta_rel_std",
+        TargetKind::FRelStd => "f_rel_std",
     }
 }
 
@@ -231,7 +232,7 @@ fn entry(t: &PlannedTest, files: &[String]) -> PlannedEntry {
             .values
             .iter()
             .map(|v| TargetValueEntry {
-                link: v.link.clone(),
+                name: v.name.clone(),
                 kind: kind_name(v.kind).into(),
                 predicted: Some(v.predicted).filter(|p| p.is_finite()),
                 target: v.target,
@@ -262,6 +263,12 @@ impl PlanSummary {
         if let Some(v) = facts.targets.zeta_rel_std {
             targets.push(PlanTargetEntry {
                 kind: "zeta_rel_std".into(),
+                value: v,
+            });
+        }
+        if let Some(v) = facts.targets.f_rel_std {
+            targets.push(PlanTargetEntry {
+                kind: "f_rel_std".into(),
                 value: v,
             });
         }
@@ -419,14 +426,14 @@ pub fn plan_text(s: &PlanSummary, out: &Path) -> String {
     let _ = writeln!(
         o,
         "  {:<10} {:<15} {:>12} {:>12} {:>12}",
-        "link", "target", "bound", "planned", "broadband"
+        "link/mode", "target", "bound", "planned", "broadband"
     );
     for (v, n) in s.planned.values.iter().zip(&s.naive_same_time.values) {
         let show = |p: Option<f64>| p.map_or("withheld".to_string(), |p| sig(p, 3));
         let _ = writeln!(
             o,
             "  {:<10} {:<15} {:>12} {:>12} {:>12}",
-            v.link,
+            v.name,
             v.kind,
             sig(v.target, 3),
             show(v.predicted),
@@ -618,7 +625,7 @@ impl Exporter for PlanHtml<'_> {
         fn find<'t>(t: &'t PlannedEntry, v: &TargetValueEntry) -> Option<&'t TargetValueEntry> {
             t.values
                 .iter()
-                .find(|w| w.link == v.link && w.kind == v.kind)
+                .find(|w| w.name == v.name && w.kind == v.kind)
         }
         let values: Vec<ValueView> = s
             .planned
@@ -629,7 +636,7 @@ impl Exporter for PlanHtml<'_> {
                 let (naive, naive_class) = value_cell(find(&s.naive, v));
                 let (same, same_class) = value_cell(find(&s.naive_same_time, v));
                 ValueView {
-                    link: v.link.clone(),
+                    link: v.name.clone(),
                     kind: v.kind.clone(),
                     target: sig(v.target, 3),
                     planned,

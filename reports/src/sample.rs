@@ -327,6 +327,7 @@ pub fn three_mass() -> Sample {
             zeta_pred: Some(0.004 + 0.003 * i as f64),
             f_fit_hz: Some(*ff),
             zeta_fit: Some(0.0041 + 0.003 * i as f64),
+            f_fit_std_hz: Some(ff * 2e-5),
             f_meas_hz: if i < 2 {
                 Some(ff * (1.0 + 0.002 * (i as f64 - 0.5)))
             } else {

@@ -35,13 +35,8 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         match *t {
             Target::CorrectionStd(v) => targets.correction_std = Some(v),
             Target::ZetaRelStd(v) => targets.zeta_rel_std = Some(v),
+            Target::FRelStd(v) => targets.f_rel_std = Some(v),
         }
-    }
-    if targets.correction_std.is_none() && targets.zeta_rel_std.is_none() {
-        return Err(Usage(
-            "--target: give at least one (correction_std=VALUE, zeta_rel_std=VALUE)".into(),
-        )
-        .into());
     }
     let mut design = identify::DesignConfig::default();
     if let Some(u) = args.frequency_uncertainty {

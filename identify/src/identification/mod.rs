@@ -595,10 +595,12 @@ fn fill_fit(out: &mut Identification, f: &FitResult, nominal: &dyn Model, suppor
         }
     }
     if usable {
+        let stds = fitted_mode_stds(f).unwrap_or_default();
         let fitted = f.modes.iter().filter(|m| m.f_hz > 0.0);
-        for (m, fm) in out.modes.iter_mut().zip(fitted) {
+        for (i, (m, fm)) in out.modes.iter_mut().zip(fitted).enumerate() {
             m.f_fit_hz = Some(fm.f_hz);
             m.zeta_fit = Some(fm.zeta);
+            m.f_fit_std_hz = stds.get(i).copied().filter(|s| s.is_finite());
         }
     }
     out.fit = Some(FitSummary {
@@ -628,6 +630,69 @@ fn fill_fit(out: &mut Identification, f: &FitResult, nominal: &dyn Model, suppor
     });
     out.warnings
         .extend(f.warnings.iter().cloned().map(IdentificationWarning::Fit));
+}
+
+/// A parameter's step, in its standard deviations, for [`fitted_mode_stds`].
+const MODE_STD_STEP: f64 = 0.01;
+
+/// The standard deviation of every fitted mode's frequency (f > 0, in frequency order), by the
+/// delta method: g_i = ∂f/∂p_i·σ_i from the fitted model's modes with each identified parameter
+/// moved by [`MODE_STD_STEP`] of its σ (every target by the same relative step), and
+/// σ_f² = Σ g_i ρ_ij g_j with the fit's correlations. `None` where a mode cannot be followed.
+fn fitted_mode_stds(f: &FitResult) -> Option<Vec<f64>> {
+    let positive = |modes: Vec<crate::modes::Mode>| -> Vec<f64> {
+        modes
+            .into_iter()
+            .filter(|m| m.f_hz > 0.0)
+            .map(|m| m.f_hz)
+            .collect()
+    };
+    let base = positive(damped_modes(&f.model.mck().ok()?).ok()?);
+    let mut g: Vec<Vec<f64>> = Vec::with_capacity(f.params.len());
+    for p in &f.params {
+        let rel = p.factor_std / p.factor;
+        if !(p.is_identified() && rel.is_finite() && rel > 0.0) {
+            g.push(vec![0.0; base.len()]);
+            continue;
+        }
+        let mut m = f.model.clone_model();
+        for t in &p.targets {
+            let v = m.get(t).ok()?;
+            m.set(t, v * (1.0 + MODE_STD_STEP * rel)).ok()?;
+        }
+        let moved = positive(damped_modes(&m.mck().ok()?).ok()?);
+        if moved.len() != base.len() {
+            return None;
+        }
+        g.push(
+            moved
+                .iter()
+                .zip(&base)
+                .map(|(a, b)| (a - b) / MODE_STD_STEP)
+                .collect(),
+        );
+    }
+    let n = f.params.len();
+    if f.correlation.nrows() != n || f.correlation.ncols() != n {
+        return None;
+    }
+    Some(
+        (0..base.len())
+            .map(|k| {
+                let mut v = 0.0;
+                for i in 0..n {
+                    for j in 0..n {
+                        let (gi, gj) = (g[i][k], g[j][k]);
+                        let r = if i == j { 1.0 } else { f.correlation[(i, j)] };
+                        if gi != 0.0 && gj != 0.0 && r.is_finite() {
+                            v += gi * r * gj;
+                        }
+                    }
+                }
+                v.max(0.0).sqrt()
+            })
+            .collect(),
+    )
 }
 
 #[cfg(test)]

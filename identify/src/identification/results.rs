@@ -52,6 +52,10 @@ pub struct ModeResult {
     pub f_fit_hz: Option<f64>,
     /// Damping ratio of the fitted model.
     pub zeta_fit: Option<f64>,
+    /// One standard deviation of `f_fit_hz`, from the fitted parameters' covariance by the
+    /// delta method (extension; absent in older files).
+    #[serde(default)]
+    pub f_fit_std_hz: Option<f64>,
     /// Natural frequency measured from the FRFs without a physical model, Hz.
     pub f_meas_hz: Option<f64>,
     /// Damping ratio measured from the FRFs without a physical model.

@@ -1,4 +1,5 @@
 //! The fewest periods per band that reach the targets: the test time a set of bands needs.
+//! Targets bound every link's correction and damping σ and every fitted mode's frequency σ.
 //!
 //! The random error of every line of a band falls as 1/√M with the M periods averaged, and the
 //! test time grows as M + 1 periods; the systematic parts of σ (held masses, skews, violin
@@ -35,6 +36,15 @@ pub struct PlanTargets {
     pub correction_std: Option<f64>,
     /// Every link's `zeta_fit_std / zeta_fit` at most this.
     pub zeta_rel_std: Option<f64>,
+    /// Every fitted mode's `f_fit_std_hz / f_fit_hz` in the analysis range at most this.
+    pub f_rel_std: Option<f64>,
+}
+
+impl PlanTargets {
+    /// Whether no target is given.
+    pub fn is_empty(&self) -> bool {
+        self.correction_std.is_none() && self.zeta_rel_std.is_none() && self.f_rel_std.is_none()
+    }
 }
 
 /// Limits of the search.
@@ -62,14 +72,16 @@ pub enum TargetKind {
     CorrectionStd,
     /// A link's `zeta_fit_std / zeta_fit`.
     ZetaRelStd,
+    /// A mode's `f_fit_std_hz / f_fit_hz`.
+    FRelStd,
 }
 
-/// One target of one link, with the value the planned test is predicted to reach (infinite when
-/// the identification would withhold it).
+/// One target of one link or mode, with the value the planned test is predicted to reach
+/// (infinite when the identification would withhold it).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetValue {
-    /// The link.
-    pub link: String,
+    /// The link, or the mode (`mode N`).
+    pub name: String,
     /// Which target.
     pub kind: TargetKind,
     /// The predicted value.
@@ -150,7 +162,7 @@ impl PlanSetting<'_> {
         for link in &id.links {
             if let Some(target) = targets.correction_std {
                 out.push(TargetValue {
-                    link: link.name.clone(),
+                    name: link.name.clone(),
                     kind: TargetKind::CorrectionStd,
                     predicted: link.correction_std.map_or(f64::INFINITY, |s| {
                         s * self.design_factors.get(&link.name).copied().unwrap_or(1.0)
@@ -164,8 +176,26 @@ impl PlanSetting<'_> {
                     _ => f64::INFINITY,
                 };
                 out.push(TargetValue {
-                    link: link.name.clone(),
+                    name: link.name.clone(),
                     kind: TargetKind::ZetaRelStd,
+                    predicted: rel,
+                    target,
+                });
+            }
+        }
+        if let Some(target) = targets.f_rel_std {
+            let (lo, hi) = self.range_hz;
+            for m in &id.modes {
+                if !m.f_pred_hz.is_some_and(|f| f >= lo && f <= hi) {
+                    continue;
+                }
+                let rel = match (m.f_fit_std_hz, m.f_fit_hz) {
+                    (Some(s), Some(f)) if f > 0.0 => s / f,
+                    _ => f64::INFINITY,
+                };
+                out.push(TargetValue {
+                    name: format!("mode {}", m.index),
+                    kind: TargetKind::FRelStd,
                     predicted: rel,
                     target,
                 });
@@ -198,7 +228,7 @@ pub fn plan_periods(
     targets: &PlanTargets,
     cfg: &SearchConfig,
 ) -> Result<PlannedTest> {
-    if targets.correction_std.is_none() && targets.zeta_rel_std.is_none() {
+    if targets.is_empty() {
         return Err(Error::Unsupported {
             part: "test plan".into(),
             reason: "no target given".into(),
@@ -207,6 +237,7 @@ pub fn plan_periods(
     for (what, t) in [
         ("correction_std", targets.correction_std),
         ("zeta_rel_std", targets.zeta_rel_std),
+        ("f_rel_std", targets.f_rel_std),
     ] {
         if let Some(t) = t {
             Error::positive(format!("test plan: target {what}"), t)?;

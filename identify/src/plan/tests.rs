@@ -300,12 +300,13 @@ fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
     let targets = PlanTargets {
         correction_std: Some(1e-4),
         zeta_rel_std: Some(0.005),
+        f_rel_std: None,
     };
     let plan = plan_periods(&setting, &bands, &targets, &SearchConfig::default()).unwrap();
     for v in &plan.values {
         eprintln!(
             "{} {:?}: predicted {:.3e}, target {:.3e}",
-            v.link, v.kind, v.predicted, v.target
+            v.name, v.kind, v.predicted, v.target
         );
     }
     eprintln!(
@@ -335,16 +336,17 @@ fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
     let measured = dsp::Measurement::stitch(outputs.clone(), runs, (5.0, 400.0)).unwrap();
     let achieved = identify(&built, &maps, Some(&measured), &FitParams::PerLink).unwrap();
     for v in &plan.values {
-        let link = achieved.links.iter().find(|l| l.name == v.link).unwrap();
+        let link = achieved.links.iter().find(|l| l.name == v.name).unwrap();
         let got = match v.kind {
             TargetKind::CorrectionStd => link.correction_std.unwrap(),
             TargetKind::ZetaRelStd => link.zeta_fit_std.unwrap() / link.zeta_fit.unwrap(),
+            TargetKind::FRelStd => unreachable!("no mode target in this plan"),
         };
-        eprintln!("{} {:?}: achieved {got:.3e}", v.link, v.kind);
+        eprintln!("{} {:?}: achieved {got:.3e}", v.name, v.kind);
         assert!(
             (v.predicted / got - 1.0).abs() < CLOSED_LOOP_TOL,
             "{} {:?}: planned {:.3e}, achieved {got:.3e}",
-            v.link,
+            v.name,
             v.kind,
             v.predicted
         );
@@ -365,6 +367,7 @@ fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
     let tight = PlanTargets {
         correction_std: Some(1e-7),
         zeta_rel_std: None,
+        f_rel_std: None,
     };
     let limits = SearchConfig {
         max_periods: 9,
@@ -460,6 +463,7 @@ fn bands_on_the_modes_beat_a_broadband_chirp_when_the_targets_bind() {
     let tight = PlanTargets {
         correction_std: Some(2e-5),
         zeta_rel_std: Some(0.002),
+        f_rel_std: None,
     };
     let plan = plan_test(&setting, &inputs, &tight, &DesignConfig::default(), &cfg).unwrap();
     assert!(plan.chosen.met && plan.naive.met);
@@ -486,6 +490,7 @@ fn bands_on_the_modes_beat_a_broadband_chirp_when_the_targets_bind() {
     let loose = PlanTargets {
         correction_std: Some(0.002),
         zeta_rel_std: Some(0.05),
+        f_rel_std: None,
     };
     let plan = plan_test(&setting, &inputs, &loose, &DesignConfig::default(), &cfg).unwrap();
     assert_eq!(plan.chosen.bands.len(), 1);
