@@ -653,3 +653,51 @@ fn a_manifest_without_a_model_is_model_free() {
         "{msg}"
     );
 }
+
+/// `[shaker]`: one peak or breakpoints, a stroke and a test time; every malformed value is
+/// refused naming its key path.
+#[test]
+fn the_shaker_limits_are_read_and_checked() {
+    let base = with_runs("body = \"m1\"", "");
+    let e = parse(&base).unwrap();
+    assert_eq!(e.shaker, None);
+    let e = parse(&format!(
+        "{base}\n[shaker]\namplitude = 3.0\nstroke_m = 0.01\n"
+    ))
+    .unwrap();
+    let s = e.shaker.unwrap();
+    assert_eq!(s.amplitude.unwrap().over((1.0, 1e4)), Some(3.0));
+    assert_eq!((s.stroke_m, s.max_test_s), (Some(0.01), None));
+    let e = parse(&format!(
+        "{base}\n[shaker]\namplitude = [[5, 2.0], [300.0, 10]]\nmax_test_s = 600\n"
+    ))
+    .unwrap();
+    let s = e.shaker.unwrap();
+    let a = s.amplitude.unwrap();
+    assert_eq!(a.over((10.0, 100.0)), Some(2.0));
+    assert_eq!(a.over((400.0, 500.0)), Some(10.0));
+    assert_eq!(s.max_test_s, Some(600.0));
+    for (bad, needle) in [
+        (
+            "amplitude = -1",
+            "shaker.amplitude: expected a positive number",
+        ),
+        (
+            "amplitude = [[5.0]]",
+            "shaker.amplitude[0]: expected a pair",
+        ),
+        ("amplitude = [[5.0, \"x\"]]", "shaker.amplitude[0][1]"),
+        (
+            "amplitude = [[5.0, 2.0], [1.0, 3.0]]",
+            "shaker.amplitude[1][0]",
+        ),
+        ("amplitude = []", "at least one"),
+        ("amplitude = \"loud\"", "shaker.amplitude"),
+        ("stroke_m = 0", "shaker.stroke_m"),
+        ("max_test_s = -5", "shaker.max_test_s"),
+        ("peak = 3", "unknown key"),
+    ] {
+        let (_, msg) = err(&format!("{base}\n[shaker]\n{bad}\n"));
+        assert!(msg.contains(needle), "{bad}: {msg}");
+    }
+}
