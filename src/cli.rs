@@ -235,8 +235,8 @@ pub struct PlanArgs {
     /// cover [default: 0.2].
     #[arg(long, value_name = "U", value_parser = positive_f64)]
     pub frequency_uncertainty: Option<f64>,
-    /// The seed plan.toml gives the simulated execution's noise.
-    #[arg(long, default_value_t = 1)]
+    /// The seed plan.toml gives the simulated execution's noise (at most 2^63 − 1).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(0..=i64::MAX as u64))]
     pub seed: u64,
     /// The output directory, written atomically.
     #[arg(long, value_name = "OUT")]

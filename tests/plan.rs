@@ -173,6 +173,36 @@ fn three_mass_plan_is_shorter_than_a_broadband_chirp_and_its_sigma_hold_when_exe
     }
     let summary = execute(&out, tmp.path());
     assert_closed_loop(&p, &summary);
+    // On the fit of the fixture's own recordings, whose violin modes it measured: the prior
+    // carries them into plan.toml's [truth], and `ident simulate` executes it.
+    let fitted = tmp.path().join("fixture-run");
+    let o = ident(&[
+        "run",
+        fixture("three-mass").to_str().unwrap(),
+        "--out",
+        fitted.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    let again = tmp.path().join("again");
+    std::fs::create_dir(&again).unwrap();
+    let p2 = plan(
+        &fixture("three-mass"),
+        &["correction_std=0.002"],
+        Some(&fitted.join("summary.json")),
+        &again.join("plan"),
+    );
+    assert!(p2["planned"]["met"].as_bool().unwrap());
+    let spec = std::fs::read_to_string(again.join("plan/plan.toml")).unwrap();
+    assert!(spec.contains("[truth.violin]") && spec.contains("violin.wires2.1.frequency"));
+    let o = ident(&[
+        "simulate",
+        again.join("plan/plan.toml").to_str().unwrap(),
+        "--out",
+        again.join("sim").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
 }
 
 #[test]
@@ -294,4 +324,20 @@ fn plan_refuses_bad_targets_priors_and_limits_and_writes_nothing() {
         assert_refused(&o, &needles);
     }
     assert!(!out.exists(), "nothing written");
+    // OUT may not be the experiment, nor any directory but an earlier plan.
+    let copy = tmp.path().join("copy");
+    crate::common::copy_dir(&fixture("four-mass"), &copy);
+    let o = ident(&[
+        "plan",
+        copy.to_str().unwrap(),
+        "--target",
+        "correction_std=0.01",
+        "--out",
+        copy.to_str().unwrap(),
+    ]);
+    assert_refused(&o, &["--out", "holds the experiment"]);
+    assert!(
+        copy.join("experiment.toml").is_file(),
+        "the experiment is intact"
+    );
 }

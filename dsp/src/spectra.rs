@@ -324,14 +324,14 @@ impl AveragedFrf {
             let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());
             let (e, q) = if px > 0.0 && py > 0.0 {
                 // ε² = (s²_ny/|Ȳ|² + s²_nx/|X̄|²)/(2M): the true input's variation cancels.
+                // No positive variance: nothing is known of the line's error, it has no weight.
                 let [nx, ny, t] = pooled[k];
                 let v = ny / py + nx / px;
-                let q = if v > 0.0 {
-                    ((nx + t) / px / v).clamp(0.0, 1.0)
+                if v > 0.0 {
+                    ((v / (2.0 * mf)).sqrt(), ((nx + t) / px / v).clamp(0.0, 1.0))
                 } else {
-                    f64::NAN
-                };
-                ((v.max(0.0) / (2.0 * mf)).sqrt(), q)
+                    (f64::INFINITY, f64::NAN)
+                }
             } else {
                 (f64::INFINITY, f64::NAN)
             };

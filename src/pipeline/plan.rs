@@ -21,6 +21,27 @@ use crate::pipeline::{report, spectra};
 
 pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let exp = super::load(&args.dir)?;
+    // OUT replaces a directory as a whole: only an earlier plan, never the experiment or
+    // anything holding it.
+    if args.out.exists() {
+        let out = std::fs::canonicalize(&args.out)
+            .with_context(|| format!("--out {}", args.out.display()))?;
+        let dir =
+            std::fs::canonicalize(&exp.dir).with_context(|| format!("{}", exp.dir.display()))?;
+        if dir.starts_with(&out) || !out.join("plan.json").is_file() {
+            return Err(Usage(format!(
+                "--out {}: exists and is not the output of an earlier `ident plan` (no \
+                 plan.json){}; remove it or choose another directory",
+                args.out.display(),
+                if dir.starts_with(&out) {
+                    ", and it holds the experiment"
+                } else {
+                    ""
+                }
+            ))
+            .into());
+        }
+    }
     let def = exp
         .model
         .as_ref()
@@ -307,12 +328,18 @@ fn channel_noise(
     })
 }
 
-/// The manifest's `[analysis] frequency_range_hz`, or the union of the recorded runs' bands.
+/// The manifest's `[analysis] frequency_range_hz`, or the union of the recorded runs' bands
+/// (as read, or as the manifest gives them).
 fn analysis_range(exp: &Experiment, recorded: Option<&Recorded>) -> anyhow::Result<(f64, f64)> {
     if let Some([lo, hi]) = exp.analysis.spectral.frequency_range_hz {
         return Ok((lo, hi));
     }
-    let bands = recorded.map_or(&[][..], |r| &r.bands[..]);
+    let given: Vec<(f64, f64)> = exp
+        .runs
+        .iter()
+        .filter_map(|r| r.band_hz.map(|[lo, hi]| (lo, hi)))
+        .collect();
+    let bands = recorded.map_or(&given[..], |r| &r.bands[..]);
     let lo = bands.iter().map(|b| b.0).fold(f64::INFINITY, f64::min);
     let hi = bands.iter().map(|b| b.1).fold(0.0, f64::max);
     if lo < hi {

@@ -650,7 +650,7 @@ fn fitted_mode_stds(f: &FitResult) -> Option<Vec<f64>> {
     let base = positive(damped_modes(&f.model.mck().ok()?).ok()?);
     let mut g: Vec<Vec<f64>> = Vec::with_capacity(f.params.len());
     for p in &f.params {
-        let rel = p.factor_std / p.factor;
+        let rel = p.std / p.value.abs();
         if !(p.is_identified() && rel.is_finite() && rel > 0.0) {
             g.push(vec![0.0; base.len()]);
             continue;

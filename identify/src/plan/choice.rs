@@ -139,10 +139,14 @@ pub fn plan_test(
                 ),
             }
         })?;
+    // A grouping that cannot be planned (a band beyond the samples one period may have) is
+    // left out; the naive band's error stands when nothing can be.
     let mut candidates = Vec::new();
     for g in &groupings {
-        if let Some(bands) = grouping_bands(g, inputs, design, max_period_s) {
-            candidates.push(plan_periods(setting, &bands, targets, search)?);
+        if let Some(bands) = grouping_bands(g, inputs, design, max_period_s)
+            && let Ok(p) = plan_periods(setting, &bands, targets, search)
+        {
+            candidates.push(p);
         }
     }
     let naive = plan_periods(

@@ -18,6 +18,8 @@ use crate::simulate::{TruthSpec, ViolinTruthSpec, true_model};
 /// The least relative frequency uncertainty a fitted prior is given: a fit's σ hold the
 /// tested structure, not the one shaken again after remounting.
 pub const MIN_FIT_UNCERTAINTY: f64 = 0.01;
+/// The largest relative frequency uncertainty a prior may have (a band reaches f(1 − u)).
+const MAX_UNCERTAINTY: f64 = 0.9;
 /// A fitted prior's mode frequencies are known to this many standard deviations.
 pub const FIT_UNCERTAINTY_SIGMAS: f64 = 3.0;
 
@@ -107,11 +109,18 @@ impl Prior {
             design_factors.insert(l.name.clone(), c);
             worst_rel = worst_rel.max(0.5 * s / c);
         }
+        let chain = matches!(def, ModelDef::Chain(_));
         for p in &fit.params {
+            // A chain's links are set by their corrections and damping above; any other
+            // model's fitted parameters (`stiffness.scale`, …) are its prior as they are.
+            let mass = p.name.ends_with(".mass") || p.name.ends_with(".inertia");
             if let Some(v) = p.value
-                && (p.name.ends_with(".mass") || p.name.ends_with(".inertia"))
+                && (mass || !chain)
             {
                 spec.params.insert(p.name.clone(), v);
+                if !chain && let Some(rel) = p.std.map(|s| s / v.abs()) {
+                    worst_rel = worst_rel.max(0.5 * rel);
+                }
             }
         }
         // (link, order, f, ζ, ε) of every violin mode the fit measured.
@@ -155,13 +164,21 @@ impl Prior {
                 }
             }
         }
+        let frequency_uncertainty = (FIT_UNCERTAINTY_SIGMAS * worst_rel).max(MIN_FIT_UNCERTAINTY);
+        if !(frequency_uncertainty < MAX_UNCERTAINTY) {
+            return Err(Error::InvalidValue {
+                what: format!("{what}: the fit's relative σ of its mode frequencies, times 3"),
+                expected: format!("below {MAX_UNCERTAINTY}: a fit this uncertain is no prior"),
+                got: frequency_uncertainty,
+            });
+        }
         let (model, _, _) = true_model(def, &spec)?;
         Ok(Prior {
             source: PriorSource::Fit,
             spec,
             model,
             design_factors,
-            frequency_uncertainty: (FIT_UNCERTAINTY_SIGMAS * worst_rel).max(MIN_FIT_UNCERTAINTY),
+            frequency_uncertainty,
         })
     }
 

@@ -258,6 +258,22 @@ pub fn plan_periods(
         })
         .collect();
     let mut values = setting.evaluate(&current, targets)?;
+    for (kind, given, what) in [
+        (TargetKind::CorrectionStd, targets.correction_std, "a link"),
+        (TargetKind::ZetaRelStd, targets.zeta_rel_std, "a link"),
+        (
+            TargetKind::FRelStd,
+            targets.f_rel_std,
+            "a mode of the prior in the analysis range",
+        ),
+    ] {
+        if given.is_some() && !values.iter().any(|v| v.kind == kind) {
+            return Err(Error::Unsupported {
+                part: format!("test plan: target {kind:?}"),
+                reason: format!("the model has no {what} for it to bound"),
+            });
+        }
+    }
     // Doubling: the band whose doubled averages lower the worst ratio most per second.
     while worst(&values) > 1.0 {
         let now = worst(&values).ln();
@@ -286,7 +302,7 @@ pub fn plan_periods(
         current[b].periods = periods;
         values = v;
     }
-    let met = worst(&values) <= 1.0;
+    let met = worst(&values) <= 1.0 && duration(&current) <= cfg.max_duration_s;
     if met {
         // Bisection per band: the fewest periods that still meet every target.
         for b in 0..current.len() {

@@ -416,8 +416,25 @@ fn parse_truth(
             }
         }
     }
-    // Every named parameter must exist in the model.
-    let mut probe = nominal.clone_model();
+    // Every named parameter must exist in the model, with the violin coupling of
+    // `[truth.violin]` when there is one (its orders' parameters are named `violin.…`).
+    let mut probe = match &violin {
+        Some(v) => {
+            let with_violin = TruthSpec {
+                violin: Some(*v),
+                ..TruthSpec::default()
+            };
+            identify::true_model(def, &with_violin)
+                .map_err(|source| Error::Model {
+                    file: t.file.to_path_buf(),
+                    path: "truth.violin".into(),
+                    source,
+                })?
+                .0
+                .into_model()
+        }
+        None => nominal.clone_model(),
+    };
     for (name, &v) in &params {
         probe.set(name, v).map_err(|source| Error::Model {
             file: t.file.to_path_buf(),
