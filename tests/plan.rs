@@ -9,7 +9,7 @@ use serde_json::Value;
 
 use crate::common::{assert_refused, fixture, ident, stderr, stdout};
 
-/// The closed loop's tolerance on every σ, relative: the issue's ±30 %. The simulated test's σ
+/// The closed loop's tolerance on every σ, relative: ±30 %, what a plan must hold to. The simulated test's σ
 /// is itself an estimate (from each line's spread between periods, pooled over its neighbours
 /// in short runs: a few per cent, up to some 15 % at two periods averaged).
 const CLOSED_LOOP_TOL: f64 = 0.3;
