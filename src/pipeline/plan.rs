@@ -84,11 +84,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
     let maps = exp.channel_maps(prior.model.model())?;
     let recorded = Recorded::of(&exp, input.noise_asd.is_some())?;
     let noise = channel_noise(&exp, &outputs, recorded.as_ref())?;
-    let shaker = exp.shaker.clone().unwrap_or(ingest::ShakerSpec {
-        amplitude: None,
-        stroke_m: None,
-        max_test_s: None,
-    });
+    let shaker = exp.shaker.clone().unwrap_or_default();
     let limits = shaker
         .limits_or(|| recorded.as_ref().and_then(|r| r.amplitude.clone()))
         .ok_or_else(|| {
@@ -107,7 +103,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         noise: &noise.noise,
         range_hz,
         params: &exp.analysis.fit,
-        design_factors: &prior.design_factors,
+        design_factors: &prior.spec.stiffness_factors,
     };
     let inputs = identify::PlanInputs {
         resonances: &resonances,

@@ -170,15 +170,12 @@ pub fn plan_test(
         periods,
         ..naive.bands[0].clone()
     }];
+    let values = setting.evaluate(&same_time_bands, targets)?;
     let naive_same_time = PlannedTest {
-        values: setting.evaluate(&same_time_bands, targets)?,
+        met: worst(&values) <= 1.0,
+        values,
         duration_s: same_time_bands[0].duration_s(),
-        met: false,
         bands: same_time_bands,
-    };
-    let naive_same_time = PlannedTest {
-        met: worst(&naive_same_time.values) <= 1.0,
-        ..naive_same_time
     };
     Ok(TestPlan {
         chosen,

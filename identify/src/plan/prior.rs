@@ -6,8 +6,6 @@
 //! ([`true_model`]), and the plan's simulation spec gives `ident simulate` the same table, so a
 //! simulated execution of the plan has the prior as its truth.
 
-use std::collections::BTreeMap;
-
 use super::bands::{DesignConfig, Resonance};
 use crate::error::{Error, Result};
 use crate::identification::{FitSummary, LinkResult, ViolinResult};
@@ -37,13 +35,12 @@ pub enum PriorSource {
 pub struct Prior {
     /// Where it comes from.
     pub source: PriorSource,
-    /// The design model changed as the prior says.
+    /// The design model changed as the prior says; its `stiffness_factors` (the prior stiffness
+    /// over the design's, per link; none for the design model) turn the corrections a fit
+    /// started from the prior reports into the design's.
     pub spec: TruthSpec,
     /// The model it makes.
     pub model: BuiltModel,
-    /// Per link, the prior stiffness over the design stiffness: a fit started from the prior
-    /// reports corrections relative to the prior, these turn them into the design's.
-    pub design_factors: BTreeMap<String, f64>,
     /// The relative uncertainty of its mode frequencies.
     pub frequency_uncertainty: f64,
 }
@@ -52,12 +49,11 @@ impl Prior {
     /// The design model, its mode frequencies known to `cfg.nominal_frequency_uncertainty`.
     pub fn design(def: &ModelDef, cfg: &DesignConfig) -> Result<Prior> {
         let spec = TruthSpec::default();
-        let (model, links, _) = true_model(def, &spec)?;
+        let (model, _, _) = true_model(def, &spec)?;
         Ok(Prior {
             source: PriorSource::Design,
             spec,
             model,
-            design_factors: links.iter().map(|l| (l.name.clone(), 1.0)).collect(),
             frequency_uncertainty: cfg.nominal_frequency_uncertainty,
         })
     }
@@ -93,7 +89,6 @@ impl Prior {
             ..TruthSpec::default()
         };
         let mut worst_rel = 0.0f64;
-        let mut design_factors = BTreeMap::new();
         for l in links {
             let missing = |key: &str| Error::Missing {
                 part: format!("{what}: link `{}`", l.name),
@@ -106,7 +101,6 @@ impl Prior {
             Error::positive(format!("{what}: link `{}`: correction", l.name), c)?;
             spec.stiffness_factors.insert(l.name.clone(), c);
             spec.damping_ratios.insert(l.name.clone(), z);
-            design_factors.insert(l.name.clone(), c);
             worst_rel = worst_rel.max(0.5 * s / c);
         }
         let chain = matches!(def, ModelDef::Chain(_));
@@ -177,7 +171,6 @@ impl Prior {
             source: PriorSource::Fit,
             spec,
             model,
-            design_factors,
             frequency_uncertainty,
         })
     }

@@ -126,7 +126,7 @@ pub struct PlanSetting<'a> {
     pub range_hz: (f64, f64),
     /// The fit's parameters.
     pub params: &'a FitParams,
-    /// Per link, the prior's stiffness over the design's ([`super::Prior::design_factors`]):
+    /// Per link, the prior's stiffness over the design's (the prior's `stiffness_factors`):
     /// corrections are reported relative to the design. A link not named has 1.
     pub design_factors: &'a BTreeMap<String, f64>,
 }

@@ -9,7 +9,7 @@ use crate::walk::{Rule, Tbl};
 const SHAKER_KEYS: &[&str] = &["amplitude", "stroke_m", "max_test_s"];
 
 /// `[shaker]` as given: the limits, and which of them the manifest states.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ShakerSpec {
     /// The peak input amplitude per frequency (`amplitude`), if given.
     pub amplitude: Option<AmplitudeLimit>,
