@@ -200,6 +200,8 @@ pub enum Target {
     ZetaRelStd(f64),
     /// `f_rel_std=V`: every fitted mode's frequency known to ±V relative.
     FRelStd(f64),
+    /// `violin=found`: every predicted violin mode in the analysis range found.
+    ViolinFound,
 }
 
 fn parse_target(text: &str) -> Result<Target, String> {
@@ -211,8 +213,10 @@ fn parse_target(text: &str) -> Result<Target, String> {
         "correction_std" => Ok(Target::CorrectionStd(number()?)),
         "zeta_rel_std" => Ok(Target::ZetaRelStd(number()?)),
         "f_rel_std" => Ok(Target::FRelStd(number()?)),
+        "violin" if value.trim() == "found" => Ok(Target::ViolinFound),
+        "violin" => Err(format!("violin: expected `found`, got `{value}`")),
         other => Err(format!(
-            "unknown target `{other}`; valid: correction_std, zeta_rel_std, f_rel_std"
+            "unknown target `{other}`; valid: correction_std, zeta_rel_std, f_rel_std, violin"
         )),
     }
 }
@@ -224,7 +228,9 @@ pub struct PlanArgs {
     pub dir: PathBuf,
     /// A target, KEY=VALUE: correction_std (every link's correction_std at most VALUE),
     /// zeta_rel_std (every link's zeta_fit_std / zeta_fit at most VALUE) or f_rel_std (every
-    /// fitted mode's f_fit_std_hz / f_fit_hz at most VALUE). Repeat for several.
+    /// fitted mode's f_fit_std_hz / f_fit_hz at most VALUE), or violin=found (every predicted
+    /// violin mode in the analysis range found by the violin search, with probability 0.9).
+    /// Repeat for several.
     #[arg(long = "target", value_name = "KEY=VALUE", required = true, value_parser = parse_target)]
     pub targets: Vec<Target>,
     /// A summary.json of `ident run` on this experiment: plan on its fitted model instead of the
@@ -235,6 +241,19 @@ pub struct PlanArgs {
     /// cover [default: 0.2].
     #[arg(long, value_name = "U", value_parser = positive_f64)]
     pub frequency_uncertainty: Option<f64>,
+    /// For violin=found, the coupling ε of the violin modes into each wire's stiffness where no
+    /// earlier fit measured them [default: 0.05].
+    #[arg(long, value_name = "EPS", value_parser = positive_f64)]
+    pub violin_coupling: Option<f64>,
+    /// For violin=found, the damping ratio of each violin mode no earlier fit measured
+    /// [default: 0.002].
+    #[arg(long, value_name = "ZETA", value_parser = positive_f64)]
+    pub violin_damping: Option<f64>,
+    /// For violin=found, the relative uncertainty of each predicted violin frequency no earlier
+    /// fit measured; its band covers it, and it must be found anywhere within it
+    /// [default: 0.05].
+    #[arg(long, value_name = "U", value_parser = non_negative_f64)]
+    pub violin_uncertainty: Option<f64>,
     /// The seed plan.toml gives the simulated execution's noise (at most 2^63 − 1).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(0..=i64::MAX as u64))]
     pub seed: u64,
@@ -338,6 +357,15 @@ fn positive_f64(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
         Ok(v) => Err(format!("must be a positive finite number, got {v}")),
+        Err(e) => Err(format!("not a number: {e}")),
+    }
+}
+
+/// A finite number at least zero.
+fn non_negative_f64(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("must be a finite number at least 0, got {v}")),
         Err(e) => Err(format!("not a number: {e}")),
     }
 }

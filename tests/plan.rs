@@ -173,6 +173,39 @@ fn three_mass_plan_is_shorter_than_a_broadband_chirp_and_its_sigma_hold_when_exe
     }
     let summary = execute(&out, tmp.path());
     assert_closed_loop(&p, &summary);
+    // Asked to find the violin modes with the fixture's recorded noise: wire1's first order
+    // (on disk1, just below it) is found; the orders seen only on the deeper channels are
+    // stated out of reach, with the best their bands reach, and the prior's violin coupling
+    // is the executed truth.
+    let violin_out = tmp.path().join("violin-plan");
+    let pv = plan(&fixture("three-mass"), &["violin=found"], None, &violin_out);
+    let found: Vec<&Value> = pv["planned"]["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|v| v["kind"] == "violin_found")
+        .collect();
+    assert!(found.len() >= 5, "{found:?}");
+    let wire1 = found
+        .iter()
+        .find(|v| v["name"] == "wire1 violin 1")
+        .unwrap();
+    assert!(wire1["met"].as_bool().unwrap() && wire1["predicted"].as_f64().unwrap() <= 0.1);
+    assert!(
+        found
+            .iter()
+            .any(|v| !v["met"].as_bool().unwrap() && v["best_reachable"].is_number())
+    );
+    assert!(
+        std::fs::read_to_string(violin_out.join("plan.html"))
+            .unwrap()
+            .contains("not within the limits")
+    );
+    assert!(
+        std::fs::read_to_string(violin_out.join("plan.toml"))
+            .unwrap()
+            .contains("[truth.violin]")
+    );
     // On the fit of the fixture's own recordings, whose violin modes it measured: the prior
     // carries them into plan.toml's [truth], and `ident simulate` executes it.
     let fitted = tmp.path().join("fixture-run");
@@ -253,6 +286,110 @@ fn four_mass_closed_loop_holds_and_a_plan_on_its_fit_is_tighter() {
     assert_closed_loop(&p2, &s2);
 }
 
+/// Seeds of the violin closed loop.
+const VIOLIN_SEEDS: u64 = 20;
+
+/// `violin=found` on the one-mass chain (its wire's violin orders seen on the mass itself), each
+/// order's frequency taken as known (`--violin-uncertainty 0`) and put where a test sees least
+/// of it, halfway between two lines of its band: over [`VIOLIN_SEEDS`] executions the violin
+/// search misses the orders the plan finds about as often as it predicts (its miss probability,
+/// each at most 0.1), and every order the plan states unreachable within the limits is missed.
+#[test]
+fn violin_modes_are_missed_as_often_as_the_plan_predicts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("plan");
+    let o = ident(&[
+        "plan",
+        fixture("one-mass").to_str().unwrap(),
+        "--target",
+        "violin=found",
+        "--violin-uncertainty",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    let p = read_json(&out.join("plan.json"));
+    assert_eq!(p["violin"]["detection_probability"].as_f64(), Some(0.9));
+    let values: Vec<&Value> = p["planned"]["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|v| v["kind"] == "violin_found")
+        .collect();
+    // (name, predicted miss probability, reachable) per order; its frequency halfway between
+    // two lines of the band holding it.
+    let mut orders = Vec::new();
+    let mut truth = String::from("\n[truth.params]\n");
+    for v in p["parasitic"].as_array().unwrap() {
+        if v["kind"] != "violin" || v["band"].is_null() {
+            continue;
+        }
+        let band = p["planned"]["bands"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|b| b["name"] == v["band"])
+            .unwrap();
+        let t = band["period_s"].as_f64().unwrap();
+        let halfway = ((v["f_hz"].as_f64().unwrap() * t).floor() + 0.5) / t;
+        let (link, order) = (v["link"].as_str().unwrap(), v["order"].as_u64().unwrap());
+        truth += &format!("\"violin.{link}.{order}.frequency\" = {halfway}\n");
+        let name = format!("{link} violin {order}");
+        let planned = values.iter().find(|x| x["name"] == name.as_str()).unwrap();
+        let miss = planned["predicted"].as_f64().unwrap();
+        let reachable = planned["best_reachable"].is_null();
+        assert_eq!(reachable, miss <= 0.1, "{name}: {planned}");
+        orders.push((link.to_string(), order, miss, reachable));
+    }
+    assert!(
+        orders.iter().filter(|o| o.3).count() >= 3,
+        "three orders at least are found within the limits: {orders:?}"
+    );
+    assert!(
+        orders.iter().any(|o| !o.3),
+        "the highest are not: {orders:?}"
+    );
+    let spec = std::fs::read_to_string(out.join("plan.toml")).unwrap();
+    assert!(!spec.contains("[truth.params]"));
+    let mut missed = vec![0u64; orders.len()];
+    for seed in 1..=VIOLIN_SEEDS {
+        let dir = tmp.path().join(format!("seed-{seed}"));
+        std::fs::create_dir(&dir).unwrap();
+        let text = spec.replacen("\nseed = 1\n", &format!("\nseed = {seed}\n"), 1) + &truth;
+        std::fs::write(dir.join("plan.toml"), text).unwrap();
+        let summary = execute(&dir, &dir);
+        for (i, (link, order, ..)) in orders.iter().enumerate() {
+            let found = summary["violin"].as_array().unwrap().iter().any(|v| {
+                v["link"].as_str() == Some(link.as_str()) && v["order"].as_u64() == Some(*order)
+            });
+            missed[i] += u64::from(!found);
+        }
+    }
+    let n = VIOLIN_SEEDS as f64;
+    let (mut expected, mut variance, mut observed) = (0.0, 0.0, 0.0);
+    for ((name, order, miss, reachable), &m) in orders.iter().zip(&missed) {
+        eprintln!("{name} violin {order}: predicted miss {miss:.3}, missed {m} of {VIOLIN_SEEDS}");
+        if *reachable {
+            expected += n * miss;
+            variance += n * miss * (1.0 - miss);
+            observed += m as f64;
+        } else {
+            assert_eq!(
+                m, VIOLIN_SEEDS,
+                "{name} {order}: planned unreachable, found"
+            );
+        }
+    }
+    // Binomial: within three standard deviations (and one miss) of the predicted count.
+    let sd = variance.sqrt();
+    assert!(
+        (observed - expected).abs() <= 3.0 * sd + 1.0,
+        "missed {observed} times, predicted {expected:.1} ± {sd:.1}"
+    );
+}
+
 #[test]
 fn plan_refuses_bad_targets_priors_and_limits_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();
@@ -280,6 +417,28 @@ fn plan_refuses_bad_targets_priors_and_limits_and_writes_nothing() {
         out.to_str().unwrap(),
     ]);
     assert_refused(&o, &["correction_std", "positive"]);
+    let o = ident(&[
+        "plan",
+        dir,
+        "--target",
+        "violin=maybe",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_refused(&o, &["violin: expected `found`"]);
+    // A model that predicts no violin mode (a mass-spring matrix model).
+    let o = ident(&[
+        "plan",
+        fixture("lateral").to_str().unwrap(),
+        "--target",
+        "violin=found",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_refused(
+        &o,
+        &["experiment.toml", "violin=found", "chain models only"],
+    );
     let not_summary = tmp.path().join("not-summary.json");
     std::fs::write(&not_summary, "{\"schema\": \"ident.plan/1\"}").unwrap();
     let o = ident(&[

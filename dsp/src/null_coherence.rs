@@ -46,7 +46,7 @@ pub fn without_null_coherence(frf: &FrfEstimate, band_hz: (f64, f64)) -> FrfEsti
         .filter(|&&f| f >= band_hz.0 && f <= band_hz.1)
         .count();
     let mut out = frf.clone();
-    if let Some(limit) = pooled_error_threshold(frf, n_lines) {
+    if let Some(limit) = pooled_error_threshold(frf, n_lines, NULL_COHERENCE_FALSE_ALARM) {
         let averaged = out
             .averaged
             .as_mut()
@@ -78,15 +78,16 @@ pub fn without_null_coherence(frf: &FrfEstimate, band_hz: (f64, f64)) -> FrfEsti
 /// thousand lines), but the pooled noise does: where an output records noise alone, |Ȳ|² is its
 /// noise's variance of the mean s²_ny/M times an exponential variable E, so
 /// ε² ≈ s²_ny/(2M|Ȳ|²) = 1/(2E), and ε < e₀ with probability exp(−1/(2e₀²)). That is
-/// `false_alarm / n_tests` at e₀ = 1/√(2·ln(n_tests/false_alarm)) (0.2 over a thousand lines).
-pub fn pooled_error_threshold(frf: &FrfEstimate, n_tests: usize) -> Option<f64> {
+/// `false_alarm / n_tests` at e₀ = 1/√(2·ln(n_tests/false_alarm)) (0.2 over a thousand lines
+/// at 1 %).
+pub fn pooled_error_threshold(frf: &FrfEstimate, n_tests: usize, false_alarm: f64) -> Option<f64> {
     frf.averaged.as_ref()?;
     if !matches!(frf.method, crate::Method::Synchronous { .. })
         || frf.n_averages >= crate::spectra::POOLED_BELOW_AVERAGES
     {
         return None;
     }
-    let x = (n_tests.max(1) as f64 / NULL_COHERENCE_FALSE_ALARM).ln();
+    let x = (n_tests.max(1) as f64 / false_alarm).ln();
     Some(1.0 / (2.0 * x).sqrt())
 }
 

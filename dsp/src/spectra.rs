@@ -159,6 +159,9 @@ pub struct AveragedFrf {
     pub input_noise: Vec<f64>,
     /// s²_Y at each line, likewise: the output channel's noise.
     pub output_noise: Vec<f64>,
+    /// The degrees of freedom each line's `rel_err` rests on: 2(M − 1) times the lines its
+    /// noise is pooled over ([`LINE_ERROR_DOF`]).
+    pub error_dof: usize,
 }
 
 impl FrfEstimate {
@@ -218,6 +221,15 @@ impl FrfEstimate {
             Some(a) => (&a.h, &a.rel_err),
             None => (&self.h1, &self.rel_err),
         }
+    }
+
+    /// The averages a line's random error rests on, as a number of averages N whose error has
+    /// 2(N − 1) degrees of freedom: `error_dof / 2 + 1` for a period-locked estimate (its
+    /// pooled lines counted), `n_averages` otherwise.
+    pub fn error_averages(&self) -> usize {
+        self.averaged
+            .as_ref()
+            .map_or(self.n_averages, |a| a.error_dof / 2 + 1)
     }
 
     /// `AveragedFrf::input_share` of a period-locked run, `None` otherwise.
@@ -317,7 +329,7 @@ impl AveragedFrf {
                 true_input,
             ]);
         }
-        let pooled = pool_lines(&parts, x, m);
+        let (pooled, lines) = pool_lines(&parts, x, m);
         let mut rel_err = Vec::with_capacity(n);
         let mut input_share = Vec::with_capacity(n);
         for k in 0..n {
@@ -344,6 +356,7 @@ impl AveragedFrf {
             input_share,
             input_noise,
             output_noise,
+            error_dof: 2 * (m - 1) * lines,
         })
     }
 }
@@ -366,14 +379,15 @@ pub const POOLED_BELOW_AVERAGES: usize = 5;
 /// `parts` pooled over the nearest lines where X̄ ≠ 0 (see [`LINE_ERROR_DOF`]): the mean over
 /// a window of L lines, L odd, the fewest with 2(M − 1)·L ≥ [`LINE_ERROR_DOF`], kept inside
 /// the excited lines at the edges; every line as it is from [`POOLED_BELOW_AVERAGES`] periods.
-fn pool_lines(parts: &[[f64; 3]], x: &[Complex64], m: usize) -> Vec<[f64; 3]> {
+/// With the lines pooled (1: none).
+fn pool_lines(parts: &[[f64; 3]], x: &[Complex64], m: usize) -> (Vec<[f64; 3]>, usize) {
     if m >= POOLED_BELOW_AVERAGES {
-        return parts.to_vec();
+        return (parts.to_vec(), 1);
     }
     let dof = 2 * (m - 1);
     let mut lines = LINE_ERROR_DOF.div_ceil(dof);
     if lines <= 1 {
-        return parts.to_vec();
+        return (parts.to_vec(), 1);
     }
     if lines % 2 == 0 {
         lines += 1;
@@ -381,7 +395,7 @@ fn pool_lines(parts: &[[f64; 3]], x: &[Complex64], m: usize) -> Vec<[f64; 3]> {
     let excited: Vec<usize> = (0..x.len()).filter(|&k| x[k].norm_sqr() > 0.0).collect();
     let mut out = parts.to_vec();
     if excited.len() < lines {
-        return out;
+        return (out, 1);
     }
     let half = lines / 2;
     for (i, &k) in excited.iter().enumerate() {
@@ -394,7 +408,7 @@ fn pool_lines(parts: &[[f64; 3]], x: &[Complex64], m: usize) -> Vec<[f64; 3]> {
         }
         out[k] = sum.map(|s| s / lines as f64);
     }
-    out
+    (out, lines)
 }
 
 /// `sqrt(1 − γ²) / (|γ| sqrt(2 n))`, with `root_two_n = sqrt(2 n)`.
@@ -1714,9 +1728,14 @@ pub(crate) mod pooled_tests {
             (mean_weight - 22.0 / 20.0).abs() < MEAN_WEIGHT_TOL,
             "mean weight {mean_weight}"
         );
+        assert_eq!(
+            a.error_dof, 22,
+            "two degrees of freedom on each of eleven lines"
+        );
         // Five periods averaged: no pooling, the one-line formula.
         let (x, y, sxx, syy, sxy) = moments_of(5, 50, (vx, vy), false, 4);
         let a = AveragedFrf::from_moments(&x, &y, &sxx, &syy, &sxy, 5).unwrap();
+        assert_eq!(a.error_dof, 8);
         for k in 0..50 {
             let unbias = 5.0 / 4.0;
             let (px, py) = (x[k].norm_sqr(), y[k].norm_sqr());

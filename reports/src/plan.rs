@@ -11,7 +11,8 @@ use polars::prelude::{Column, CsvWriter, DataFrame, SerWriter};
 use serde::{Deserialize, Serialize};
 
 use identify::{
-    LinkPrediction, PlanTargets, PlannedTest, Resonance, ShakerLimits, TargetKind, TestPlan,
+    DETECTION_PROBABILITY, LinkPrediction, PlanTargets, PlannedTest, Resonance, ShakerLimits,
+    TargetKind, TestPlan, ViolinAssumption,
 };
 
 use crate::format::sig;
@@ -46,6 +47,8 @@ pub struct PlanFacts<'a> {
     pub limits_source: &'a str,
     /// The prior's modes in the analysis range.
     pub resonances: &'a [Resonance],
+    /// What the `violin_found` target assumes, when it is given.
+    pub violin: Option<&'a ViolinAssumption>,
     /// The links' violin and internal modes, predicted.
     pub parasitic: &'a [LinkPrediction],
     /// The plan.
@@ -71,8 +74,12 @@ pub struct PlanSummary {
     pub frequency_uncertainty: f64,
     /// The analysis range, Hz.
     pub range_hz: [f64; 2],
-    /// The targets, by name (`correction_std`, `zeta_rel_std`, `f_rel_std`).
+    /// The targets, by name (`correction_std`, `zeta_rel_std`, `f_rel_std`, `violin_found`).
     pub targets: Vec<PlanTargetEntry>,
+    /// What the `violin_found` target assumes of violin modes no earlier test measured
+    /// (extension; absent without that target).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub violin: Option<ViolinAssumptionEntry>,
     /// The noise assumed, per channel (one-sided ASD, unit/√Hz).
     pub noise: Vec<ChannelNoiseEntry>,
     /// Where it comes from.
@@ -107,6 +114,19 @@ pub struct PlanTargetEntry {
     pub kind: String,
     /// Its bound.
     pub value: f64,
+}
+
+/// What the `violin_found` target assumes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ViolinAssumptionEntry {
+    /// Each wire's coupling ε of its violin modes into its stiffness.
+    pub coupling: f64,
+    /// Each violin mode's damping ratio.
+    pub damping_ratio: f64,
+    /// The relative uncertainty of a predicted violin frequency.
+    pub frequency_uncertainty: f64,
+    /// The probability with which each is to be found.
+    pub detection_probability: f64,
 }
 
 /// One piece of the amplitude limit.
@@ -188,9 +208,10 @@ pub struct BandEntry {
 /// A target of a link or a mode, predicted.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TargetValueEntry {
-    /// The link, or the mode (`mode N`).
+    /// The link, the mode (`mode N`) or the violin mode (`LINK violin N`).
     pub name: String,
-    /// `correction_std`, `zeta_rel_std` or `f_rel_std`.
+    /// `correction_std`, `zeta_rel_std`, `f_rel_std` or `violin_found` (the probability that
+    /// the violin search misses the violin mode; at most 1 − `detection_probability`: found).
     pub kind: String,
     /// The predicted value (`null`: the identification would withhold it).
     pub predicted: Option<f64>,
@@ -198,6 +219,10 @@ pub struct TargetValueEntry {
     pub target: f64,
     /// Whether it is met.
     pub met: bool,
+    /// For a violin mode no band finds within the limits, the best value its band reaches
+    /// there (extension; absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_reachable: Option<f64>,
 }
 
 fn kind_name(k: TargetKind) -> &'static str {
@@ -205,6 +230,7 @@ fn kind_name(k: TargetKind) -> &'static str {
         TargetKind::CorrectionStd => "correction_std",
         TargetKind::ZetaRelStd => "zeta_rel_std",
         TargetKind::FRelStd => "f_rel_std",
+        TargetKind::ViolinFound => "violin_found",
     }
 }
 
@@ -237,6 +263,7 @@ fn entry(t: &PlannedTest, files: &[String]) -> PlannedEntry {
                 predicted: Some(v.predicted).filter(|p| p.is_finite()),
                 target: v.target,
                 met: v.is_met(),
+                best_reachable: v.best_reachable,
             })
             .collect(),
     }
@@ -272,6 +299,12 @@ impl PlanSummary {
                 value: v,
             });
         }
+        if facts.targets.violin_found {
+            targets.push(PlanTargetEntry {
+                kind: "violin_found".into(),
+                value: 1.0 - DETECTION_PROBABILITY,
+            });
+        }
         let (lo, hi) = facts.range_hz;
         let mut parasitic = Vec::new();
         for l in facts.parasitic {
@@ -299,6 +332,12 @@ impl PlanSummary {
             frequency_uncertainty: facts.frequency_uncertainty,
             range_hz: [lo, hi],
             targets,
+            violin: facts.violin.map(|v| ViolinAssumptionEntry {
+                coupling: v.coupling,
+                damping_ratio: v.damping_ratio,
+                frequency_uncertainty: v.frequency_uncertainty,
+                detection_probability: DETECTION_PROBABILITY,
+            }),
             noise: facts.noise.to_vec(),
             noise_source: facts.noise_source.into(),
             limits: facts
@@ -396,7 +435,7 @@ pub fn plan_toml_header(s: &PlanSummary) -> Vec<String> {
     for t in &s.targets {
         if let Some((p, target)) = PlanSummary::worst(&s.planned, &t.kind) {
             h.push(format!(
-                "{} ≤ {}: predicted worst link {}",
+                "{} ≤ {}: predicted worst {}",
                 t.kind,
                 sig(target, 3),
                 sig(p, 3)
@@ -425,19 +464,23 @@ pub fn plan_text(s: &PlanSummary, out: &Path) -> String {
     }
     let _ = writeln!(
         o,
-        "  {:<10} {:<15} {:>12} {:>12} {:>12}",
+        "  {:<16} {:<15} {:>12} {:>12} {:>12}",
         "link/mode", "target", "bound", "planned", "broadband"
     );
     for (v, n) in s.planned.values.iter().zip(&s.naive_same_time.values) {
-        let show = |p: Option<f64>| p.map_or("withheld".to_string(), |p| sig(p, 3));
+        let show = |p: Option<f64>| p.map_or(unknown(&v.kind).to_string(), |p| sig(p, 3));
         let _ = writeln!(
             o,
-            "  {:<10} {:<15} {:>12} {:>12} {:>12}",
+            "  {:<16} {:<15} {:>12} {:>12} {:>12}{}",
             v.name,
             v.kind,
             sig(v.target, 3),
             show(v.predicted),
-            show(n.predicted)
+            show(n.predicted),
+            v.best_reachable.map_or(String::new(), |b| format!(
+                "  (not within the limits: {} at best)",
+                sig(b, 2)
+            ))
         );
     }
     for p in s.parasitic.iter().filter(|p| p.band.is_none()) {
@@ -605,10 +648,22 @@ fn test_view(name: &'static str, t: &PlannedEntry) -> TestView {
     }
 }
 
+/// What an infinite predicted value of a target of `kind` means.
+fn unknown(kind: &str) -> &'static str {
+    if kind == "violin_found" {
+        "not seen"
+    } else {
+        "withheld"
+    }
+}
+
 fn value_cell(v: Option<&TargetValueEntry>) -> (String, &'static str) {
     match v {
         Some(v) => (
-            v.predicted.map_or("withheld".into(), |p| sig(p, 3)),
+            v.predicted.map_or(unknown(&v.kind).into(), |p| sig(p, 3))
+                + &v.best_reachable.map_or(String::new(), |b| {
+                    format!(" (not within the limits: {} at best)", sig(b, 3))
+                }),
             if v.met { "ok" } else { "bad" },
         ),
         None => ("—".into(), ""),

@@ -57,6 +57,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             Target::CorrectionStd(v) => targets.correction_std = Some(v),
             Target::ZetaRelStd(v) => targets.zeta_rel_std = Some(v),
             Target::FRelStd(v) => targets.f_rel_std = Some(v),
+            Target::ViolinFound => targets.violin_found = true,
         }
     }
     let mut design = identify::DesignConfig::default();
@@ -81,7 +82,6 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             .map_err(|e| Usage(format!("--prior {}: {e}", path.display())))?
         }
     };
-    let maps = exp.channel_maps(prior.model.model())?;
     let recorded = Recorded::of(&exp, input.noise_asd.is_some())?;
     let noise = channel_noise(&exp, &outputs, recorded.as_ref())?;
     let shaker = exp.shaker.clone().unwrap_or_default();
@@ -95,7 +95,22 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             ))
         })?;
     let range_hz = analysis_range(&exp, recorded.as_ref())?;
+    let d = identify::ViolinAssumption::default();
+    let assume = identify::ViolinAssumption {
+        coupling: args.violin_coupling.unwrap_or(d.coupling),
+        damping_ratio: args.violin_damping.unwrap_or(d.damping_ratio),
+        frequency_uncertainty: args.violin_uncertainty.unwrap_or(d.frequency_uncertainty),
+    };
+    let prior = if targets.violin_found {
+        prior
+            .with_violin(&def, &assume, range_hz)
+            .map_err(|e| Usage(format!("{}: {e}", exp.manifest().display())))?
+    } else {
+        prior
+    };
+    let maps = exp.channel_maps(prior.model.model())?;
     let resonances = prior.resonances(range_hz)?;
+    let violin = prior.violin_resonances();
     let setting = identify::PlanSetting {
         nominal: &prior.model,
         maps: &maps,
@@ -104,9 +119,11 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         range_hz,
         params: &exp.analysis.fit,
         design_factors: &prior.spec.stiffness_factors,
+        violin: prior.violin_check(),
     };
     let inputs = identify::PlanInputs {
         resonances: &resonances,
+        violin: &violin,
         limits: &limits,
         input: input.quantity,
     };
@@ -152,6 +169,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             "the recorded runs (the peak of a chirp of each run's input RMS, over its band)"
         },
         resonances: &resonances,
+        violin: targets.violin_found.then_some(&assume),
         parasitic: &parasitic,
         plan: &plan,
         excitation_files: &excitations.iter().map(|e| e.0.clone()).collect::<Vec<_>>(),

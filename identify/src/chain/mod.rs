@@ -210,6 +210,14 @@ impl ChainModel {
         self.shunt.as_ref().map(|s| s.2)
     }
 
+    /// Every link's violin coupling, by link name, in link order (links without none).
+    pub fn violin_couplings(&self) -> Vec<(&str, &ViolinCoupling)> {
+        self.links
+            .iter()
+            .filter_map(|l| Some((l.name.as_str(), l.violin.as_ref()?)))
+            .collect()
+    }
+
     /// Sets the violin coupling of link `link`.
     pub fn set_violin(&mut self, link: &str, violin: ViolinCoupling) -> Result<()> {
         let i = self.link_index(link)?;

@@ -49,6 +49,7 @@ pub use results::{
 };
 pub use support::MODE_COHERENCE_LINES;
 pub use synthesis::{ChannelSynthesis, ModalSynthesis, agreement as synthesis_agreement};
+pub(crate) use violin_search::BandSearch;
 pub use violin_search::{MAX_UNEXPLAINED, VIOLIN_FALSE_ALARM, VIOLIN_SAME_PEAK};
 pub use warning::IdentificationWarning;
 

@@ -4,7 +4,8 @@
 //! Each run the stitched FRF is made of is searched on its own lines and band (cut to the
 //! analysis range): a band's H1, random error and number of averages belong together, while the
 //! stitched curve mixes line spacings and error models. The threshold is
-//! [`crate::detection_threshold`] for that band's averages, its lines × channels and a
+//! [`crate::detection_threshold`] for the averages that band's line errors rest on (a short
+//! period-locked run's pooled lines count), its lines × channels and a
 //! family-wise false-alarm probability [`VIOLIN_FALSE_ALARM`]. A peak seen by two overlapping
 //! bands is kept once, from the band where it is most significant.
 
@@ -28,6 +29,46 @@ pub const VIOLIN_SAME_PEAK: f64 = 0.002;
 /// The most unexplained peaks reported, the most significant first.
 pub const MAX_UNEXPLAINED: usize = 10;
 
+/// How one band is searched: the threshold on the normalised residual q and the lines whose
+/// error says something of the system.
+pub(crate) struct BandSearch {
+    /// [`detection_threshold`] for the averages the band's line errors rest on
+    /// ([`dsp::FrfEstimate::error_averages`]: a short period-locked run's pooled lines count),
+    /// its lines × channels and [`VIOLIN_FALSE_ALARM`].
+    pub threshold: f64,
+    coherence_min: f64,
+    error_max: Option<f64>,
+}
+
+impl BandSearch {
+    /// The search of a band whose first output's estimate is `first`, over `n_tests` lines ×
+    /// channels.
+    pub(crate) fn of(first: &dsp::FrfEstimate, n_tests: usize) -> BandSearch {
+        let error_max = dsp::pooled_error_threshold(first, n_tests, VIOLIN_FALSE_ALARM);
+        // A line is searched when its coherence is not within reach of noise alone; with the
+        // errors pooled over lines the estimated coherence of so few periods tells nothing, and
+        // the pooled error is tested instead (dsp::pooled_error_threshold).
+        let coherence_min = match error_max {
+            Some(_) => FIT_COHERENCE_MIN,
+            None => FIT_COHERENCE_MIN.max(dsp::coherence_threshold(
+                first.n_averages,
+                n_tests,
+                VIOLIN_FALSE_ALARM,
+            )),
+        };
+        BandSearch {
+            threshold: detection_threshold(first.error_averages(), n_tests, VIOLIN_FALSE_ALARM),
+            coherence_min,
+            error_max,
+        }
+    }
+
+    /// Whether line `k` of `e` is searched.
+    pub(crate) fn sees(&self, e: &dsp::FrfEstimate, k: usize) -> bool {
+        e.coherence[k] >= self.coherence_min && self.error_max.is_none_or(|m| e.best().1[k] < m)
+    }
+}
+
 /// The violin matches and unexplained peaks of every stitched band of `measured`, merged.
 pub(crate) fn detect_violin(
     measured: &Measurement,
@@ -44,12 +85,7 @@ pub(crate) fn detect_violin(
         if lines.is_empty() {
             continue;
         }
-        let n_tests = lines.len() * maps.len();
-        let coherence_min = FIT_COHERENCE_MIN.max(dsp::coherence_threshold(
-            first.n_averages,
-            n_tests,
-            VIOLIN_FALSE_ALARM,
-        ));
+        let search = BandSearch::of(first, lines.len() * maps.len());
         // An impact band is seen through its exponential window: the model is compared there
         // at ω − iσ (crate::model).
         let sigma = first
@@ -80,7 +116,7 @@ pub(crate) fn detect_violin(
                             .iter()
                             .map(|&k| {
                                 let dominant = dominant_band(st, e.f_hz[k]) == Some(band_index);
-                                if dominant && e.coherence[k] >= coherence_min {
+                                if dominant && search.sees(e, k) {
                                     rel_err[k]
                                 } else {
                                     f64::INFINITY
@@ -94,7 +130,7 @@ pub(crate) fn detect_violin(
                 .collect(),
         };
         let cfg = ViolinConfig {
-            min_significance: detection_threshold(first.n_averages, n_tests, VIOLIN_FALSE_ALARM),
+            min_significance: search.threshold,
             ..Default::default()
         };
         if !cfg.min_significance.is_finite() {

@@ -79,11 +79,23 @@ impl DesignConfig {
     }
 }
 
-/// A mode a band must hold: the prior's frequency, damping ratio and relative frequency
+/// What a resonance a band must hold is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResonanceKind {
+    /// A mode of the prior.
+    Mode,
+    /// A predicted violin mode ([`super::PlannedViolin`]).
+    Violin,
+}
+
+/// A resonance a band must hold: the prior's frequency, damping ratio and relative frequency
 /// uncertainty.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Resonance {
-    /// Its index among the prior's modes (1-based).
+    /// A mode or a violin mode.
+    pub kind: ResonanceKind,
+    /// A mode's index among the prior's modes (1-based); a violin mode's place in the list of
+    /// violin modes planned for (0-based).
     pub index: usize,
     /// Frequency, Hz.
     pub f_hz: f64,
@@ -264,6 +276,7 @@ mod tests {
 
     fn mode(index: usize, f_hz: f64, zeta: f64) -> Resonance {
         Resonance {
+            kind: ResonanceKind::Mode,
             index,
             f_hz,
             zeta,

@@ -7,7 +7,8 @@ use super::bands::{Cluster, DesignConfig, Resonance, band_for, clusters, partiti
 use super::design::BandDesign;
 use super::limits::ShakerLimits;
 use super::search::{
-    MIN_PERIODS, PlanSetting, PlanTargets, PlannedTest, SearchConfig, plan_periods, worst,
+    MIN_PERIODS, PlanSetting, PlanTargets, PlannedTest, SearchConfig, missed, plan_periods, worst,
+    worst_fit,
 };
 use crate::error::{Error, Result};
 use crate::quantity::Quantity;
@@ -23,8 +24,8 @@ pub struct TestPlan {
     pub naive: PlannedTest,
     /// The same chirp, as many periods as fit in the chosen test's time.
     pub naive_same_time: PlannedTest,
-    /// The prior's modes in the analysis range that no band can hold (the limits cover no
-    /// frequency near them).
+    /// The prior's modes and violin modes in the analysis range that no band can hold (the
+    /// limits cover no frequency near them).
     pub unexcited: Vec<Resonance>,
 }
 
@@ -33,6 +34,8 @@ pub struct TestPlan {
 pub struct PlanInputs<'a> {
     /// The prior's modes in the analysis range.
     pub resonances: &'a [Resonance],
+    /// The violin modes a band must hold (for the `violin_found` target; else empty).
+    pub violin: &'a [Resonance],
     /// What the shaker can do.
     pub limits: &'a ShakerLimits,
     /// The input channel's quantity.
@@ -79,6 +82,7 @@ fn naive_band(
     let inside: Vec<Resonance> = inputs
         .resonances
         .iter()
+        .chain(inputs.violin)
         .filter(|m| m.f_hz >= stretch.0 && m.f_hz <= stretch.1)
         .copied()
         .collect();
@@ -93,13 +97,25 @@ fn naive_band(
     )
 }
 
-/// Met first, by time; then by how near they come.
+/// Met first, by time; then the fewest targets missed; then those meeting every target of the
+/// fit (missing only violin modes no band finds within the limits), by time; then by how near
+/// they come.
 fn better(a: &PlannedTest, b: &PlannedTest) -> bool {
     match (a.met, b.met) {
         (true, false) => true,
         (false, true) => false,
         (true, true) => a.duration_s < b.duration_s,
-        (false, false) => worst(&a.values) < worst(&b.values),
+        (false, false) => {
+            let (ma, mb) = (missed(&a.values), missed(&b.values));
+            let (wa, wb) = (worst_fit(&a.values), worst_fit(&b.values));
+            if ma != mb {
+                ma < mb
+            } else if wa <= 1.0 && wb <= 1.0 {
+                a.duration_s < b.duration_s
+            } else {
+                wa < wb
+            }
+        }
     }
 }
 
@@ -113,7 +129,13 @@ pub fn plan_test(
 ) -> Result<TestPlan> {
     design.validate()?;
     inputs.limits.validate(inputs.input)?;
-    for m in inputs.resonances {
+    let every: Vec<Resonance> = inputs
+        .resonances
+        .iter()
+        .chain(inputs.violin)
+        .copied()
+        .collect();
+    for m in &every {
         if !(m.zeta.is_finite() && m.zeta > 0.0 && m.f_hz.is_finite() && m.f_hz > 0.0) {
             return Err(Error::Unsupported {
                 part: format!("test plan: the prior's mode {} at {} Hz", m.index, m.f_hz),
@@ -127,7 +149,7 @@ pub fn plan_test(
     }
     // The longest period: the fewest periods of one band within the test's time.
     let max_period_s = search.max_duration_s / MIN_PERIODS as f64;
-    let (groups, unexcited) = clusters(inputs.resonances, setting.range_hz, inputs.limits, design);
+    let (groups, unexcited) = clusters(&every, setting.range_hz, inputs.limits, design);
     let groupings = partitions(&groups);
     let naive_design =
         naive_band(inputs, setting.range_hz, design, max_period_s).ok_or_else(|| {

@@ -20,7 +20,9 @@
 //! deviations the test will give, from the fit's own weights, covariance and model-form terms
 //! (its residuals are zero, its reduced χ² below 1, so they are the Fisher information's).
 //!
-//! [`plan_periods`] finds the fewest periods per band that reach given targets.
+//! [`plan_periods`] finds the fewest periods per band that reach given targets; the target that
+//! every predicted violin mode be found is checked on the same predicted measurement
+//! ([`ViolinCheck`]).
 //!
 //! The excitation's coefficients X_k are those of the very signal `ident simulate` generates
 //! ([`dsp::BandLimitedChirp`]), so a simulated test of the same design has these errors on
@@ -33,8 +35,9 @@ mod limits;
 mod predict;
 mod prior;
 mod search;
+mod violin;
 
-pub use bands::{Cluster, DesignConfig, Resonance, round_period, round_sample_rate};
+pub use bands::{Cluster, DesignConfig, Resonance, ResonanceKind, round_period, round_sample_rate};
 pub use choice::{PlanInputs, TestPlan, plan_test};
 pub use design::BandDesign;
 pub use limits::{AmplitudeLimit, LimitSegment, ShakerLimits};
@@ -43,6 +46,7 @@ pub use prior::{FIT_UNCERTAINTY_SIGMAS, MIN_FIT_UNCERTAINTY, Prior, PriorSource}
 pub use search::{
     PlanSetting, PlanTargets, PlannedTest, SearchConfig, TargetKind, TargetValue, plan_periods,
 };
+pub use violin::{DETECTION_PROBABILITY, PlannedViolin, ViolinAssumption, ViolinCheck};
 
 #[cfg(test)]
 mod tests;

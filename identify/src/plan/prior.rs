@@ -6,7 +6,10 @@
 //! ([`true_model`]), and the plan's simulation spec gives `ident simulate` the same table, so a
 //! simulated execution of the plan has the prior as its truth.
 
-use super::bands::{DesignConfig, Resonance};
+use std::collections::BTreeMap;
+
+use super::bands::{DesignConfig, Resonance, ResonanceKind};
+use super::violin::{PlannedViolin, ViolinAssumption, ViolinCheck, violin_modes};
 use crate::error::{Error, Result};
 use crate::identification::{FitSummary, LinkResult, ViolinResult};
 use crate::model_def::{BuiltModel, ModelDef};
@@ -43,6 +46,12 @@ pub struct Prior {
     pub model: BuiltModel,
     /// The relative uncertainty of its mode frequencies.
     pub frequency_uncertainty: f64,
+    /// The violin modes a test must find, with [`Prior::with_violin`]; empty otherwise.
+    pub violin: Vec<PlannedViolin>,
+    /// The prior without violin coupling, with [`Prior::with_violin`]: the chain a fit has.
+    pub plain: Option<BuiltModel>,
+    /// The relative uncertainty of each violin mode an earlier test measured, by (link, order).
+    measured_violin: BTreeMap<(String, usize), f64>,
 }
 
 impl Prior {
@@ -55,6 +64,9 @@ impl Prior {
             spec,
             model,
             frequency_uncertainty: cfg.nominal_frequency_uncertainty,
+            violin: Vec::new(),
+            plain: None,
+            measured_violin: BTreeMap::new(),
         })
     }
 
@@ -119,6 +131,7 @@ impl Prior {
         }
         // (link, order, f, ζ, ε) of every violin mode the fit measured.
         type Found<'v> = (&'v str, u32, f64, Option<f64>, Option<f64>);
+        let mut measured_violin = BTreeMap::new();
         let found: Vec<Found<'_>> = violin
             .iter()
             .filter_map(|v| {
@@ -145,6 +158,16 @@ impl Prior {
                     orders: found.iter().map(|f| f.1 as usize).max().unwrap_or(1),
                     draw: None,
                 });
+                for v in violin {
+                    if let (Some(link), Some(order), Some(f), Some(s)) =
+                        (&v.link, v.order, v.f_meas_hz, v.f_meas_std_hz)
+                    {
+                        measured_violin.insert(
+                            (link.clone(), order as usize),
+                            (FIT_UNCERTAINTY_SIGMAS * s / f).max(MIN_FIT_UNCERTAINTY),
+                        );
+                    }
+                }
                 for &(link, order, f, z, c) in &found {
                     spec.params
                         .insert(format!("violin.{link}.{order}.frequency"), f);
@@ -172,7 +195,88 @@ impl Prior {
             spec,
             model,
             frequency_uncertainty,
+            violin: Vec::new(),
+            plain: None,
+            measured_violin,
         })
+    }
+
+    /// The prior made ready for the `violin=found` target: a prior without violin coupling (the
+    /// design model, or a fit that measured none) is given `assume`'s coupling and damping on
+    /// every wire, with as many orders as the wire with the most below the top of `range_hz`;
+    /// [`Prior::violin`] lists its violin modes inside `range_hz` (a measured one known to its
+    /// fit's σ as the modes are, any other to `assume.frequency_uncertainty`), and
+    /// [`Prior::plain`] is the prior without the coupling.
+    pub fn with_violin(
+        mut self,
+        def: &ModelDef,
+        assume: &ViolinAssumption,
+        range_hz: (f64, f64),
+    ) -> Result<Prior> {
+        assume.validate()?;
+        let refused = |reason: &str| Error::Unsupported {
+            part: "test plan: target violin=found".into(),
+            reason: reason.into(),
+        };
+        let Some(chain) = self.model.chain() else {
+            return Err(refused("violin modes are predicted for chain models only"));
+        };
+        if self.spec.violin.is_none() {
+            let orders = chain
+                .link_predictions_up_to(range_hz.1, 64)?
+                .iter()
+                .map(|p| p.violin_hz.len())
+                .max()
+                .unwrap_or(0);
+            if orders == 0 {
+                return Err(refused(
+                    "the model predicts no violin mode below the top of the analysis range (a \
+                     wire with geometry and load)",
+                ));
+            }
+            self.spec.violin = Some(ViolinTruthSpec {
+                coupling: assume.coupling,
+                damping_ratio: assume.damping_ratio,
+                orders,
+                draw: None,
+            });
+            self.model = true_model(def, &self.spec)?.0;
+        }
+        let mut plain = self.spec.clone();
+        plain.violin = None;
+        plain.params.retain(|name, _| !name.starts_with("violin."));
+        self.plain = Some(true_model(def, &plain)?.0);
+        let measured = &self.measured_violin;
+        self.violin = violin_modes(&self.model, range_hz, |link, order| {
+            measured
+                .get(&(link.to_string(), order))
+                .copied()
+                .unwrap_or(assume.frequency_uncertainty)
+        });
+        if self.violin.is_empty() {
+            return Err(refused(
+                "no wire of the model has a violin mode inside the analysis range",
+            ));
+        }
+        Ok(self)
+    }
+
+    /// What the `violin=found` target checks, after [`Prior::with_violin`].
+    pub fn violin_check(&self) -> Option<ViolinCheck<'_>> {
+        Some(ViolinCheck {
+            structure: &self.model,
+            plain: self.plain.as_ref()?,
+            modes: &self.violin,
+        })
+    }
+
+    /// Its violin modes as bands must hold them.
+    pub fn violin_resonances(&self) -> Vec<Resonance> {
+        self.violin
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v.resonance(i))
+            .collect()
     }
 
     /// Its modes inside `range_hz`, each with the prior's frequency uncertainty.
@@ -183,6 +287,7 @@ impl Prior {
             .enumerate()
             .filter(|(_, m)| m.f_hz >= range_hz.0 && m.f_hz <= range_hz.1)
             .map(|(i, m)| Resonance {
+                kind: ResonanceKind::Mode,
                 index: i + 1,
                 f_hz: m.f_hz,
                 zeta: m.zeta,

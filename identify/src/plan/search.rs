@@ -1,9 +1,13 @@
 //! The fewest periods per band that reach the targets: the test time a set of bands needs.
-//! Targets bound every link's correction and damping σ and every fitted mode's frequency σ.
+//! Targets bound every link's correction and damping σ and every fitted mode's frequency σ, and
+//! ask every predicted violin mode to be found.
 //!
 //! The random error of every line of a band falls as 1/√M with the M periods averaged, and the
 //! test time grows as M + 1 periods; the systematic parts of σ (held masses, skews, violin
-//! orders) do not fall at all. Starting from [`MIN_AVERAGED_PERIODS`] per band, the search doubles
+//! orders) do not fall at all. With the `violin_found` target each band first gets the fewest
+//! periods that find the violin modes it holds ([`PlanSetting::violin_floors`]; a mode no number
+//! of periods within the limits finds is stated, with the best value reached, and takes no
+//! time). Starting from these floors ([`MIN_AVERAGED_PERIODS`] per band otherwise), the search doubles
 //! the averaged periods of the band that lowers the worst target ratio (predicted σ over its
 //! target, the largest over every link and target) most per second of test time added, until
 //! every target is met or no band can lower it; then it takes each band down to the fewest
@@ -13,7 +17,8 @@
 use std::collections::BTreeMap;
 
 use super::design::BandDesign;
-use super::predict::predicted_measurement;
+use super::predict::{predicted_measurement, predicted_run};
+use super::violin::{DETECTION_PROBABILITY, ViolinCheck};
 use crate::error::{Error, Result};
 use crate::fit::FitParams;
 use crate::identification::identify;
@@ -38,12 +43,18 @@ pub struct PlanTargets {
     pub zeta_rel_std: Option<f64>,
     /// Every fitted mode's `f_fit_std_hz / f_fit_hz` in the analysis range at most this.
     pub f_rel_std: Option<f64>,
+    /// Every predicted violin mode in the analysis range found by the violin search
+    /// ([`super::violin`]).
+    pub violin_found: bool,
 }
 
 impl PlanTargets {
     /// Whether no target is given.
     pub fn is_empty(&self) -> bool {
-        self.correction_std.is_none() && self.zeta_rel_std.is_none() && self.f_rel_std.is_none()
+        self.correction_std.is_none()
+            && self.zeta_rel_std.is_none()
+            && self.f_rel_std.is_none()
+            && !self.violin_found
     }
 }
 
@@ -74,13 +85,16 @@ pub enum TargetKind {
     ZetaRelStd,
     /// A mode's `f_fit_std_hz / f_fit_hz`.
     FRelStd,
+    /// A violin mode's detection: the probability that the violin search misses it
+    /// ([`super::violin`]; at most 1 − [`super::DETECTION_PROBABILITY`]: found).
+    ViolinFound,
 }
 
 /// One target of one link or mode, with the value the planned test is predicted to reach
 /// (infinite when the identification would withhold it).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetValue {
-    /// The link, or the mode (`mode N`).
+    /// The link, the mode (`mode N`) or the violin mode (`LINK violin N`).
     pub name: String,
     /// Which target.
     pub kind: TargetKind,
@@ -88,6 +102,9 @@ pub struct TargetValue {
     pub predicted: f64,
     /// The target.
     pub target: f64,
+    /// For a violin mode no band can find within the limits, the best value the band holding
+    /// it reaches there (at the most periods the limits allow).
+    pub best_reachable: Option<f64>,
 }
 
 impl TargetValue {
@@ -129,6 +146,8 @@ pub struct PlanSetting<'a> {
     /// Per link, the prior's stiffness over the design's (the prior's `stiffness_factors`):
     /// corrections are reported relative to the design. A link not named has 1.
     pub design_factors: &'a BTreeMap<String, f64>,
+    /// The violin modes to find, for the `violin_found` target.
+    pub violin: Option<ViolinCheck<'a>>,
 }
 
 impl PlanSetting<'_> {
@@ -168,6 +187,7 @@ impl PlanSetting<'_> {
                         s * self.design_factors.get(&link.name).copied().unwrap_or(1.0)
                     }),
                     target,
+                    best_reachable: None,
                 });
             }
             if let Some(target) = targets.zeta_rel_std {
@@ -180,6 +200,7 @@ impl PlanSetting<'_> {
                     kind: TargetKind::ZetaRelStd,
                     predicted: rel,
                     target,
+                    best_reachable: None,
                 });
             }
         }
@@ -198,6 +219,25 @@ impl PlanSetting<'_> {
                     kind: TargetKind::FRelStd,
                     predicted: rel,
                     target,
+                    best_reachable: None,
+                });
+            }
+        }
+        if targets.violin_found
+            && let Some(check) = &self.violin
+        {
+            for v in check.modes {
+                out.push(TargetValue {
+                    name: v.name(),
+                    kind: TargetKind::ViolinFound,
+                    predicted: check.miss_probability(
+                        self.maps,
+                        &measured.runs,
+                        self.range_hz,
+                        v,
+                    )?,
+                    target: 1.0 - DETECTION_PROBABILITY,
+                    best_reachable: None,
                 });
             }
         }
@@ -205,10 +245,143 @@ impl PlanSetting<'_> {
     }
 }
 
+/// Per band, the fewest periods that find every violin mode it holds; and the violin modes (by
+/// index) that no band finds within the limits, with the best value their band reaches.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(super) struct ViolinFloors {
+    periods: Vec<usize>,
+    unreachable: Vec<(usize, f64)>,
+}
+
+impl PlanSetting<'_> {
+    /// The violin modes' floors of `bands` (with the `violin_found` target; every band
+    /// [`MIN_PERIODS`] otherwise). A band's violin modes are found on its own run (its lines,
+    /// error and averages; the violin search searches each band on its own): the periods are
+    /// doubled until every one of them is found or the limits stop it, and then bisected to the
+    /// fewest that find those that can be.
+    fn violin_floors(
+        &self,
+        bands: &[BandDesign],
+        targets: &PlanTargets,
+        cfg: &SearchConfig,
+    ) -> Result<ViolinFloors> {
+        let mut floors = ViolinFloors {
+            periods: vec![MIN_PERIODS; bands.len()],
+            unreachable: Vec::new(),
+        };
+        let Some(check) = self.violin.filter(|_| targets.violin_found) else {
+            return Ok(floors);
+        };
+        let mut held_somewhere = vec![false; check.modes.len()];
+        for (b, band) in bands.iter().enumerate() {
+            let held: Vec<usize> = (0..check.modes.len())
+                .filter(|&i| check.modes[i].held_by(band.band_hz, self.range_hz))
+                .collect();
+            // The most periods the limits give the band on its own.
+            let cap = cfg.max_periods.min(
+                (cfg.max_duration_s * band.sample_rate_hz / band.period_samples() as f64).floor()
+                    as usize,
+            );
+            if held.is_empty() || cap < MIN_PERIODS {
+                continue;
+            }
+            let ratios = |periods: usize| -> Result<Vec<f64>> {
+                let run = predicted_run(
+                    self.nominal.model(),
+                    self.maps,
+                    &BandDesign {
+                        periods,
+                        ..band.clone()
+                    },
+                    self.noise,
+                )?;
+                held.iter()
+                    .map(|&i| {
+                        check.miss_probability(
+                            self.maps,
+                            std::slice::from_ref(&run),
+                            self.range_hz,
+                            &check.modes[i],
+                        )
+                    })
+                    .collect()
+            };
+            let miss_max = 1.0 - DETECTION_PROBABILITY;
+            let found = |r: &[f64]| r.iter().all(|&x| x <= miss_max);
+            // Doubling until every one is found or the cap; each try kept.
+            let mut tried = vec![(MIN_PERIODS, ratios(MIN_PERIODS)?)];
+            while let Some((p, r)) = tried.last()
+                && !found(r)
+                && *p < cap
+            {
+                let next = (2 * (p - 1) + 1).min(cap);
+                tried.push((next, ratios(next)?));
+            }
+            let (_, last) = tried.last().expect("one try at least");
+            let reachable: Vec<bool> = last.iter().map(|&x| x <= miss_max).collect();
+            for (j, &i) in held.iter().enumerate() {
+                if reachable[j] {
+                    held_somewhere[i] = true;
+                } else {
+                    floors.unreachable.push((i, last[j]));
+                }
+            }
+            if !reachable.iter().any(|&r| r) {
+                continue;
+            }
+            // Bisection: the fewest periods that find every reachable one, between the most
+            // tried that do not and the fewest tried that do.
+            let enough = |r: &[f64]| {
+                r.iter()
+                    .zip(&reachable)
+                    .all(|(&x, &ok)| !ok || x <= miss_max)
+            };
+            let mut hi = tried
+                .iter()
+                .find(|(_, r)| enough(r))
+                .map(|(p, _)| *p)
+                .expect("the last try finds every reachable one");
+            let mut lo = tried
+                .iter()
+                .filter(|(p, r)| *p < hi && !enough(r))
+                .map(|(p, _)| *p)
+                .max();
+            while let Some(l) = lo
+                && hi - l > 1
+            {
+                let mid = (l + hi) / 2;
+                if enough(&ratios(mid)?) {
+                    hi = mid;
+                } else {
+                    lo = Some(mid);
+                }
+            }
+            floors.periods[b] = hi;
+        }
+        // A mode some band finds is not unreachable for another.
+        floors.unreachable.retain(|(i, _)| !held_somewhere[*i]);
+        Ok(floors)
+    }
+}
+
 /// The worst ratio of predicted value to target.
 pub(super) fn worst(values: &[TargetValue]) -> f64 {
+    worst_of(values.iter())
+}
+
+/// The worst ratio over the targets the fit's σ set (not the violin modes, whose bands are
+/// given their periods first: [`PlanSetting::violin_floors`]).
+pub(super) fn worst_fit(values: &[TargetValue]) -> f64 {
+    worst_of(values.iter().filter(|v| v.kind != TargetKind::ViolinFound))
+}
+
+/// How many targets are missed.
+pub(super) fn missed(values: &[TargetValue]) -> usize {
+    values.iter().filter(|v| !v.is_met()).count()
+}
+
+fn worst_of<'v>(values: impl Iterator<Item = &'v TargetValue>) -> f64 {
     values
-        .iter()
         .map(|v| {
             let r = v.predicted / v.target;
             if r.is_finite() { r } else { WITHHELD_RATIO }
@@ -250,10 +423,12 @@ pub fn plan_periods(
             got: cfg.max_periods as f64,
         });
     }
+    let floors = setting.violin_floors(bands, targets, cfg)?;
     let mut current: Vec<BandDesign> = bands
         .iter()
-        .map(|b| BandDesign {
-            periods: MIN_PERIODS,
+        .zip(&floors.periods)
+        .map(|(b, &periods)| BandDesign {
+            periods,
             ..b.clone()
         })
         .collect();
@@ -266,6 +441,11 @@ pub fn plan_periods(
             targets.f_rel_std,
             "a mode of the prior in the analysis range",
         ),
+        (
+            TargetKind::ViolinFound,
+            targets.violin_found.then_some(1.0),
+            "predicted violin mode in the analysis range",
+        ),
     ] {
         if given.is_some() && !values.iter().any(|v| v.kind == kind) {
             return Err(Error::Unsupported {
@@ -275,8 +455,8 @@ pub fn plan_periods(
         }
     }
     // Doubling: the band whose doubled averages lower the worst ratio most per second.
-    while worst(&values) > 1.0 {
-        let now = worst(&values).ln();
+    while worst_fit(&values) > 1.0 {
+        let now = worst_fit(&values).ln();
         // (gain, band, periods, values)
         let mut best: Option<(f64, usize, usize, Vec<TargetValue>)> = None;
         for b in 0..current.len() {
@@ -291,7 +471,7 @@ pub fn plan_periods(
                 continue;
             }
             let v = setting.evaluate(&candidate, targets)?;
-            let gain = (now - worst(&v).ln()) / (duration(&candidate) - duration(&current));
+            let gain = (now - worst_fit(&v).ln()) / (duration(&candidate) - duration(&current));
             if gain > 0.0 && best.as_ref().is_none_or(|(g, ..)| gain > *g) {
                 best = Some((gain, b, doubled, v));
             }
@@ -302,19 +482,20 @@ pub fn plan_periods(
         current[b].periods = periods;
         values = v;
     }
-    let met = worst(&values) <= 1.0 && duration(&current) <= cfg.max_duration_s;
-    if met {
-        // Bisection per band: the fewest periods that still meet every target.
+    let fits = worst_fit(&values) <= 1.0 && duration(&current) <= cfg.max_duration_s;
+    if fits {
+        // Bisection per band: the fewest periods (no fewer than its violin floor) that still
+        // meet every target of the fit.
         for b in 0..current.len() {
             // `hi` always meets every target; `at_hi` holds its values once evaluated.
-            let (mut lo, mut hi) = (MIN_PERIODS, current[b].periods);
+            let (mut lo, mut hi) = (floors.periods[b], current[b].periods);
             let mut at_hi = None;
             while lo < hi {
                 let mid = (lo + hi) / 2;
                 let mut candidate = current.clone();
                 candidate[b].periods = mid;
                 let v = setting.evaluate(&candidate, targets)?;
-                if worst(&v) <= 1.0 {
+                if worst_fit(&v) <= 1.0 {
                     hi = mid;
                     at_hi = Some(v);
                 } else {
@@ -327,6 +508,17 @@ pub fn plan_periods(
             }
         }
     }
+    for v in values
+        .iter_mut()
+        .filter(|v| v.kind == TargetKind::ViolinFound)
+    {
+        v.best_reachable = floors
+            .unreachable
+            .iter()
+            .find(|(i, _)| setting.violin.is_some_and(|c| c.modes[*i].name() == v.name))
+            .map(|(_, r)| *r);
+    }
+    let met = worst(&values) <= 1.0 && duration(&current) <= cfg.max_duration_s;
     Ok(PlannedTest {
         duration_s: duration(&current),
         bands: current,

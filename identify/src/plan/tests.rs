@@ -282,6 +282,7 @@ fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
         range_hz: (5.0, 400.0),
         params: &FitParams::PerLink,
         design_factors: &Default::default(),
+        violin: None,
     };
     let bands = vec![
         BandDesign {
@@ -301,6 +302,7 @@ fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
         correction_std: Some(1e-4),
         zeta_rel_std: Some(0.005),
         f_rel_std: None,
+        violin_found: false,
     };
     let plan = plan_periods(&setting, &bands, &targets, &SearchConfig::default()).unwrap();
     for v in &plan.values {
@@ -340,7 +342,9 @@ fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
         let got = match v.kind {
             TargetKind::CorrectionStd => link.correction_std.unwrap(),
             TargetKind::ZetaRelStd => link.zeta_fit_std.unwrap() / link.zeta_fit.unwrap(),
-            TargetKind::FRelStd => unreachable!("no mode target in this plan"),
+            TargetKind::FRelStd | TargetKind::ViolinFound => {
+                unreachable!("no mode or violin target in this plan")
+            }
         };
         eprintln!("{} {:?}: achieved {got:.3e}", v.name, v.kind);
         assert!(
@@ -368,6 +372,7 @@ fn the_planned_periods_are_the_fewest_that_reach_the_targets() {
         correction_std: Some(1e-7),
         zeta_rel_std: None,
         f_rel_std: None,
+        violin_found: false,
     };
     let limits = SearchConfig {
         max_periods: 9,
@@ -436,6 +441,7 @@ fn bands_on_the_modes_beat_a_broadband_chirp_when_the_targets_bind() {
         range_hz: (5.0, 1000.0),
         params: &FitParams::PerLink,
         design_factors: &Default::default(),
+        violin: None,
     };
     let resonances: Vec<_> = crate::modes::damped_modes(&model.mck().unwrap())
         .unwrap()
@@ -443,6 +449,7 @@ fn bands_on_the_modes_beat_a_broadband_chirp_when_the_targets_bind() {
         .filter(|m| m.f_hz > 0.0)
         .enumerate()
         .map(|(i, m)| super::Resonance {
+            kind: super::ResonanceKind::Mode,
             index: i + 1,
             f_hz: m.f_hz,
             zeta: m.zeta,
@@ -456,6 +463,7 @@ fn bands_on_the_modes_beat_a_broadband_chirp_when_the_targets_bind() {
     };
     let inputs = PlanInputs {
         resonances: &resonances,
+        violin: &[],
         limits: &limits,
         input: Quantity::Acceleration,
     };
@@ -464,6 +472,7 @@ fn bands_on_the_modes_beat_a_broadband_chirp_when_the_targets_bind() {
         correction_std: Some(2e-5),
         zeta_rel_std: Some(0.002),
         f_rel_std: None,
+        violin_found: false,
     };
     let plan = plan_test(&setting, &inputs, &tight, &DesignConfig::default(), &cfg).unwrap();
     assert!(plan.chosen.met && plan.naive.met);
@@ -491,10 +500,185 @@ fn bands_on_the_modes_beat_a_broadband_chirp_when_the_targets_bind() {
         correction_std: Some(0.002),
         zeta_rel_std: Some(0.05),
         f_rel_std: None,
+        violin_found: false,
     };
     let plan = plan_test(&setting, &inputs, &loose, &DesignConfig::default(), &cfg).unwrap();
     assert_eq!(plan.chosen.bands.len(), 1);
     assert_eq!(plan.chosen.bands[0].name, "broadband");
     assert_eq!(plan.chosen.bands[0].periods, MIN_PERIODS);
     assert!(plan.chosen.met);
+}
+
+/// Noise ASD of every channel in the violin tests, (m/s²)/√Hz.
+const VIOLIN_NOISE_ASD: f64 = 1e-3;
+
+/// The three-mass chain with the predicted first violin order of every wire (coupling 0.2,
+/// ζ 0.002), the same chain without it, and wire1's violin mode (near 900 Hz, seen on disk1)
+/// known to ±1 %.
+fn violin_setting() -> (
+    crate::model_def::BuiltModel,
+    crate::model_def::BuiltModel,
+    Vec<PlannedViolin>,
+) {
+    use crate::model_def::BuiltModel;
+    let plain = three_mass([1.0; 3], [0.01; 3]);
+    let structure = plain.clone().with_predicted_violin(1, 0.2, 0.002).unwrap();
+    let structure = BuiltModel::Chain(structure);
+    let modes = super::violin::violin_modes(&structure, (5.0, 2000.0), |_, _| 0.01);
+    assert_eq!(modes.len(), 3, "one order per wire: {modes:?}");
+    (structure, BuiltModel::Chain(plain), modes)
+}
+
+/// A band around wire1's violin mode: the more periods it averages, the less likely the search
+/// misses the mode; from few periods it is missed, from many found; a band that does not hold
+/// the mode's whole uncertain frequency never finds it.
+#[test]
+fn a_violin_mode_is_missed_less_the_more_periods_its_band_averages() {
+    let (structure, plain, modes) = violin_setting();
+    let v = modes.iter().find(|v| v.link == "wire1").unwrap();
+    let maps = maps(structure.model());
+    let check = ViolinCheck {
+        structure: &structure,
+        plain: &plain,
+        modes: &modes,
+    };
+    let noise = ChannelNoise {
+        input_asd: VIOLIN_NOISE_ASD,
+        output_asd: vec![VIOLIN_NOISE_ASD; 3],
+    };
+    let around = |periods: usize, reach: f64| BandDesign {
+        name: "violin".into(),
+        band_hz: (v.f_hz * (1.0 - reach), v.f_hz * (1.0 + reach)),
+        period_s: 1.0,
+        periods,
+        sample_rate_hz: 4096.0,
+        amplitude: 10.0,
+        shape: dsp::ChirpShape::Linear,
+    };
+    let range = (5.0, 2000.0);
+    let miss = |band: &BandDesign| {
+        let run = predicted_run(structure.model(), &maps, band, &noise).unwrap();
+        check
+            .miss_probability(&maps, std::slice::from_ref(&run), range, v)
+            .unwrap()
+    };
+    let periods = [3, 5, 9, 17, 33, 65, 129, 257];
+    let p: Vec<f64> = periods.iter().map(|&n| miss(&around(n, 0.06))).collect();
+    eprintln!("miss probability at {periods:?} periods: {p:?}");
+    // Below five periods averaged the errors are pooled over lines (more degrees of freedom
+    // than five to eight periods of one line give): monotone from nine periods on, and missed
+    // almost surely before.
+    assert!(p[2..].windows(2).all(|w| w[1] <= w[0]), "{p:?}");
+    assert!(p[..3].iter().all(|&x| x > 0.99), "{p:?}");
+    assert!(p[periods.len() - 1] < 0.01, "{p:?}");
+    assert_eq!(
+        miss(&around(257, 0.005)),
+        1.0,
+        "a band narrower than the uncertainty"
+    );
+}
+
+/// With the `violin_found` target the band holding the violin mode gets the fewest periods
+/// that find it (one fewer misses it); under a time limit too short for that, the mode is
+/// stated unreachable with the best value its band reaches, the test is unmet and the band
+/// takes no time for it.
+#[test]
+fn a_violin_band_gets_the_fewest_periods_that_find_its_mode() {
+    use crate::fit::FitParams;
+    let (structure, plain, modes) = violin_setting();
+    let wire1: Vec<PlannedViolin> = modes.into_iter().filter(|v| v.link == "wire1").collect();
+    let v = &wire1[0];
+    let maps = maps(structure.model());
+    let outputs: Vec<String> = ["disk1", "disk2", "cylinder"].map(String::from).to_vec();
+    let noise = ChannelNoise {
+        input_asd: VIOLIN_NOISE_ASD,
+        output_asd: vec![VIOLIN_NOISE_ASD; 3],
+    };
+    let setting = PlanSetting {
+        nominal: &structure,
+        maps: &maps,
+        outputs: &outputs,
+        noise: &noise,
+        range_hz: (5.0, 2000.0),
+        params: &FitParams::PerLink,
+        design_factors: &Default::default(),
+        violin: Some(ViolinCheck {
+            structure: &structure,
+            plain: &plain,
+            modes: &wire1,
+        }),
+    };
+    let bands = vec![
+        BandDesign {
+            name: "modes".into(),
+            band_hz: (5.0, 400.0),
+            period_s: 2.0,
+            ..band()
+        },
+        BandDesign {
+            name: "violin".into(),
+            band_hz: (v.f_hz * 0.94, v.f_hz * 1.06),
+            period_s: 1.0,
+            periods: 3,
+            sample_rate_hz: 4096.0,
+            amplitude: 10.0,
+            shape: dsp::ChirpShape::Linear,
+        },
+    ];
+    let targets = PlanTargets {
+        violin_found: true,
+        ..PlanTargets::default()
+    };
+    let plan = plan_periods(&setting, &bands, &targets, &SearchConfig::default()).unwrap();
+    let found = |p: &PlannedTest| {
+        p.values
+            .iter()
+            .find(|t| t.kind == TargetKind::ViolinFound)
+            .unwrap()
+            .clone()
+    };
+    let value = found(&plan);
+    eprintln!(
+        "periods {:?}: miss probability {:.3}",
+        plan.bands.iter().map(|b| b.periods).collect::<Vec<_>>(),
+        value.predicted
+    );
+    assert!(plan.met && value.is_met() && value.best_reachable.is_none());
+    assert_eq!(
+        plan.bands[0].periods,
+        super::search::MIN_PERIODS,
+        "the modes' band holds no violin mode"
+    );
+    let n = plan.bands[1].periods;
+    assert!(
+        n > super::search::MIN_PERIODS,
+        "the violin band needs more than the fewest periods"
+    );
+    let mut fewer = plan.bands.clone();
+    fewer[1].periods = n - 1;
+    let v_fewer = setting.evaluate(&fewer, &targets).unwrap();
+    assert!(
+        !v_fewer.iter().all(TargetValue::is_met),
+        "{n} − 1 periods still find it"
+    );
+    // A time limit the violin band cannot find its mode within.
+    let short = SearchConfig {
+        max_duration_s: 0.5 * (n as f64),
+        ..SearchConfig::default()
+    };
+    let unmet = plan_periods(&setting, &bands, &targets, &short).unwrap();
+    let value = found(&unmet);
+    assert!(!unmet.met && !value.is_met());
+    let best = value
+        .best_reachable
+        .expect("the best within the limits is stated");
+    assert!(
+        best > 1.0 - DETECTION_PROBABILITY && best < 1.0,
+        "best {best}"
+    );
+    assert_eq!(
+        unmet.bands[1].periods,
+        super::search::MIN_PERIODS,
+        "an unreachable mode takes no time"
+    );
 }
