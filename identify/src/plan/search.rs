@@ -44,7 +44,7 @@ pub struct PlanTargets {
     /// Every fitted mode's `f_fit_std_hz / f_fit_hz` in the analysis range at most this.
     pub f_rel_std: Option<f64>,
     /// Every predicted violin mode in the analysis range found by the violin search
-    /// ([`super::violin`]).
+    /// ([`super::ViolinCheck`]).
     pub violin_found: bool,
 }
 
@@ -86,7 +86,7 @@ pub enum TargetKind {
     /// A mode's `f_fit_std_hz / f_fit_hz`.
     FRelStd,
     /// A violin mode's detection: the probability that the violin search misses it
-    /// ([`super::violin`]; at most 1 − [`super::DETECTION_PROBABILITY`]: found).
+    /// ([`super::ViolinCheck`]; at most 1 − [`super::DETECTION_PROBABILITY`]: found).
     ViolinFound,
 }
 

@@ -114,7 +114,7 @@ impl PlannedViolin {
     }
 
     /// The mode as a band must hold it; `index` is its place in the list of violin modes. The
-    /// band reaches [`MIN_BAND_HALF_WIDTH`] either side at least.
+    /// band reaches 5 % either side at least (`MIN_BAND_HALF_WIDTH`).
     pub fn resonance(&self, index: usize) -> Resonance {
         Resonance {
             kind: ResonanceKind::Violin,
