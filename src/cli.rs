@@ -221,6 +221,15 @@ fn parse_target(text: &str) -> Result<Target, String> {
     }
 }
 
+/// What drives a planned band (`ident plan --excitation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Excitation {
+    /// A band-limited periodic chirp.
+    Chirp,
+    /// A multisine shaped to the band's modes.
+    Multisine,
+}
+
 /// Arguments of `ident plan`.
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
@@ -254,6 +263,11 @@ pub struct PlanArgs {
     /// [default: 0.05].
     #[arg(long, value_name = "U", value_parser = non_negative_f64)]
     pub violin_uncertainty: Option<f64>,
+    /// What drives each planned band: a band-limited periodic chirp (the same density over the
+    /// band) or a multisine (full level over the regions of the band's modes, a tenth of it
+    /// between them).
+    #[arg(long, value_enum, default_value_t = Excitation::Chirp)]
+    pub excitation: Excitation,
     /// The seed plan.toml gives the simulated execution's noise (at most 2^63 − 1).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(0..=i64::MAX as u64))]
     pub seed: u64,

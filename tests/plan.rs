@@ -161,6 +161,26 @@ fn three_mass_plan_is_shorter_than_a_broadband_chirp_and_its_sigma_hold_when_exe
         let peak = samples.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let amplitude = b["amplitude"].as_f64().unwrap();
         assert!(peak <= amplitude * (1.0 + 1e-9) && peak > 0.5 * amplitude);
+        // The same period as WAV: 32-bit float at the band's rate, the peak at 1.
+        let wav = hound::WavReader::open(out.join(b["wav"].as_str().unwrap())).unwrap();
+        let spec = wav.spec();
+        assert_eq!(
+            (spec.channels, spec.bits_per_sample, spec.sample_format),
+            (1, 32, hound::SampleFormat::Float)
+        );
+        assert_eq!(
+            f64::from(spec.sample_rate),
+            b["sample_rate_hz"].as_f64().unwrap()
+        );
+        let wav: Vec<f32> = wav.into_samples::<f32>().map(Result::unwrap).collect();
+        assert_eq!(wav.len(), samples.len());
+        for (w, s) in wav.iter().zip(&samples) {
+            assert!(
+                (f64::from(*w) - s / peak).abs() < 1e-6,
+                "{w} against {}",
+                s / peak
+            );
+        }
     }
     let html = std::fs::read_to_string(out.join("plan.html")).unwrap();
     for needle in [
@@ -236,6 +256,71 @@ fn three_mass_plan_is_shorter_than_a_broadband_chirp_and_its_sigma_hold_when_exe
         "--quiet",
     ]);
     assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+}
+
+/// `--excitation multisine` on the three-mass fixture: bands that join modes put their power on
+/// the modes' regions (a tenth of the amplitude between them), so the plan that meets
+/// corrections to ±5·10⁻⁵ and ζ to ±0.5 % is shorter than the chirps'; `plan.toml` runs are
+/// multisines that `ident simulate` executes, each band's period is in its CSV at the planned
+/// peak, and the executed σ hold.
+#[test]
+fn three_mass_multisine_plan_is_shorter_than_the_chirps_and_holds_when_executed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let targets = ["correction_std=5e-5", "zeta_rel_std=0.005"];
+    let out = tmp.path().join("plan");
+    let dir = fixture("three-mass");
+    let o = ident(&[
+        "plan",
+        dir.to_str().unwrap(),
+        "--target",
+        targets[0],
+        "--target",
+        targets[1],
+        "--excitation",
+        "multisine",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "stderr:\n{}", stderr(&o));
+    let p = read_json(&out.join("plan.json"));
+    let chirps = plan(&dir, &targets, None, &tmp.path().join("chirps"));
+    let planned = &p["planned"];
+    assert!(planned["met"].as_bool().unwrap(), "{planned}");
+    let (tm, tc) = (
+        planned["duration_s"].as_f64().unwrap(),
+        chirps["planned"]["duration_s"].as_f64().unwrap(),
+    );
+    assert!(tm < tc, "multisines {tm} s, chirps {tc} s");
+    assert_eq!(
+        p["naive"]["bands"][0]["excitation"], "chirp",
+        "the naive test is a chirp"
+    );
+    let bands = planned["bands"].as_array().unwrap();
+    assert!(bands.iter().all(|b| b["excitation"] == "multisine"));
+    assert!(
+        bands
+            .iter()
+            .any(|b| !b["levels"].as_array().map_or(true, Vec::is_empty)),
+        "a band joins modes and lowers the gap between them"
+    );
+    let spec = std::fs::read_to_string(out.join("plan.toml")).unwrap();
+    assert!(spec.contains("kind = \"multisine\"") && spec.contains("levels = ["));
+    for b in bands {
+        let text = std::fs::read_to_string(out.join(b["file"].as_str().unwrap())).unwrap();
+        let peak = text
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap().abs())
+            .fold(0.0, f64::max);
+        let amplitude = b["amplitude"].as_f64().unwrap();
+        assert!(
+            (peak / amplitude - 1.0).abs() < 1e-9,
+            "{peak} against {amplitude}"
+        );
+    }
+    let summary = execute(&out, tmp.path());
+    assert_closed_loop(&p, &summary);
 }
 
 #[test]

@@ -45,8 +45,8 @@
 //!   their lines, by inverse-variance weights that include a resolution-bias estimate, and
 //!   prefers period-locked estimates at lightly damped peaks; disagreement in the overlap gives
 //!   a [`Warning::BandMismatch`].
-//! - **Excitation:** [`PeriodicChirp`], [`BandLimitedChirp`], [`BandNoise`], [`LogSweep`], each
-//!   a config struct with [`generate`].
+//! - **Excitation:** [`PeriodicChirp`], [`BandLimitedChirp`], [`Multisine`], [`BandNoise`],
+//!   [`LogSweep`], each a config struct with [`generate`].
 //! - **Recognising an excitation:** [`recognise_excitation`] tells periodic, sweep, impulsive,
 //!   free-decay and noise records apart and finds their band (for draft manifests).
 //! - **Analytic signal:** [`analytic_signal`], [`envelope`], [`instantaneous_frequency_hz`]
@@ -102,6 +102,7 @@ mod fft;
 mod golden_tests;
 mod impact;
 mod measurement;
+mod multisine;
 mod noise;
 mod null_coherence;
 mod plan;
@@ -140,6 +141,7 @@ pub use measurement::{
     DETECT_SAMPLES, Detecting, FrequencyGrid, IMPACT_BAND_DB, LOW_COHERENCE, Measurement,
     RunEstimator, RunFrfs, StitchError, WholeRecord, lines_within,
 };
+pub use multisine::{Multisine, MultisineLevel, crest};
 pub use noise::ChannelNoise;
 pub use null_coherence::{
     NULL_COHERENCE_FALSE_ALARM, coherence_threshold, pooled_error_threshold, without_null_coherence,

@@ -120,11 +120,12 @@ pub use modes::{LocusPoint, Mode, damped_modes, full_system_mode, root_locus, un
 pub use nalgebra::{DMatrix, DVector};
 pub use params::Parameterized;
 pub use plan::{
-    AmplitudeLimit, BandDesign, Cluster, DETECTION_PROBABILITY, DesignConfig,
-    FIT_UNCERTAINTY_SIGMAS, LimitSegment, MIN_FIT_UNCERTAINTY, PlanInputs, PlanSetting,
-    PlanTargets, PlannedTest, PlannedViolin, Prior, PriorSource, Resonance, ResonanceKind,
-    SearchConfig, ShakerLimits, TargetKind, TargetValue, TestPlan, ViolinAssumption, ViolinCheck,
-    plan_periods, plan_test, predicted_measurement, predicted_run, round_period, round_sample_rate,
+    AmplitudeLimit, BandDesign, BandExcitation, Cluster, DETECTION_PROBABILITY, DesignConfig,
+    ExcitationKind, FIT_UNCERTAINTY_SIGMAS, LimitSegment, MIN_FIT_UNCERTAINTY, PlanInputs,
+    PlanSetting, PlanTargets, PlannedTest, PlannedViolin, Prior, PriorSource, Resonance,
+    ResonanceKind, SearchConfig, ShakerLimits, TargetKind, TargetValue, TestPlan, ViolinAssumption,
+    ViolinCheck, plan_periods, plan_test, predicted_measurement, predicted_run, round_period,
+    round_sample_rate,
 };
 pub use poles::{
     LineNoise, LscfWeighting, ModalEstimate, Peak, PhysicalPole, PoleSegment, PolesConfig,

@@ -300,6 +300,18 @@ impl<'a> Tbl<'a> {
 
     /// An array of `[a, b]` pairs of numbers `a` ≥ 0 and `b` > 0 (`[[f_hz, value], ...]`).
     pub fn opt_pairs(&self, key: &str) -> Result<Option<Vec<[f64; 2]>>> {
+        Ok(self
+            .opt_rows(
+                key,
+                &[Rule::NonNegative, Rule::Positive],
+                "a pair [frequency_hz, value]",
+            )?
+            .map(|rows| rows.into_iter().map(|r| [r[0], r[1]]).collect()))
+    }
+
+    /// An array of rows of numbers, row i's number j under `rules[j]` (every row as long as
+    /// `rules`); `what` describes a row in errors (`a pair [frequency_hz, value]`).
+    pub fn opt_rows(&self, key: &str, rules: &[Rule], what: &str) -> Result<Option<Vec<Vec<f64>>>> {
         let path = self.key_path(key);
         match self.table.get(key) {
             None => Ok(None),
@@ -307,32 +319,24 @@ impl<'a> Tbl<'a> {
                 .iter()
                 .enumerate()
                 .map(|(i, v)| match v {
-                    Value::Array(pair) if pair.len() == 2 => Ok([
-                        number_at(
-                            self.file,
-                            &format!("{path}[{i}][0]"),
-                            &pair[0],
-                            Rule::NonNegative,
-                        )?,
-                        number_at(
-                            self.file,
-                            &format!("{path}[{i}][1]"),
-                            &pair[1],
-                            Rule::Positive,
-                        )?,
-                    ]),
+                    Value::Array(row) if row.len() == rules.len() => row
+                        .iter()
+                        .zip(rules)
+                        .enumerate()
+                        .map(|(j, (x, &rule))| {
+                            number_at(self.file, &format!("{path}[{i}][{j}]"), x, rule)
+                        })
+                        .collect(),
                     other => Err(Error::InvalidValue {
                         file: self.file_buf(),
                         path: format!("{path}[{i}]"),
-                        expected: "a pair [frequency_hz, value]".into(),
+                        expected: what.into(),
                         got: describe(other),
                     }),
                 })
                 .collect::<Result<Vec<_>>>()
                 .map(Some),
-            Some(v) => {
-                Err(self.invalid(key, "an array of [frequency_hz, value] pairs", describe(v)))
-            }
+            Some(v) => Err(self.invalid(key, format!("an array, each {what}"), describe(v))),
         }
     }
 

@@ -101,9 +101,9 @@ pub use json::JsonFile;
 pub use output::OutputDir;
 pub use parquet::{FrfCurve, FrfTable, ParquetFrf, read_frf_parquet};
 pub use plan::{
-    BandEntry, ExcitationCsv, LimitEntry, PLAN_SCHEMA, ParasiticEntry, PlanFacts, PlanHtml,
-    PlanModeEntry, PlanSummary, PlanTargetEntry, PlannedEntry, TargetValueEntry, TextFile,
-    plan_text, plan_toml_header,
+    BandEntry, ExcitationCsv, ExcitationWav, LimitEntry, PLAN_SCHEMA, ParasiticEntry, PlanFacts,
+    PlanHtml, PlanModeEntry, PlanSummary, PlanTargetEntry, PlannedEntry, TargetValueEntry,
+    TextFile, plan_text, plan_toml_header,
 };
 pub use summary::{
     ChannelDistortionSummary, ChannelFrfSummary, ChannelNoiseEntry, DecayResult, DistortionSummary,

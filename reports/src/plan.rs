@@ -1,5 +1,6 @@
 //! The outputs of `ident plan`: `plan.json` ([`PlanSummary`], schema `ident.plan/1`), `plan.html`
-//! ([`PlanHtml`]), the excitation of every band as CSV ([`ExcitationCsv`]), the header of
+//! ([`PlanHtml`]), the excitation of every band as CSV ([`ExcitationCsv`]) and WAV
+//! ([`ExcitationWav`]), the header of
 //! `plan.toml` ([`plan_toml_header`]) and what the command prints ([`plan_text`]).
 
 use std::fmt::Write as _;
@@ -11,8 +12,8 @@ use polars::prelude::{Column, CsvWriter, DataFrame, SerWriter};
 use serde::{Deserialize, Serialize};
 
 use identify::{
-    DETECTION_PROBABILITY, LinkPrediction, PlanTargets, PlannedTest, Resonance, ShakerLimits,
-    TargetKind, TestPlan, ViolinAssumption,
+    BandExcitation, DETECTION_PROBABILITY, LinkPrediction, PlanTargets, PlannedTest, Resonance,
+    ShakerLimits, TargetKind, TestPlan, ViolinAssumption,
 };
 
 use crate::format::sig;
@@ -55,6 +56,8 @@ pub struct PlanFacts<'a> {
     pub plan: &'a TestPlan,
     /// The excitation file of every chosen band, in band order.
     pub excitation_files: &'a [String],
+    /// Its WAV file, where the band's sample rate is a whole number of Hz.
+    pub excitation_wavs: &'a [Option<String>],
 }
 
 /// `plan.json`: the planned test, the naive one and what each reaches.
@@ -196,13 +199,26 @@ pub struct BandEntry {
     pub sample_rate_hz: f64,
     /// Peak input amplitude, input unit.
     pub amplitude: f64,
-    /// The chirp's input power spectral density A²/(2B), unit²/Hz.
+    /// The input's power spectral density at the lines driven at the full level, unit²/Hz
+    /// (A²/(2B) for a chirp of peak A over B Hz).
     pub psd: f64,
+    /// `chirp` (a band-limited periodic chirp) or `multisine` (extension; `chirp` in older
+    /// files).
+    #[serde(default = "chirp")]
+    pub excitation: String,
+    /// A multisine's relative line amplitudes `[lo_hz, hi_hz, level]` where they are not 1
+    /// (extension; absent for a chirp or a flat multisine).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub levels: Vec<[f64; 3]>,
     /// Its time, s.
     pub duration_s: f64,
     /// One period of its excitation (`excitation-BAND.csv`), for the chosen test.
     #[serde(default)]
     pub file: Option<String>,
+    /// The same as a WAV file normalised to a peak of 1 (`excitation-BAND.wav`), for the
+    /// chosen test where the sample rate is a whole number of Hz (extension).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wav: Option<String>,
 }
 
 /// A target of a link or a mode, predicted.
@@ -225,6 +241,36 @@ pub struct TargetValueEntry {
     pub best_reachable: Option<f64>,
 }
 
+fn chirp() -> String {
+    "chirp".into()
+}
+
+impl BandEntry {
+    /// The stretches of its band with their input PSD: the full level's, times each relative
+    /// level squared where `levels` gives one.
+    fn pieces(&self) -> Vec<(f64, f64, f64)> {
+        let [lo, hi] = self.band_hz;
+        let mut cuts = vec![lo, hi];
+        for l in &self.levels {
+            cuts.extend([l[0].clamp(lo, hi), l[1].clamp(lo, hi)]);
+        }
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup();
+        cuts.windows(2)
+            .map(|w| {
+                let mid = 0.5 * (w[0] + w[1]);
+                let level = self
+                    .levels
+                    .iter()
+                    .rev()
+                    .find(|l| mid >= l[0] && mid <= l[1])
+                    .map_or(1.0, |l| l[2]);
+                (w[0], w[1], self.psd * level * level)
+            })
+            .collect()
+    }
+}
+
 fn kind_name(k: TargetKind) -> &'static str {
     match k {
         TargetKind::CorrectionStd => "correction_std",
@@ -234,7 +280,7 @@ fn kind_name(k: TargetKind) -> &'static str {
     }
 }
 
-fn entry(t: &PlannedTest, files: &[String]) -> PlannedEntry {
+fn entry(t: &PlannedTest, files: &[String], wavs: &[Option<String>]) -> PlannedEntry {
     PlannedEntry {
         bands: t
             .bands
@@ -247,9 +293,20 @@ fn entry(t: &PlannedTest, files: &[String]) -> PlannedEntry {
                 periods: b.periods,
                 sample_rate_hz: b.sample_rate_hz,
                 amplitude: b.amplitude,
-                psd: b.amplitude * b.amplitude / (2.0 * (b.band_hz.1 - b.band_hz.0)),
+                psd: b.psd().unwrap_or(f64::NAN),
+                excitation: match b.excitation {
+                    BandExcitation::Chirp(_) => "chirp".into(),
+                    BandExcitation::Multisine(_) => "multisine".into(),
+                },
+                levels: match &b.excitation {
+                    BandExcitation::Multisine(levels) => {
+                        levels.iter().map(|l| [l.lo_hz, l.hi_hz, l.level]).collect()
+                    }
+                    BandExcitation::Chirp(_) => Vec::new(),
+                },
                 duration_s: b.duration_s(),
                 file: files.get(i).cloned(),
+                wav: wavs.get(i).cloned().flatten(),
             })
             .collect(),
         duration_s: t.duration_s,
@@ -365,10 +422,10 @@ impl PlanSummary {
                 })
                 .collect(),
             parasitic,
-            planned: entry(&plan.chosen, facts.excitation_files),
-            naive: entry(&plan.naive, &[]),
-            naive_same_time: entry(&plan.naive_same_time, &[]),
-            candidates: plan.candidates.iter().map(|c| entry(c, &[])).collect(),
+            planned: entry(&plan.chosen, facts.excitation_files, facts.excitation_wavs),
+            naive: entry(&plan.naive, &[], &[]),
+            naive_same_time: entry(&plan.naive_same_time, &[], &[]),
+            candidates: plan.candidates.iter().map(|c| entry(c, &[], &[])).collect(),
         }
     }
 
@@ -566,6 +623,59 @@ impl Exporter for ExcitationCsv<'_> {
     }
 }
 
+/// One period of a band's excitation as a WAV file: mono, 32-bit float samples at the band's
+/// sample rate, normalised to a peak of 1 (a signal generator scales it to the band's
+/// `amplitude`; the CSV holds the input's SI values).
+pub struct ExcitationWav<'a> {
+    name: &'a str,
+    sample_rate_hz: u32,
+    samples: &'a [f64],
+}
+
+impl<'a> ExcitationWav<'a> {
+    /// The file `name` of `samples` at `sample_rate_hz`; `None` when the rate is not a whole
+    /// number of Hz (which WAV requires).
+    pub fn new(name: &'a str, sample_rate_hz: f64, samples: &'a [f64]) -> Option<Self> {
+        let whole = sample_rate_hz.round();
+        ((sample_rate_hz - whole).abs() < 1e-9 && whole >= 1.0 && whole <= f64::from(u32::MAX))
+            .then_some(ExcitationWav {
+                name,
+                sample_rate_hz: whole as u32,
+                samples,
+            })
+    }
+}
+
+impl Exporter for ExcitationWav<'_> {
+    fn file_name(&self) -> &str {
+        self.name
+    }
+
+    fn serialize(&self) -> Result<Vec<u8>, Error> {
+        let err = |e: hound::Error| Error::Serialize {
+            file: self.name.into(),
+            message: e.to_string(),
+        };
+        let spec = hound::WavSpec {
+            channels: 1,
+            sample_rate: self.sample_rate_hz,
+            bits_per_sample: 32,
+            sample_format: hound::SampleFormat::Float,
+        };
+        let peak = self.samples.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let scale = if peak > 0.0 { 1.0 / peak } else { 0.0 };
+        let mut buf = Cursor::new(Vec::new());
+        {
+            let mut w = hound::WavWriter::new(&mut buf, spec).map_err(err)?;
+            for &v in self.samples {
+                w.write_sample((v * scale) as f32).map_err(err)?;
+            }
+            w.finalize().map_err(err)?;
+        }
+        Ok(buf.into_inner())
+    }
+}
+
 /// `plan.html`.
 pub struct PlanHtml<'a> {
     summary: &'a PlanSummary,
@@ -593,6 +703,7 @@ struct TestView {
 #[derive(Serialize)]
 struct BandView {
     name: String,
+    excitation: String,
     band: String,
     period: String,
     periods: usize,
@@ -601,6 +712,7 @@ struct BandView {
     psd: String,
     duration: String,
     file: String,
+    wav: String,
 }
 
 #[derive(Serialize)]
@@ -635,6 +747,10 @@ fn test_view(name: &'static str, t: &PlannedEntry) -> TestView {
             .iter()
             .map(|b| BandView {
                 name: b.name.clone(),
+                excitation: match b.levels.len() {
+                    0 => b.excitation.clone(),
+                    n => format!("{} ({n} stretches at a lower level)", b.excitation),
+                },
                 band: format!("{}–{}", sig(b.band_hz[0], 4), sig(b.band_hz[1], 4)),
                 period: sig(b.period_s, 4),
                 periods: b.periods,
@@ -643,6 +759,7 @@ fn test_view(name: &'static str, t: &PlannedEntry) -> TestView {
                 psd: sig(b.psd, 3),
                 duration: format!("{:.1}", b.duration_s),
                 file: b.file.clone().unwrap_or_default(),
+                wav: b.wav.clone().unwrap_or_default(),
             })
             .collect(),
     }
@@ -757,7 +874,13 @@ fn spectrum_svg(s: &PlanSummary) -> Result<String, crate::plots::PlotError> {
         let lo = lo.max(hi * 1e-4);
         let bands = s.planned.bands.iter().chain(&s.naive_same_time.bands);
         let floor = s.noise.first().map(|n| n.asd * n.asd);
-        let ys: Vec<f64> = bands.clone().map(|b| b.psd).chain(floor).collect();
+        let ys: Vec<f64> = bands
+            .clone()
+            .flat_map(BandEntry::pieces)
+            .map(|p| p.2)
+            .filter(|&p| p > 0.0)
+            .chain(floor)
+            .collect();
         let y_hi = ys.iter().copied().fold(f64::MIN_POSITIVE, f64::max) * 10.0;
         let y_lo = ys.iter().copied().fold(f64::INFINITY, f64::min) / 10.0;
         let mut chart = log_log(
@@ -794,13 +917,13 @@ fn spectrum_svg(s: &PlanSummary) -> Result<String, crate::plots::PlotError> {
                 crate::plots::PREDICTED.stroke_width(2),
             ))?;
         }
-        for b in &s.planned.bands {
+        for (lo, hi, psd) in s.planned.bands.iter().flat_map(BandEntry::pieces) {
             chart.draw_series(std::iter::once(Rectangle::new(
-                [(b.band_hz[0], y_lo), (b.band_hz[1], b.psd)],
+                [(lo, y_lo), (hi, psd)],
                 crate::plots::FITTED.mix(0.35).filled(),
             )))?;
             chart.draw_series(LineSeries::new(
-                [(b.band_hz[0], b.psd), (b.band_hz[1], b.psd)],
+                [(lo, psd), (hi, psd)],
                 crate::plots::FITTED.stroke_width(3),
             ))?;
         }
@@ -902,4 +1025,52 @@ fn log_log<'a, 'b>(
         .axis_desc_style(("sans-serif", 15))
         .draw()?;
     Ok(chart)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// WAV needs a whole number of samples per second: a band at 2.5 Hz has its CSV only.
+    #[test]
+    fn a_wav_is_written_only_at_a_whole_sample_rate() {
+        let x = [0.5, -2.0, 1.0];
+        assert!(ExcitationWav::new("a.wav", 2.5, &x).is_none());
+        assert!(ExcitationWav::new("a.wav", 0.0, &x).is_none());
+        let bytes = ExcitationWav::new("a.wav", 640.0, &x)
+            .unwrap()
+            .serialize()
+            .unwrap();
+        assert_eq!(&bytes[..4], b"RIFF");
+        assert_eq!(&bytes[8..12], b"WAVE");
+        let samples: Vec<f32> = bytes[bytes.len() - 12..]
+            .chunks(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        assert_eq!(samples, vec![0.25, -1.0, 0.5], "normalised to a peak of 1");
+    }
+
+    /// A multisine band's drawn stretches: the full level's PSD, the gap's at its level squared.
+    #[test]
+    fn a_multisine_band_is_drawn_in_its_stretches() {
+        let b = BandEntry {
+            name: "band-1".into(),
+            band_hz: [10.0, 100.0],
+            period_s: 1.0,
+            periods: 3,
+            sample_rate_hz: 256.0,
+            amplitude: 1.0,
+            psd: 2.0,
+            excitation: "multisine".into(),
+            levels: vec![[20.0, 50.0, 0.1]],
+            duration_s: 3.0,
+            file: None,
+            wav: None,
+        };
+        let p = b.pieces();
+        assert_eq!(p.len(), 3);
+        assert_eq!((p[0].0, p[0].1, p[0].2), (10.0, 20.0, 2.0));
+        assert!((p[1].2 - 0.02).abs() < 1e-15 && p[1].0 == 20.0 && p[1].1 == 50.0);
+        assert_eq!((p[2].0, p[2].1, p[2].2), (50.0, 100.0, 2.0));
+    }
 }

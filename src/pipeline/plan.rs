@@ -1,7 +1,8 @@
 //! `ident plan DIR --target KEY=VALUE... [--prior SUMMARY] --out OUT`: the shortest test that
 //! reaches the targets (`identify::plan_test`), written as a simulation spec `ident simulate`
-//! executes (`plan.toml`), one period of every band's excitation (`excitation-BAND.csv`),
-//! `plan.json` and `plan.html`.
+//! executes (`plan.toml`), one period of every band's excitation (`excitation-BAND.csv`, and
+//! `excitation-BAND.wav` where the band's sample rate is a whole number of Hz), `plan.json` and
+//! `plan.html`.
 //!
 //! The channels' noise comes from their `noise_asd` in the manifest, or else from the spread
 //! between periods of the recorded period-locked runs (the noisiest run, per channel, so the
@@ -15,7 +16,7 @@ use anyhow::Context;
 
 use ingest::Experiment;
 
-use crate::cli::{PlanArgs, Target};
+use crate::cli::{Excitation, PlanArgs, Target};
 use crate::failure::Usage;
 use crate::pipeline::{report, spectra};
 
@@ -60,7 +61,13 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             Target::ViolinFound => targets.violin_found = true,
         }
     }
-    let mut design = identify::DesignConfig::default();
+    let mut design = identify::DesignConfig {
+        excitation: match args.excitation {
+            Excitation::Chirp => identify::ExcitationKind::Chirp,
+            Excitation::Multisine => identify::ExcitationKind::Multisine,
+        },
+        ..identify::DesignConfig::default()
+    };
     if let Some(u) = args.frequency_uncertainty {
         design.nominal_frequency_uncertainty = u;
     }
@@ -144,11 +151,22 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         .bands
         .iter()
         .map(|b| {
-            let x = dsp::generate(&dsp::BandLimitedChirp { chirp: b.chirp() })
-                .with_context(|| format!("band `{}`: its chirp", b.name))?;
+            let x = b.signal()?;
             Ok((format!("excitation-{}.csv", b.name), x))
         })
         .collect::<anyhow::Result<_>>()?;
+    let wav_names: Vec<String> = plan
+        .chosen
+        .bands
+        .iter()
+        .map(|b| format!("excitation-{}.wav", b.name))
+        .collect();
+    let wavs: Vec<Option<reports::ExcitationWav>> = excitations
+        .iter()
+        .zip(&plan.chosen.bands)
+        .zip(&wav_names)
+        .map(|(((_, x), b), name)| reports::ExcitationWav::new(name, b.sample_rate_hz, x))
+        .collect();
     let summary = reports::PlanSummary::new(&reports::PlanFacts {
         experiment: &exp.name,
         input: &input.name,
@@ -173,6 +191,11 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         parasitic: &parasitic,
         plan: &plan,
         excitation_files: &excitations.iter().map(|e| e.0.clone()).collect::<Vec<_>>(),
+        excitation_wavs: &wavs
+            .iter()
+            .zip(&wav_names)
+            .map(|(w, name)| w.as_ref().map(|_| name.clone()))
+            .collect::<Vec<_>>(),
     });
     let asd: BTreeMap<String, f64> = noise
         .entries
@@ -200,6 +223,7 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
         .collect();
     let mut files: Vec<&dyn reports::Exporter> = vec![&toml_file, &json, &html];
     files.extend(csvs.iter().map(|c| c as &dyn reports::Exporter));
+    files.extend(wavs.iter().flatten().map(|w| w as &dyn reports::Exporter));
     reports::OutputDir::new(&args.out)
         .write(&files)
         .with_context(|| format!("cannot write {}", args.out.display()))?;

@@ -19,7 +19,7 @@
 //! overlap are one band; neighbouring ones may be joined ([`partitions`]), which saves the
 //! transient period of one of them and the limit of periods per band, at the cost of density.
 
-use super::design::BandDesign;
+use super::design::{BandDesign, BandExcitation};
 use super::limits::ShakerLimits;
 use crate::error::{Error, Result};
 use crate::quantity::Quantity;
@@ -39,8 +39,24 @@ pub struct DesignConfig {
     pub nominal_frequency_uncertainty: f64,
     /// The sample rate at least this many times a band's top frequency.
     pub oversampling: f64,
+    /// What drives the bands.
+    pub excitation: ExcitationKind,
     /// The chirps' sweep law.
     pub shape: dsp::ChirpShape,
+    /// A multisine's relative amplitude at the lines of its band between the regions of its
+    /// modes.
+    pub gap_level: f64,
+}
+
+/// What drives the planned bands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ExcitationKind {
+    /// A band-limited periodic chirp: the same density over the whole band.
+    #[default]
+    Chirp,
+    /// A multisine: full level over the regions of its modes, [`DesignConfig::gap_level`]
+    /// between them.
+    Multisine,
 }
 
 impl Default for DesignConfig {
@@ -50,7 +66,9 @@ impl Default for DesignConfig {
             half_widths: 3.0,
             nominal_frequency_uncertainty: 0.2,
             oversampling: 2.56,
+            excitation: ExcitationKind::Chirp,
             shape: dsp::ChirpShape::Linear,
+            gap_level: 0.1,
         }
     }
 }
@@ -66,6 +84,13 @@ impl DesignConfig {
                 what: "plan: frequency uncertainty".into(),
                 expected: "in [0, 0.9)".into(),
                 got: u,
+            });
+        }
+        if !(self.gap_level.is_finite() && (0.0..=1.0).contains(&self.gap_level)) {
+            return Err(Error::InvalidValue {
+                what: "plan: gap_level".into(),
+                expected: "in [0, 1]".into(),
+                got: self.gap_level,
             });
         }
         if !(self.oversampling.is_finite() && self.oversampling > 2.0) {
@@ -146,22 +171,55 @@ pub fn band_for(
     cfg: &DesignConfig,
     max_period_s: f64,
 ) -> Option<BandDesign> {
-    let amplitude = limits.allowed(band_hz, input)?;
     let period = modes
         .iter()
         .map(|m| m.period_s(cfg))
         .fold(0.0, f64::max)
         // Enough lines for the band to be a band.
         .max(MIN_BAND_LINES / (band_hz.1 - band_hz.0));
-    Some(BandDesign {
+    let mut band = BandDesign {
         name,
         band_hz,
         period_s: round_period(period).min(max_period_s),
         periods: super::search::MIN_PERIODS,
         sample_rate_hz: round_sample_rate(cfg.oversampling * band_hz.1),
-        amplitude,
-        shape: cfg.shape,
-    })
+        amplitude: 1.0,
+        excitation: BandExcitation::Chirp(cfg.shape),
+    };
+    band.amplitude = match cfg.excitation {
+        ExcitationKind::Chirp => limits.allowed(band_hz, input)?,
+        ExcitationKind::Multisine => {
+            band.excitation = BandExcitation::Multisine(gaps(band_hz, modes, cfg));
+            let unit = band.signal().ok()?;
+            limits.allowed_periodic(band_hz, input, &unit, band.sample_rate_hz)?
+        }
+    };
+    Some(band)
+}
+
+/// The stretches of `band_hz` between its modes' regions, at the gap level.
+fn gaps(band_hz: (f64, f64), modes: &[Resonance], cfg: &DesignConfig) -> Vec<dsp::MultisineLevel> {
+    let mut regions: Vec<(f64, f64)> = modes.iter().map(|m| m.region(cfg)).collect();
+    regions.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out = Vec::new();
+    let mut from = band_hz.0;
+    for (lo, hi) in regions {
+        if lo > from {
+            out.push((from, lo.min(band_hz.1)));
+        }
+        from = from.max(hi);
+    }
+    if from < band_hz.1 {
+        out.push((from, band_hz.1));
+    }
+    out.into_iter()
+        .filter(|(lo, hi)| hi > lo)
+        .map(|(lo_hz, hi_hz)| dsp::MultisineLevel {
+            lo_hz,
+            hi_hz,
+            level: cfg.gap_level,
+        })
+        .collect()
 }
 
 /// Groups of consecutive modes whose regions overlap (within the covered stretch of the

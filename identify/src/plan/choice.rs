@@ -3,7 +3,9 @@
 //! it the naive test, one chirp over the whole analysis range, with the periods it needs and
 //! with the chosen test's time.
 
-use super::bands::{Cluster, DesignConfig, Resonance, band_for, clusters, partitions};
+use super::bands::{
+    Cluster, DesignConfig, ExcitationKind, Resonance, band_for, clusters, partitions,
+};
 use super::design::BandDesign;
 use super::limits::ShakerLimits;
 use super::search::{
@@ -86,13 +88,18 @@ fn naive_band(
         .filter(|m| m.f_hz >= stretch.0 && m.f_hz <= stretch.1)
         .copied()
         .collect();
+    // The naive test is a chirp whatever the planned bands are.
+    let chirp = DesignConfig {
+        excitation: ExcitationKind::Chirp,
+        ..*cfg
+    };
     band_for(
         "broadband".into(),
         stretch,
         &inside,
         inputs.limits,
         inputs.input,
-        cfg,
+        &chirp,
         max_period_s,
     )
 }

@@ -1,4 +1,4 @@
-//! A planned excitation band and the noise of the channels that measure it.
+//! A planned excitation band: a periodic chirp or multisine.
 
 use crate::error::{Error, Result};
 
@@ -6,8 +6,18 @@ use crate::error::{Error, Result};
 /// range never sizes an allocation beyond it.
 pub const MAX_PERIOD_SAMPLES: usize = 1 << 25;
 
-/// One band of a planned test: a band-limited periodic chirp ([`dsp::BandLimitedChirp`]) of
-/// `periods` periods, the first of which the estimator drops as the transient.
+/// What drives a planned band.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BandExcitation {
+    /// A band-limited periodic chirp ([`dsp::BandLimitedChirp`]) of this sweep law.
+    Chirp(dsp::ChirpShape),
+    /// A multisine on every line of the band ([`dsp::Multisine`]), at these relative levels
+    /// (1 elsewhere).
+    Multisine(Vec<dsp::MultisineLevel>),
+}
+
+/// One band of a planned test: a periodic excitation of `periods` periods, the first of which
+/// the estimator drops as the transient.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BandDesign {
     /// The run's name.
@@ -22,24 +32,79 @@ pub struct BandDesign {
     pub sample_rate_hz: f64,
     /// Peak amplitude of the input, in the input channel's SI unit.
     pub amplitude: f64,
-    /// Linear or logarithmic chirp.
-    pub shape: dsp::ChirpShape,
+    /// The excitation.
+    pub excitation: BandExcitation,
 }
 
 impl BandDesign {
-    /// The chirp this band is, as `ident simulate` generates it.
-    pub fn chirp(&self) -> dsp::PeriodicChirp {
-        dsp::PeriodicChirp {
+    /// The chirp of a chirp band, as `ident simulate` generates it (one period).
+    pub fn chirp(&self) -> Option<dsp::PeriodicChirp> {
+        let BandExcitation::Chirp(shape) = self.excitation else {
+            return None;
+        };
+        Some(dsp::PeriodicChirp {
             f_start_hz: self.band_hz.0,
             f_stop_hz: self.band_hz.1,
             period_s: self.period_s,
             n_periods: 1,
             sample_rate_hz: self.sample_rate_hz,
             amplitude: self.amplitude,
-            shape: self.shape,
+            shape,
             whole_samples: true,
             whole_cycles: true,
-        }
+        })
+    }
+
+    /// The multisine of a multisine band, as `ident simulate` generates it (one period).
+    pub fn multisine(&self) -> Option<dsp::Multisine> {
+        let BandExcitation::Multisine(levels) = &self.excitation else {
+            return None;
+        };
+        Some(dsp::Multisine {
+            band_hz: self.band_hz,
+            period_s: self.period_s,
+            n_periods: 1,
+            sample_rate_hz: self.sample_rate_hz,
+            amplitude: self.amplitude,
+            levels: levels.clone(),
+        })
+    }
+
+    /// One period of its drive signal, as `ident simulate` generates it.
+    pub fn signal(&self) -> Result<Vec<f64>> {
+        let what = || format!("planned band `{}`", self.name);
+        let x = match (self.chirp(), self.multisine()) {
+            (Some(chirp), _) => dsp::generate(&dsp::BandLimitedChirp { chirp }),
+            (_, Some(m)) => dsp::generate(&m),
+            (None, None) => unreachable!("a band is a chirp or a multisine"),
+        };
+        x.map_err(|e| Error::Unsupported {
+            part: what(),
+            reason: e.to_string(),
+        })
+    }
+
+    /// The input's one-sided power spectral density at the lines its excitation drives at the
+    /// full level, unit²/Hz: A²/(2B) for a chirp of peak A over B Hz; a multisine's from its
+    /// line amplitudes a_k, a_k²/(2Δf).
+    pub fn psd(&self) -> Result<f64> {
+        let Some(m) = self.multisine() else {
+            return Ok(self.amplitude * self.amplitude / (2.0 * (self.band_hz.1 - self.band_hz.0)));
+        };
+        let x = self.signal()?;
+        let n = x.len();
+        let spectrum = dsp::rfft(&x, n);
+        let df = self.sample_rate_hz / n as f64;
+        let (sum, count) = m
+            .line_levels()
+            .iter()
+            .zip(&spectrum)
+            .filter(|(l, _)| **l == 1.0)
+            .fold((0.0, 0usize), |(s, c), (_, x)| {
+                let a = 2.0 * x.norm() / n as f64;
+                (s + a * a / (2.0 * df), c + 1)
+            });
+        Ok(if count > 0 { sum / count as f64 } else { 0.0 })
     }
 
     /// Samples in one period.

@@ -9,6 +9,7 @@
 
 use crate::error::{Error, Result};
 use crate::quantity::Quantity;
+use dsp::Complex64;
 
 /// One piece of an [`AmplitudeLimit`]: from `lo_hz` to `hi_hz`, at most `peak`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -180,6 +181,48 @@ impl ShakerLimits {
         (a > 0.0).then_some(a)
     }
 
+    /// The peak amplitude a periodic signal over `band` may drive an input of `quantity`, its
+    /// one period at peak 1 being `unit` (at `sample_rate_hz`): the amplitude limit's least over
+    /// the band, and the stroke over the peak of the base displacement the signal makes (its
+    /// spectrum integrated once for a velocity, twice for an acceleration); `None` where the
+    /// band is not covered.
+    pub fn allowed_periodic(
+        &self,
+        band: (f64, f64),
+        quantity: Quantity,
+        unit: &[f64],
+        sample_rate_hz: f64,
+    ) -> Option<f64> {
+        let mut a = self.amplitude.over(band)?;
+        let integrations = match quantity {
+            Quantity::Displacement => Some(0),
+            Quantity::Velocity => Some(1),
+            Quantity::Acceleration => Some(2),
+            Quantity::Force => None,
+        };
+        if let (Some(stroke), Some(p)) = (self.stroke_m, integrations) {
+            let n = unit.len();
+            let mut spectrum = dsp::rfft(unit, n);
+            let df = sample_rate_hz / n as f64;
+            for (k, x) in spectrum.iter_mut().enumerate() {
+                let iw = Complex64::new(0.0, std::f64::consts::TAU * k as f64 * df);
+                *x = if k == 0 {
+                    Complex64::new(0.0, 0.0)
+                } else {
+                    *x / iw.powi(p)
+                };
+            }
+            let displacement = dsp::irfft_unnormalised(spectrum, n);
+            let peak = displacement
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs() / n as f64));
+            if peak > 0.0 {
+                a = a.min(stroke / peak);
+            }
+        }
+        (a > 0.0).then_some(a)
+    }
+
     /// Checks that a stroke is given only for a base motion.
     pub fn validate(&self, quantity: Quantity) -> Result<()> {
         if let Some(s) = self.stroke_m {
@@ -251,5 +294,50 @@ mod tests {
         assert!((a - 1e-3 * w * w).abs() < 1e-12);
         assert_eq!(limits.allowed((5.0, 50.0), Quantity::Force), Some(100.0));
         assert!(limits.validate(Quantity::Force).is_err());
+    }
+
+    /// A periodic signal's stroke bound is the stroke over the peak of the displacement it
+    /// makes: for one sine of unit peak at f, s·(2πf)² as an acceleration, s·2πf as a velocity;
+    /// two sines (5 and 15 Hz, equal amplitude) move the base less than the lower alone at the
+    /// sum of their peaks would, more than it alone does.
+    #[test]
+    fn the_stroke_bounds_a_periodic_signal_by_the_displacement_it_makes() {
+        let limits = ShakerLimits {
+            amplitude: AmplitudeLimit::from_breakpoints("a", &[(0.0, 1e6)]).unwrap(),
+            stroke_m: Some(1e-3),
+            max_test_s: None,
+        };
+        let (fs, n) = (256.0, 512);
+        let sine = |f: f64| -> Vec<f64> {
+            (0..n)
+                .map(|i| (std::f64::consts::TAU * f * i as f64 / fs).sin())
+                .collect()
+        };
+        let w = std::f64::consts::TAU * 5.0;
+        let band = (1.0, 100.0);
+        let a = limits
+            .allowed_periodic(band, Quantity::Acceleration, &sine(5.0), fs)
+            .unwrap();
+        assert!((a / (1e-3 * w * w) - 1.0).abs() < 1e-9, "{a}");
+        let v = limits
+            .allowed_periodic(band, Quantity::Velocity, &sine(5.0), fs)
+            .unwrap();
+        assert!((v / (1e-3 * w) - 1.0).abs() < 1e-9, "{v}");
+        let two: Vec<f64> = sine(5.0)
+            .iter()
+            .zip(sine(15.0))
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect();
+        let peak = two.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let unit: Vec<f64> = two.iter().map(|x| x / peak).collect();
+        let b = limits
+            .allowed_periodic(band, Quantity::Acceleration, &unit, fs)
+            .unwrap();
+        assert!(b > a && b < 2.0 * a / peak, "{b} against {a}");
+        assert_eq!(
+            limits.allowed_periodic(band, Quantity::Force, &unit, fs),
+            Some(1e6),
+            "no stroke bound on a force"
+        );
     }
 }

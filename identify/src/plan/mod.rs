@@ -37,9 +37,12 @@ mod prior;
 mod search;
 mod violin;
 
-pub use bands::{Cluster, DesignConfig, Resonance, ResonanceKind, round_period, round_sample_rate};
+pub use bands::{
+    Cluster, DesignConfig, ExcitationKind, Resonance, ResonanceKind, round_period,
+    round_sample_rate,
+};
 pub use choice::{PlanInputs, TestPlan, plan_test};
-pub use design::BandDesign;
+pub use design::{BandDesign, BandExcitation};
 pub use limits::{AmplitudeLimit, LimitSegment, ShakerLimits};
 pub use predict::{predicted_measurement, predicted_run};
 pub use prior::{FIT_UNCERTAINTY_SIGMAS, MIN_FIT_UNCERTAINTY, Prior, PriorSource};

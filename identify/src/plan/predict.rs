@@ -30,14 +30,12 @@ pub fn predicted_run(
         Error::positive(format!("planned noise: output_asd[{j}]"), a)?;
     }
     let fs = band.sample_rate_hz;
-    let signal = dsp::generate(&dsp::BandLimitedChirp {
-        chirp: band.chirp(),
-    })?;
+    let signal = band.signal()?;
     let n = signal.len();
     let x = dsp::rfft(&signal, n);
     let df = fs / n as f64;
     let f_hz: Vec<f64> = (0..x.len()).map(|k| k as f64 * df).collect();
-    // The lines the chirp excites: inside its band, with energy.
+    // The lines the excitation drives: inside its band, with energy.
     let excited: Vec<usize> = (0..x.len())
         .filter(|&k| f_hz[k] >= band.band_hz.0 && f_hz[k] <= band.band_hz.1 && x[k].norm() > 0.0)
         .collect();

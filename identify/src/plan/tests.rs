@@ -27,7 +27,7 @@ fn band() -> BandDesign {
         periods: 6,
         sample_rate_hz: 1024.0,
         amplitude: 1.0,
-        shape: dsp::ChirpShape::Logarithmic,
+        excitation: BandExcitation::Chirp(dsp::ChirpShape::Logarithmic),
     }
 }
 
@@ -51,7 +51,7 @@ fn maps(model: &dyn Model) -> Vec<ChannelMap> {
 fn simulated_run(model: &dyn Model, band: &BandDesign, noise_rms: f64, seed: u64) -> dsp::RunFrfs {
     let chirp = dsp::PeriodicChirp {
         n_periods: band.periods,
-        ..band.chirp()
+        ..band.chirp().unwrap()
     };
     let input = dsp::generate(&dsp::BandLimitedChirp { chirp }).unwrap();
     let config = SteadyState {
@@ -553,7 +553,7 @@ fn a_violin_mode_is_missed_less_the_more_periods_its_band_averages() {
         periods,
         sample_rate_hz: 4096.0,
         amplitude: 10.0,
-        shape: dsp::ChirpShape::Linear,
+        excitation: BandExcitation::Chirp(dsp::ChirpShape::Linear),
     };
     let range = (5.0, 2000.0);
     let miss = |band: &BandDesign| {
@@ -622,7 +622,7 @@ fn a_violin_band_gets_the_fewest_periods_that_find_its_mode() {
             periods: 3,
             sample_rate_hz: 4096.0,
             amplitude: 10.0,
-            shape: dsp::ChirpShape::Linear,
+            excitation: BandExcitation::Chirp(dsp::ChirpShape::Linear),
         },
     ];
     let targets = PlanTargets {

@@ -33,6 +33,8 @@ pub enum SimExcitation {
         /// Whether the lines of one period outside the band are zeroed.
         band_limited: bool,
     },
+    /// A periodic multisine.
+    Multisine(dsp::Multisine),
     /// Band-limited noise (periodic over the record).
     Noise(dsp::BandNoise),
     /// A logarithmic sine sweep, followed by silence.
@@ -61,7 +63,10 @@ impl SimExcitation {
     /// Whether the excitation is periodic over the record (a chirp of whole periods, circular
     /// noise), which the sensor model's roll-off can then treat circularly.
     pub fn is_periodic(&self) -> bool {
-        matches!(self, SimExcitation::Chirp { .. } | SimExcitation::Noise(_))
+        matches!(
+            self,
+            SimExcitation::Chirp { .. } | SimExcitation::Multisine(_) | SimExcitation::Noise(_)
+        )
     }
 }
 
@@ -96,6 +101,7 @@ pub fn simulate_run(
             None,
         ),
         SimExcitation::Chirp { chirp, .. } => (dsp::generate(chirp)?, None),
+        SimExcitation::Multisine(m) => (dsp::generate(m)?, None),
         SimExcitation::Noise(n) => (dsp::generate(n)?, None),
         SimExcitation::Sweep(s) => (
             dsp::generate(s)?,

@@ -1,12 +1,13 @@
 //! A test plan as a simulation spec (`plan.toml`): the planned experiment (the manifest it was
 //! planned from, every channel given the noise the plan assumed as `noise_asd`), the prior as
-//! `[truth]`, and one band-limited periodic chirp `[[run]]` per planned band. `ident simulate`
-//! executes it as it is; its `[[run]]` tables are what a signal generator is set to.
+//! `[truth]`, and one `[[run]]` per planned band (a band-limited periodic chirp or a
+//! multisine). `ident simulate` executes it as it is; its `[[run]]` tables are what a signal
+//! generator is set to.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use identify::{BandDesign, TruthSpec};
+use identify::{BandDesign, BandExcitation, TruthSpec};
 use toml::{Table, Value};
 
 use super::spec::SIMULATION_SCHEMA;
@@ -72,7 +73,11 @@ fn truth_table(t: &TruthSpec) -> Option<Table> {
 fn band_table(b: &BandDesign) -> Table {
     let mut t = Table::new();
     t.insert("name".into(), Value::String(b.name.clone()));
-    t.insert("kind".into(), Value::String("periodic-chirp".into()));
+    let kind = match b.excitation {
+        BandExcitation::Chirp(_) => "periodic-chirp",
+        BandExcitation::Multisine(_) => "multisine",
+    };
+    t.insert("kind".into(), Value::String(kind.into()));
     t.insert("sample_rate_hz".into(), Value::Float(b.sample_rate_hz));
     t.insert(
         "band_hz".into(),
@@ -80,13 +85,31 @@ fn band_table(b: &BandDesign) -> Table {
     );
     t.insert("period_s".into(), Value::Float(b.period_s));
     t.insert("periods".into(), Value::Integer(b.periods as i64));
-    let shape = match b.shape {
-        dsp::ChirpShape::Linear => "linear",
-        dsp::ChirpShape::Logarithmic => "log",
-    };
-    t.insert("shape".into(), Value::String(shape.into()));
     t.insert("amplitude".into(), Value::Float(b.amplitude));
-    t.insert("band_limited".into(), Value::Boolean(true));
+    match &b.excitation {
+        BandExcitation::Chirp(shape) => {
+            let shape = match shape {
+                dsp::ChirpShape::Linear => "linear",
+                dsp::ChirpShape::Logarithmic => "log",
+            };
+            t.insert("shape".into(), Value::String(shape.into()));
+            t.insert("band_limited".into(), Value::Boolean(true));
+        }
+        BandExcitation::Multisine(levels) if !levels.is_empty() => {
+            let rows = levels
+                .iter()
+                .map(|l| {
+                    Value::Array(vec![
+                        Value::Float(l.lo_hz),
+                        Value::Float(l.hi_hz),
+                        Value::Float(l.level),
+                    ])
+                })
+                .collect();
+            t.insert("levels".into(), Value::Array(rows));
+        }
+        BandExcitation::Multisine(_) => {}
+    }
     t
 }
 

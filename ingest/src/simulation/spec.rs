@@ -57,7 +57,7 @@ impl SimulatedRun {
     /// The run kind it is recorded as.
     pub fn kind(&self) -> RunKind {
         match self.excitation {
-            SimExcitation::Chirp { .. } => RunKind::PeriodicChirp,
+            SimExcitation::Chirp { .. } | SimExcitation::Multisine(_) => RunKind::PeriodicChirp,
             SimExcitation::Noise(_) => RunKind::Noise,
             SimExcitation::Sweep(_) => RunKind::Sweep,
             SimExcitation::Decay { .. } => RunKind::FreeDecay,
@@ -516,16 +516,26 @@ fn parse_run(t: Tbl<'_>, seed: u64, index: usize, model: &ModelDef) -> Result<Si
             format!("{name:?}"),
         ));
     }
-    let kind: RunKind = t.req_choice("kind")?;
+    // A multisine is recorded as a periodic run; the spec names it apart.
+    let multisine = t.table.get("kind").and_then(|v| v.as_str()) == Some("multisine");
+    let kind: RunKind = if multisine {
+        RunKind::PeriodicChirp
+    } else {
+        t.req_choice("kind")?
+    };
     if kind == RunKind::Impact {
         return Err(t.invalid(
             "kind",
-            "periodic-chirp, noise, sweep or free-decay (impact runs are not simulated)",
+            "periodic-chirp, multisine, noise, sweep or free-decay (impact runs are not \
+             simulated)",
             "\"impact\"",
         ));
     }
     let specific: &[&str] = match kind {
         RunKind::Impact => unreachable!("refused above"),
+        RunKind::PeriodicChirp if multisine => {
+            &["band_hz", "amplitude", "period_s", "periods", "levels"]
+        }
         RunKind::PeriodicChirp => &[
             "band_hz",
             "amplitude",
@@ -565,8 +575,43 @@ fn parse_run(t: Tbl<'_>, seed: u64, index: usize, model: &ModelDef) -> Result<Si
         Ok(b)
     };
     let amplitude = t.opt_f64("amplitude", Rule::Positive)?.unwrap_or(1.0);
+    let periods = || -> Result<usize> {
+        Ok(t.opt_int("periods", 1)?
+            .ok_or_else(|| t.missing("periods", None))? as usize)
+    };
     let excitation = match kind {
         RunKind::Impact => unreachable!("refused above"),
+        RunKind::PeriodicChirp if multisine => {
+            let b = band()?;
+            let rules = [Rule::NonNegative, Rule::NonNegative, Rule::NonNegative];
+            let levels = t
+                .opt_rows("levels", &rules, "a row [lo_hz, hi_hz, level]")?
+                .unwrap_or_default();
+            let mut out = Vec::with_capacity(levels.len());
+            for (i, r) in levels.iter().enumerate() {
+                if r[0] > r[1] {
+                    return Err(Error::InvalidValue {
+                        file: t.file.to_path_buf(),
+                        path: format!("{}[{i}]", t.key_path("levels")),
+                        expected: "[lo_hz, hi_hz, level] with lo_hz ≤ hi_hz".into(),
+                        got: format!("[{}, {}, {}]", r[0], r[1], r[2]),
+                    });
+                }
+                out.push(dsp::MultisineLevel {
+                    lo_hz: r[0],
+                    hi_hz: r[1],
+                    level: r[2],
+                });
+            }
+            SimExcitation::Multisine(dsp::Multisine {
+                band_hz: (b[0], b[1]),
+                period_s: t.req_f64("period_s", Rule::Positive)?,
+                n_periods: periods()?,
+                sample_rate_hz: fs,
+                amplitude,
+                levels: out,
+            })
+        }
         RunKind::PeriodicChirp => {
             let b = band()?;
             let shape = match t.opt_str("shape")?.as_deref() {
@@ -576,9 +621,7 @@ fn parse_run(t: Tbl<'_>, seed: u64, index: usize, model: &ModelDef) -> Result<Si
                     return Err(t.invalid("shape", "linear or log", format!("{other:?}")));
                 }
             };
-            let n_periods = t
-                .opt_int("periods", 1)?
-                .ok_or_else(|| t.missing("periods", None))? as usize;
+            let n_periods = periods()?;
             SimExcitation::Chirp {
                 chirp: dsp::PeriodicChirp {
                     f_start_hz: b[0],

@@ -202,7 +202,69 @@ fn errors_name_the_spec_and_the_key() {
         &format!("{EXPERIMENT}\n[[run]]\nname = \"bad name\"\nkind = \"noise\"\n"),
         &["run[0].name"],
     );
+    let multisine = |levels: &str| {
+        runs(&format!(
+            "[[run]]\nname = \"m\"\nkind = \"multisine\"\nsample_rate_hz = 1024.0\nband_hz = [5.0, 400.0]\nperiod_s = 2.0\nperiods = 3\n{levels}"
+        ))
+    };
+    refused(
+        &multisine("levels = [[100.0, 50.0, 0.1]]\n"),
+        &["run[0].levels[0]", "lo_hz ≤ hi_hz"],
+    );
+    refused(
+        &multisine("levels = [[100.0, 150.0, -0.1]]\n"),
+        &["run[0].levels[0][2]"],
+    );
+    refused(
+        &multisine("levels = [[100.0, 150.0]]\n"),
+        &["run[0].levels[0]", "a row"],
+    );
+    refused(
+        &multisine("shape = \"log\"\n"),
+        &["run[0]", "unknown key `shape`"],
+    );
+    refused(
+        &runs("[[run]]\nname = \"x\"\nkind = \"impact\"\nsample_rate_hz = 100.0\n"),
+        &["run[0].kind", "multisine"],
+    );
     assert!(Path::new(SIMULATION_SCHEMA).to_str().is_some());
+}
+
+/// A multisine run: parsed with its levels, recorded as a periodic run of its period (whole
+/// samples), described in the README by its band, lines and levels.
+#[test]
+fn a_multisine_run_is_a_periodic_run_with_its_levels() {
+    let text = format!(
+        "{EXPERIMENT}[[run]]\nname = \"m\"\nkind = \"multisine\"\nsample_rate_hz = 1024.0\nband_hz = [5.0, 400.0]\nperiod_s = 2.0\nperiods = 4\namplitude = 3.0\nlevels = [[100.0, 200.0, 0.1]]\n"
+    );
+    let spec = load(&text).unwrap();
+    assert_eq!(spec.runs[0].kind(), RunKind::PeriodicChirp);
+    let SimExcitation::Multisine(m) = &spec.runs[0].excitation else {
+        panic!("{:?}", spec.runs[0].excitation);
+    };
+    assert_eq!(
+        (m.band_hz, m.n_periods, m.amplitude),
+        ((5.0, 400.0), 4, 3.0)
+    );
+    assert_eq!(
+        m.levels,
+        vec![dsp::MultisineLevel {
+            lo_hz: 100.0,
+            hi_hz: 200.0,
+            level: 0.1
+        }]
+    );
+    let manifest = spec.manifest_text().unwrap();
+    assert!(
+        manifest.contains("kind = \"periodic-chirp\"") && manifest.contains("period_s = 2.0"),
+        "{manifest}"
+    );
+    let truth = Truth::build(&spec.model, &spec.truth).unwrap();
+    let readme = spec.readme("one.toml", "one", &truth);
+    assert!(
+        readme.contains("multisine 5–400 Hz (791 lines; relative levels 0.1 over 100–200 Hz)"),
+        "{readme}"
+    );
 }
 
 /// `truth.draw_masses` draws each uncertain body's true mass from N(mass_kg, mass_std_kg²) with

@@ -41,9 +41,15 @@ impl SimulatedRun {
                 Value::Array(vec![Value::Float(lo), Value::Float(hi)]),
             );
         }
-        if let SimExcitation::Chirp { chirp, .. } = &self.excitation {
-            // The period actually generated: a whole number of samples.
-            let period = chirp.period_samples() / chirp.sample_rate_hz;
+        // The period actually generated: a whole number of samples.
+        let period = match &self.excitation {
+            SimExcitation::Chirp { chirp, .. } => {
+                Some(chirp.period_samples() / chirp.sample_rate_hz)
+            }
+            SimExcitation::Multisine(m) => Some(m.period_samples() as f64 / m.sample_rate_hz),
+            _ => None,
+        };
+        if let Some(period) = period {
             t.insert("period_s".into(), Value::Float(period));
         }
         t
@@ -201,6 +207,30 @@ impl SimulationSpec {
                         c.n_periods,
                         c.period_s,
                         c.amplitude
+                    ),
+                ),
+                SimExcitation::Multisine(m) => (
+                    m.period_samples() * m.n_periods,
+                    format!(
+                        "multisine {}–{} Hz ({} lines{}), {} periods of {} s, peak {}",
+                        m.band_hz.0,
+                        m.band_hz.1,
+                        m.line_levels().iter().filter(|&&l| l > 0.0).count(),
+                        if m.levels.is_empty() {
+                            String::new()
+                        } else {
+                            format!(
+                                "; relative levels {}",
+                                m.levels
+                                    .iter()
+                                    .map(|l| format!("{} over {}–{} Hz", l.level, l.lo_hz, l.hi_hz))
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            )
+                        },
+                        m.n_periods,
+                        m.period_s,
+                        m.amplitude
                     ),
                 ),
                 SimExcitation::Noise(b) => (
