@@ -460,17 +460,19 @@ fn violin_modes_are_missed_as_often_as_the_plan_predicts() {
             expected += n * miss;
             variance += n * miss * (1.0 - miss);
             observed += m as f64;
-        } else {
+        } else if *miss > 0.99 {
             assert_eq!(
                 m, VIOLIN_SEEDS,
-                "{name} {order}: planned unreachable, found"
+                "{name} {order}: planned all but missed, found"
             );
         }
     }
-    // Binomial: within three standard deviations (and one miss) of the predicted count.
+    // Binomial: at most three standard deviations (and one miss) above the predicted count,
+    // and a miss at least: with no miss at all in 60 tries of miss probability 0.09 (p = 0.3 %)
+    // the plan would overstate the misses, its tests longer than they need be.
     let sd = variance.sqrt();
     assert!(
-        (observed - expected).abs() <= 3.0 * sd + 1.0,
+        observed <= expected + 3.0 * sd + 1.0 && observed >= 1.0,
         "missed {observed} times, predicted {expected:.1} ± {sd:.1}"
     );
 }
@@ -511,6 +513,28 @@ fn plan_refuses_bad_targets_priors_and_limits_and_writes_nothing() {
         out.to_str().unwrap(),
     ]);
     assert_refused(&o, &["violin: expected `found`"]);
+    let o = ident(&[
+        "plan",
+        dir,
+        "--target",
+        "correction_std=0.01",
+        "--violin-coupling",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_refused(&o, &["--violin-coupling", "--target violin=found"]);
+    let o = ident(&[
+        "plan",
+        dir,
+        "--target",
+        "violin=found",
+        "--violin-uncertainty",
+        "0.2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_refused(&o, &["violin frequency uncertainty", "±5 %"]);
     // A model that predicts no violin mode (a mass-spring matrix model).
     let o = ident(&[
         "plan",

@@ -141,7 +141,7 @@ pub use measurement::{
     DETECT_SAMPLES, Detecting, FrequencyGrid, IMPACT_BAND_DB, LOW_COHERENCE, Measurement,
     RunEstimator, RunFrfs, StitchError, WholeRecord, lines_within,
 };
-pub use multisine::{Multisine, MultisineLevel, crest};
+pub use multisine::{MAX_MULTISINE_PERIOD, Multisine, MultisineLevel, crest};
 pub use noise::ChannelNoise;
 pub use null_coherence::{
     NULL_COHERENCE_FALSE_ALARM, coherence_threshold, pooled_error_threshold, without_null_coherence,

@@ -1,7 +1,8 @@
 //! Periodic multisines: one sine at every line of an N-sample period's DFT inside a band, each
 //! at its own relative amplitude, with phases that keep the peak low.
 //!
-//! The lines are those of the period's grid, k/T for T = N/f_s (N = round(period_s·f_s)), so
+//! The lines are those of the period's grid, k/T for T = N/f_s (N = round(period_s·f_s)), 0 Hz
+//! and the Nyquist line excepted, so
 //! the signal is periodic in N samples and leaks nowhere under synchronous averaging. Line k
 //! with relative level a_k is the sine a_k·A·sin(2πkt/T + φ_k) before scaling; the phases start
 //! from Schroeder's for the amplitude spectrum given, φ_k = −2π Σ_{l<k} (k − l)·p_l with
@@ -49,6 +50,8 @@ pub struct Multisine {
     pub levels: Vec<MultisineLevel>,
 }
 
+/// The most samples one period of a multisine may have (2^25: 20 s at 1.6 MHz).
+pub const MAX_MULTISINE_PERIOD: usize = 1 << 25;
 /// Clipping passes of the crest-factor reduction.
 const SWAP_ITERATIONS: usize = 40;
 /// The most samples the passes handle in all, so that a long period takes fewer of them.
@@ -62,14 +65,17 @@ impl Multisine {
         (self.period_s * self.sample_rate_hz).round() as usize
     }
 
-    /// The relative level of every line of one period's DFT (0 outside the band).
+    /// The relative level of every line of one period's DFT (0 outside the band, at 0 Hz and at
+    /// the Nyquist line).
     pub fn line_levels(&self) -> Vec<f64> {
         let n = self.period_samples();
         let df = self.sample_rate_hz / n as f64;
         (0..n / 2 + 1)
             .map(|k| {
                 let f = k as f64 * df;
-                if k == 0 || f < self.band_hz.0 || f > self.band_hz.1 {
+                // No sine at 0 Hz nor at the Nyquist line (whose phase a real signal cannot
+                // carry).
+                if k == 0 || 2 * k == n || f < self.band_hz.0 || f > self.band_hz.1 {
                     return 0.0;
                 }
                 self.levels
@@ -81,7 +87,10 @@ impl Multisine {
             .collect()
     }
 
-    fn validate(&self) -> Result<(), Error> {
+    /// Checks that it can be generated: a positive rate, period and amplitude, a band within
+    /// Nyquist, levels ≥ 0, a period of 2 to [`MAX_MULTISINE_PERIOD`] samples, and a line of
+    /// the band at a positive level.
+    pub fn check(&self) -> Result<(), Error> {
         let fs = self.sample_rate_hz;
         let positive = |what: &'static str, v: f64| {
             if v.is_finite() && v > 0.0 {
@@ -110,11 +119,29 @@ impl Multisine {
                 ));
             }
         }
-        if self.period_samples() < 2 {
+        let n = self.period_s * fs;
+        if !(2.0..=MAX_MULTISINE_PERIOD as f64).contains(&n.round()) {
             return Err(Error::invalid(
                 "period_s",
-                "at least 2 samples long",
-                format!("{} samples", self.period_samples()),
+                format!("2 to {MAX_MULTISINE_PERIOD} samples long"),
+                format!("{n:.0} samples"),
+            ));
+        }
+        if self.period_samples().checked_mul(self.n_periods).is_none() {
+            return Err(Error::invalid(
+                "n_periods",
+                "a record whose length is a number",
+                format!("{} periods", self.n_periods),
+            ));
+        }
+        if !self.line_levels().iter().any(|&l| l > 0.0) {
+            return Err(Error::invalid(
+                "levels",
+                format!(
+                    "a line of the {} Hz grid inside band_hz at a positive level",
+                    fs / self.period_samples() as f64
+                ),
+                format!("none in [{lo}, {hi}] Hz"),
             ));
         }
         Ok(())
@@ -126,16 +153,6 @@ impl Multisine {
         let n = self.period_samples();
         let a = self.line_levels();
         let total: f64 = a.iter().map(|v| v * v).sum();
-        if total == 0.0 {
-            return Err(Error::invalid(
-                "band_hz",
-                format!(
-                    "a band holding a line of the {} Hz grid at a positive level",
-                    self.sample_rate_hz / n as f64
-                ),
-                format!("[{}, {}] Hz", self.band_hz.0, self.band_hz.1),
-            ));
-        }
         // Schroeder's phases: φ_k = −2π Σ_{l<k} (k − l) p_l, accumulated in one pass.
         let mut spectrum = vec![num_complex::Complex64::new(0.0, 0.0); a.len()];
         let (mut power_below, mut moment_below) = (0.0, 0.0);
@@ -185,7 +202,7 @@ pub fn crest(x: &[f64]) -> f64 {
 
 impl Excitation for Multisine {
     fn generate(&self) -> Result<Vec<f64>, Error> {
-        self.validate()?;
+        self.check()?;
         let mut one = self.period()?;
         let peak = one.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let scale = self.amplitude / peak;

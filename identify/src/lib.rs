@@ -140,10 +140,10 @@ pub use seeds::{
     ParamRange, SeedDef, SeedKind, SeedParam, ZeroSpringRate, ZeroSpringTuning,
 };
 pub use simulate::{
-    ChannelSource, Decay, DecayConfig, Hold, LinkTruth, Measured, ModeTruth, Release,
-    SWEEP_TAIL_TIME_CONSTANTS, Sensor, SimExcitation, SteadyState, Truth, TruthSpec, ViolinDraw,
-    ViolinTruth, ViolinTruthSpec, decay_time_s, drawn_delays, free_decay, measure, simulate_run,
-    steady_state, true_model,
+    ChannelSource, Decay, DecayConfig, Hold, LinkTruth, MAX_RUN_SAMPLES, Measured, ModeTruth,
+    Release, SWEEP_TAIL_TIME_CONSTANTS, Sensor, SimExcitation, SteadyState, Truth, TruthSpec,
+    ViolinDraw, ViolinTruth, ViolinTruthSpec, decay_time_s, drawn_delays, free_decay, measure,
+    simulate_run, steady_state, true_model,
 };
 pub use violin::{ViolinCoupling, ViolinMode, ViolinParam};
 pub use violin_match::{

@@ -102,6 +102,20 @@ pub fn run(args: &PlanArgs) -> anyhow::Result<()> {
             ))
         })?;
     let range_hz = analysis_range(&exp, recorded.as_ref())?;
+    if !targets.violin_found
+        && let Some(flag) = [
+            ("--violin-coupling", args.violin_coupling),
+            ("--violin-damping", args.violin_damping),
+            ("--violin-uncertainty", args.violin_uncertainty),
+        ]
+        .iter()
+        .find_map(|(flag, v)| v.map(|_| flag))
+    {
+        return Err(Usage(format!(
+            "{flag} is for --target violin=found, which is not given"
+        ))
+        .into());
+    }
     let d = identify::ViolinAssumption::default();
     let assume = identify::ViolinAssumption {
         coupling: args.violin_coupling.unwrap_or(d.coupling),

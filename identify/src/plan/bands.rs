@@ -188,8 +188,17 @@ pub fn band_for(
     };
     band.amplitude = match cfg.excitation {
         ExcitationKind::Chirp => limits.allowed(band_hz, input)?,
+        // A period beyond what a band may have is not generated: the chirp's amplitude stands
+        // and the band's validation refuses it by name.
+        ExcitationKind::Multisine
+            if band.period_s * band.sample_rate_hz > super::design::MAX_PERIOD_SAMPLES as f64 =>
+        {
+            band.excitation = BandExcitation::Multisine(gaps(band_hz, modes, cfg));
+            limits.allowed(band_hz, input)?
+        }
         ExcitationKind::Multisine => {
             band.excitation = BandExcitation::Multisine(gaps(band_hz, modes, cfg));
+            // Its band and rate are the planner's own, within one period's bound: it generates.
             let unit = band.signal().ok()?;
             limits.allowed_periodic(band_hz, input, &unit, band.sample_rate_hz)?
         }

@@ -9,8 +9,8 @@ use super::bands::{
 use super::design::BandDesign;
 use super::limits::ShakerLimits;
 use super::search::{
-    MIN_PERIODS, PlanSetting, PlanTargets, PlannedTest, SearchConfig, missed, plan_periods, worst,
-    worst_fit,
+    MIN_PERIODS, PlanSetting, PlanTargets, PlannedTest, SearchConfig, plan_periods, violin_missed,
+    worst, worst_fit,
 };
 use crate::error::{Error, Result};
 use crate::quantity::Quantity;
@@ -104,20 +104,22 @@ fn naive_band(
     )
 }
 
-/// Met first, by time; then the fewest targets missed; then those meeting every target of the
-/// fit (missing only violin modes no band finds within the limits), by time; then by how near
-/// they come.
+/// Met first, by time; then those meeting every target of the fit; then the fewest violin
+/// modes missed; then, meeting the fit's targets, by time, else by how near they come.
 fn better(a: &PlannedTest, b: &PlannedTest) -> bool {
     match (a.met, b.met) {
         (true, false) => true,
         (false, true) => false,
         (true, true) => a.duration_s < b.duration_s,
         (false, false) => {
-            let (ma, mb) = (missed(&a.values), missed(&b.values));
             let (wa, wb) = (worst_fit(&a.values), worst_fit(&b.values));
-            if ma != mb {
-                ma < mb
-            } else if wa <= 1.0 && wb <= 1.0 {
+            let (fa, fb) = (wa <= 1.0, wb <= 1.0);
+            let (va, vb) = (violin_missed(&a.values), violin_missed(&b.values));
+            if fa != fb {
+                fa
+            } else if va != vb {
+                va < vb
+            } else if fa {
                 a.duration_s < b.duration_s
             } else {
                 wa < wb

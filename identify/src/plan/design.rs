@@ -4,7 +4,7 @@ use crate::error::{Error, Result};
 
 /// The most samples one planned period may have (2^25: 20 s at 1.6 MHz), so that a manifest's
 /// range never sizes an allocation beyond it.
-pub const MAX_PERIOD_SAMPLES: usize = 1 << 25;
+pub const MAX_PERIOD_SAMPLES: usize = dsp::MAX_MULTISINE_PERIOD;
 
 /// What drives a planned band.
 #[derive(Debug, Clone, PartialEq)]

@@ -24,6 +24,7 @@ use crate::fit::FitParams;
 use crate::identification::identify;
 use crate::model_def::BuiltModel;
 use crate::quantity::ChannelMap;
+use crate::simulate::MAX_RUN_SAMPLES;
 use dsp::ChannelNoise;
 
 /// The fewest periods averaged in a band: two, whose random error the estimator pools over
@@ -278,9 +279,9 @@ impl PlanSetting<'_> {
                 .filter(|&i| check.modes[i].held_by(band.band_hz, self.range_hz))
                 .collect();
             // The most periods the limits give the band on its own.
-            let cap = cfg.max_periods.min(
-                (cfg.max_duration_s * band.sample_rate_hz / band.period_samples() as f64).floor()
-                    as usize,
+            let cap = most_periods(band, cfg).min(
+                (cfg.max_duration_s * band.sample_rate_hz / band.period_samples() as f64 + 1e-9)
+                    .floor() as usize,
             );
             if held.is_empty() || cap < MIN_PERIODS {
                 continue;
@@ -323,7 +324,9 @@ impl PlanSetting<'_> {
                 if reachable[j] {
                     held_somewhere[i] = true;
                 } else {
-                    floors.unreachable.push((i, last[j]));
+                    // The least this band reaches of it, over every number of periods tried.
+                    let least = tried.iter().map(|(_, r)| r[j]).fold(1.0, f64::min);
+                    floors.unreachable.push((i, least));
                 }
             }
             if !reachable.iter().any(|&r| r) {
@@ -358,8 +361,19 @@ impl PlanSetting<'_> {
             }
             floors.periods[b] = hi;
         }
-        // A mode some band finds is not unreachable for another.
-        floors.unreachable.retain(|(i, _)| !held_somewhere[*i]);
+        // A mode some band finds is not unreachable for another; of the others, the least
+        // any band reaches (1 for a mode no band holds: its region beyond the limits' cover).
+        let mut unreachable = Vec::new();
+        for i in (0..check.modes.len()).filter(|&i| !held_somewhere[i]) {
+            let least = floors
+                .unreachable
+                .iter()
+                .filter(|(j, _)| *j == i)
+                .map(|(_, r)| *r)
+                .fold(1.0, f64::min);
+            unreachable.push((i, least));
+        }
+        floors.unreachable = unreachable;
         Ok(floors)
     }
 }
@@ -375,9 +389,29 @@ pub(super) fn worst_fit(values: &[TargetValue]) -> f64 {
     worst_of(values.iter().filter(|v| v.kind != TargetKind::ViolinFound))
 }
 
-/// How many targets are missed.
-pub(super) fn missed(values: &[TargetValue]) -> usize {
-    values.iter().filter(|v| !v.is_met()).count()
+/// How many violin modes are missed.
+pub(super) fn violin_missed(values: &[TargetValue]) -> usize {
+    values
+        .iter()
+        .filter(|v| v.kind == TargetKind::ViolinFound && !v.is_met())
+        .count()
+}
+
+/// Whether `values` find every violin mode of `floors` that some band can find (the miss
+/// probability does not fall steadily with the periods: below five averaged the line errors
+/// are pooled over more degrees of freedom than five to eight periods give a line, so more
+/// periods can lose a mode fewer found).
+fn violins_kept(values: &[TargetValue], floors: &ViolinFloors, setting: &PlanSetting<'_>) -> bool {
+    let unreachable = |name: &str| {
+        floors
+            .unreachable
+            .iter()
+            .any(|(i, _)| setting.violin.is_some_and(|c| c.modes[*i].name() == name))
+    };
+    values
+        .iter()
+        .filter(|v| v.kind == TargetKind::ViolinFound && !unreachable(&v.name))
+        .all(TargetValue::is_met)
 }
 
 fn worst_of<'v>(values: impl Iterator<Item = &'v TargetValue>) -> f64 {
@@ -387,6 +421,14 @@ fn worst_of<'v>(values: impl Iterator<Item = &'v TargetValue>) -> f64 {
             if r.is_finite() { r } else { WITHHELD_RATIO }
         })
         .fold(0.0, f64::max)
+}
+
+/// The most periods a band may have: `cfg.max_periods`, and no more samples than one simulated
+/// run records ([`MAX_RUN_SAMPLES`]).
+fn most_periods(band: &BandDesign, cfg: &SearchConfig) -> usize {
+    cfg.max_periods
+        .min(MAX_RUN_SAMPLES / band.period_samples().max(1))
+        .max(MIN_PERIODS)
 }
 
 fn duration(bands: &[BandDesign]) -> f64 {
@@ -461,8 +503,8 @@ pub fn plan_periods(
         let mut best: Option<(f64, usize, usize, Vec<TargetValue>)> = None;
         for b in 0..current.len() {
             let p = current[b].periods;
-            let doubled = (2 * (p - 1) + 1).min(cfg.max_periods);
-            if doubled == p {
+            let doubled = (2 * (p - 1) + 1).min(most_periods(&current[b], cfg));
+            if doubled <= p {
                 continue;
             }
             let mut candidate = current.clone();
@@ -471,6 +513,9 @@ pub fn plan_periods(
                 continue;
             }
             let v = setting.evaluate(&candidate, targets)?;
+            if !violins_kept(&v, &floors, setting) {
+                continue;
+            }
             let gain = (now - worst_fit(&v).ln()) / (duration(&candidate) - duration(&current));
             if gain > 0.0 && best.as_ref().is_none_or(|(g, ..)| gain > *g) {
                 best = Some((gain, b, doubled, v));
@@ -495,7 +540,7 @@ pub fn plan_periods(
                 let mut candidate = current.clone();
                 candidate[b].periods = mid;
                 let v = setting.evaluate(&candidate, targets)?;
-                if worst_fit(&v) <= 1.0 {
+                if worst_fit(&v) <= 1.0 && violins_kept(&v, &floors, setting) {
                     hi = mid;
                     at_hi = Some(v);
                 } else {

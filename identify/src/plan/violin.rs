@@ -31,6 +31,7 @@ use crate::identification::BandSearch;
 use crate::model::window_omega;
 use crate::model_def::BuiltModel;
 use crate::quantity::{ChannelMap, channel_frfs};
+use crate::violin_match::ViolinConfig;
 
 /// The probability with which a planned test finds each violin mode it is planned to find.
 pub const DETECTION_PROBABILITY: f64 = 0.9;
@@ -81,10 +82,15 @@ impl ViolinAssumption {
             });
         }
         let u = self.frequency_uncertainty;
-        if !(u.is_finite() && (0.0..0.5).contains(&u)) {
+        let most = ViolinConfig::default().tolerance_rel;
+        if !(u.is_finite() && (0.0..=most).contains(&u)) {
             return Err(Error::InvalidValue {
                 what: "plan: violin frequency uncertainty".into(),
-                expected: "in [0, 0.5)".into(),
+                expected: format!(
+                    "in [0, {most}]: the violin search attributes a peak to a violin mode \
+                     within ±{} % of its prediction",
+                    most * 100.0
+                ),
                 got: u,
             });
         }
@@ -211,7 +217,10 @@ impl ViolinCheck<'_> {
                             continue;
                         }
                         let a = (with[c][j] / without[c][j] - 1.0).norm() / (SQRT_2 * eps);
-                        miss *= normal.cdf(SQRT_2 * (root - a));
+                        // A line where the ratio is not a number sees nothing.
+                        if a.is_finite() {
+                            miss *= normal.cdf(SQRT_2 * (root - a));
+                        }
                     }
                 }
                 worst = worst.max(miss);

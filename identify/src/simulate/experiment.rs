@@ -22,6 +22,10 @@ use super::truth::Truth;
 /// Decay times of the slowest mode appended to a sweep before the circular DFT.
 pub const SWEEP_TAIL_TIME_CONSTANTS: f64 = 10.0;
 
+/// The most samples one simulated run records per channel (2^27: seven hours at 5 kHz); a
+/// simulation spec asking for more is refused, and a test plan gives no band more.
+pub const MAX_RUN_SAMPLES: usize = 1 << 27;
+
 /// What excites a simulated run.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SimExcitation {

@@ -34,7 +34,9 @@ mod tests;
 mod truth;
 
 pub use decay::{Decay, DecayConfig, Release, decay_time_s, free_decay};
-pub use experiment::{ChannelSource, Hold, SWEEP_TAIL_TIME_CONSTANTS, SimExcitation, simulate_run};
+pub use experiment::{
+    ChannelSource, Hold, MAX_RUN_SAMPLES, SWEEP_TAIL_TIME_CONSTANTS, SimExcitation, simulate_run,
+};
 pub use sensor::{Measured, Sensor, drawn_delays, measure};
 pub use steady::{SteadyState, steady_state};
 pub use truth::{

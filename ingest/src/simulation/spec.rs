@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use identify::{ChannelSource, Hold, ModelDef, Quantity, SimExcitation};
+use identify::{ChannelSource, Hold, MAX_RUN_SAMPLES, ModelDef, Quantity, SimExcitation};
 use identify::{Sensor, TruthSpec, ViolinDraw, ViolinTruthSpec};
 use toml::{Table, Value};
 
@@ -603,14 +603,33 @@ fn parse_run(t: Tbl<'_>, seed: u64, index: usize, model: &ModelDef) -> Result<Si
                     level: r[2],
                 });
             }
-            SimExcitation::Multisine(dsp::Multisine {
+            let m = dsp::Multisine {
                 band_hz: (b[0], b[1]),
                 period_s: t.req_f64("period_s", Rule::Positive)?,
                 n_periods: periods()?,
                 sample_rate_hz: fs,
                 amplitude,
                 levels: out,
-            })
+            };
+            match m.check() {
+                Ok(()) => {}
+                Err(dsp::Error::InvalidParameter {
+                    parameter,
+                    expected,
+                    got,
+                }) => {
+                    let key = if parameter == "n_periods" {
+                        "periods"
+                    } else {
+                        parameter
+                    };
+                    return Err(t.invalid(key, expected, got));
+                }
+                Err(e) => {
+                    return Err(t.invalid("kind", "a multisine that can be made", e.to_string()));
+                }
+            }
+            SimExcitation::Multisine(m)
         }
         RunKind::PeriodicChirp => {
             let b = band()?;
@@ -709,6 +728,23 @@ fn parse_run(t: Tbl<'_>, seed: u64, index: usize, model: &ModelDef) -> Result<Si
             }
         }
     };
+    // The record's length sizes every signal of the run: bounded before anything is generated.
+    let (samples, key) = match &excitation {
+        SimExcitation::Chirp { chirp, .. } => {
+            (chirp.period_s * fs * chirp.n_periods as f64, "periods")
+        }
+        SimExcitation::Multisine(m) => (m.period_s * fs * m.n_periods as f64, "periods"),
+        SimExcitation::Noise(n) => (n.n_samples as f64, "duration_s"),
+        SimExcitation::Sweep(w) => ((w.duration_s + w.silence_s) * fs, "duration_s"),
+        SimExcitation::Decay { duration_s, .. } => (duration_s * fs, "duration_s"),
+    };
+    if !(samples.is_finite() && samples <= MAX_RUN_SAMPLES as f64) {
+        return Err(t.invalid(
+            key,
+            format!("a record of at most {MAX_RUN_SAMPLES} samples at {fs} Hz"),
+            format!("{samples:.0} samples"),
+        ));
+    }
     Ok(SimulatedRun {
         name,
         sample_rate_hz: fs,

@@ -220,8 +220,30 @@ fn errors_name_the_spec_and_the_key() {
         &["run[0].levels[0]", "a row"],
     );
     refused(
+        &multisine("levels = [[0.0, 1000.0, 0.0]]\n"),
+        &["run[0].levels", "positive level"],
+    );
+    refused(
         &multisine("shape = \"log\"\n"),
         &["run[0]", "unknown key `shape`"],
+    );
+    refused(
+        &runs(
+            "[[run]]\nname = \"x\"\nkind = \"noise\"\nsample_rate_hz = 1000.0\nband_hz = [1.0, 60.0]\nduration_s = 1e12\n",
+        ),
+        &["run[0].duration_s", "at most 134217728 samples"],
+    );
+    refused(
+        &runs(
+            "[[run]]\nname = \"x\"\nkind = \"multisine\"\nsample_rate_hz = 1000.0\nband_hz = [1.0, 60.0]\nperiod_s = 1e4\nperiods = 1000\n",
+        ),
+        &["run[0].periods", "at most 134217728 samples"],
+    );
+    refused(
+        &runs(
+            "[[run]]\nname = \"x\"\nkind = \"multisine\"\nsample_rate_hz = 1000.0\nband_hz = [1.0, 60.0]\nperiod_s = 1e6\nperiods = 1\n",
+        ),
+        &["run[0].period_s", "2 to 33554432 samples"],
     );
     refused(
         &runs("[[run]]\nname = \"x\"\nkind = \"impact\"\nsample_rate_hz = 100.0\n"),
