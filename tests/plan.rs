@@ -219,7 +219,7 @@ fn three_mass_plan_is_shorter_than_a_broadband_chirp_and_its_sigma_hold_when_exe
     assert!(
         std::fs::read_to_string(violin_out.join("plan.html"))
             .unwrap()
-            .contains("not within the limits")
+            .contains("out of reach")
     );
     assert!(
         std::fs::read_to_string(violin_out.join("plan.toml"))

@@ -455,11 +455,19 @@ fn bands_text(t: &PlannedEntry) -> String {
         .join(" + ")
 }
 
-fn verdict(t: &PlannedEntry) -> &'static str {
+fn verdict(t: &PlannedEntry) -> String {
+    let violin = |v: &&TargetValueEntry| v.kind == "violin_found";
+    let (found, of) = (
+        t.values.iter().filter(violin).filter(|v| v.met).count(),
+        t.values.iter().filter(violin).count(),
+    );
+    let others_met = t.values.iter().filter(|v| !violin(v)).all(|v| v.met);
     if t.met {
-        "meets every target"
+        "meets every target".into()
+    } else if of > found && others_met {
+        format!("finds {found} of {of} violin modes and meets every other target")
     } else {
-        "misses a target"
+        "misses a target".into()
     }
 }
 
@@ -535,7 +543,7 @@ pub fn plan_text(s: &PlanSummary, out: &Path) -> String {
             show(v.predicted),
             show(n.predicted),
             v.best_reachable.map_or(String::new(), |b| format!(
-                "  (not within the limits: {} at best)",
+                "  (out of reach: {} at best)",
                 sig(b, 2)
             ))
         );
@@ -695,7 +703,7 @@ const HTML_FILE: &str = "plan.html";
 struct TestView {
     name: &'static str,
     duration: String,
-    verdict: &'static str,
+    verdict: String,
     class: &'static str,
     bands: Vec<BandView>,
 }
@@ -749,6 +757,7 @@ fn test_view(name: &'static str, t: &PlannedEntry) -> TestView {
                 name: b.name.clone(),
                 excitation: match b.levels.len() {
                     0 => b.excitation.clone(),
+                    1 => format!("{} (a stretch at a lower level)", b.excitation),
                     n => format!("{} ({n} stretches at a lower level)", b.excitation),
                 },
                 band: format!("{}–{}", sig(b.band_hz[0], 4), sig(b.band_hz[1], 4)),
@@ -779,7 +788,7 @@ fn value_cell(v: Option<&TargetValueEntry>) -> (String, &'static str) {
         Some(v) => (
             v.predicted.map_or(unknown(&v.kind).into(), |p| sig(p, 3))
                 + &v.best_reachable.map_or(String::new(), |b| {
-                    format!(" (not within the limits: {} at best)", sig(b, 3))
+                    format!(" (out of reach: {} at best)", sig(b, 2))
                 }),
             if v.met { "ok" } else { "bad" },
         ),
