@@ -186,22 +186,19 @@ pub fn band_for(
         amplitude: 1.0,
         excitation: BandExcitation::Chirp(cfg.shape),
     };
-    band.amplitude = match cfg.excitation {
-        ExcitationKind::Chirp => limits.allowed(band_hz, input)?,
-        // A period beyond what a band may have is not generated: the chirp's amplitude stands
-        // and the band's validation refuses it by name.
-        ExcitationKind::Multisine
-            if band.period_s * band.sample_rate_hz > super::design::MAX_PERIOD_SAMPLES as f64 =>
-        {
-            band.excitation = BandExcitation::Multisine(gaps(band_hz, modes, cfg));
-            limits.allowed(band_hz, input)?
-        }
-        ExcitationKind::Multisine => {
-            band.excitation = BandExcitation::Multisine(gaps(band_hz, modes, cfg));
-            // Its band and rate are the planner's own, within one period's bound: it generates.
-            let unit = band.signal().ok()?;
-            limits.allowed_periodic(band_hz, input, &unit, band.sample_rate_hz)?
-        }
+    if cfg.excitation == ExcitationKind::Multisine {
+        band.excitation = BandExcitation::Multisine(gaps(band_hz, modes, cfg));
+    }
+    // A multisine's stroke bound is the displacement it makes, from one period generated; a
+    // period beyond what a band may have is not generated: the chirp's amplitude stands and the
+    // band's validation refuses it by name.
+    let generated = cfg.excitation == ExcitationKind::Multisine
+        && band.period_s * band.sample_rate_hz <= super::design::MAX_PERIOD_SAMPLES as f64;
+    band.amplitude = if generated {
+        let unit = band.signal().ok()?;
+        limits.allowed_periodic(band_hz, input, &unit, band.sample_rate_hz)?
+    } else {
+        limits.allowed(band_hz, input)?
     };
     Some(band)
 }

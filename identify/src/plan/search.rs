@@ -402,16 +402,22 @@ pub(super) fn violin_missed(values: &[TargetValue]) -> usize {
 /// are pooled over more degrees of freedom than five to eight periods give a line, so more
 /// periods can lose a mode fewer found).
 fn violins_kept(values: &[TargetValue], floors: &ViolinFloors, setting: &PlanSetting<'_>) -> bool {
-    let unreachable = |name: &str| {
-        floors
-            .unreachable
-            .iter()
-            .any(|(i, _)| setting.violin.is_some_and(|c| c.modes[*i].name() == name))
-    };
     values
         .iter()
-        .filter(|v| v.kind == TargetKind::ViolinFound && !unreachable(&v.name))
+        .filter(|v| v.kind == TargetKind::ViolinFound && floors.best(&v.name, setting).is_none())
         .all(TargetValue::is_met)
+}
+
+impl ViolinFloors {
+    /// For the violin mode named `name` that no band finds within the limits, the least miss
+    /// probability reached; `None` for every other.
+    fn best(&self, name: &str, setting: &PlanSetting<'_>) -> Option<f64> {
+        let modes = setting.violin?.modes;
+        self.unreachable
+            .iter()
+            .find(|(i, _)| modes[*i].name() == name)
+            .map(|(_, r)| *r)
+    }
 }
 
 fn worst_of<'v>(values: impl Iterator<Item = &'v TargetValue>) -> f64 {
@@ -557,11 +563,7 @@ pub fn plan_periods(
         .iter_mut()
         .filter(|v| v.kind == TargetKind::ViolinFound)
     {
-        v.best_reachable = floors
-            .unreachable
-            .iter()
-            .find(|(i, _)| setting.violin.is_some_and(|c| c.modes[*i].name() == v.name))
-            .map(|(_, r)| *r);
+        v.best_reachable = floors.best(&v.name, setting);
     }
     let met = worst(&values) <= 1.0 && duration(&current) <= cfg.max_duration_s;
     Ok(PlannedTest {
